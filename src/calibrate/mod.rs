@@ -1,0 +1,3 @@
+//! Calibration of human drivers against measured trajectories.
+
+pub mod inventory;

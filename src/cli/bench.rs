@@ -1,0 +1,137 @@
+//! `cavsim bench`: vehicle-steps per second of the stepping loop on one core.
+
+use crate::model::{Fvdm, Model, VStarSource};
+use crate::sim::{Kind, Sim, Topology, UpdateRule, VehicleSpec};
+use std::time::Instant;
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// Ring sizes to measure.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![22usize, 1_000, 100_000])]
+    pub sizes: Vec<usize>,
+    /// Reaction delay of every human (s); 0.25 is not a multiple of dt, so
+    /// the interpolating delay line is exercised.
+    #[arg(long, default_value_t = 0.25)]
+    pub tau: f64,
+    /// Approximate seconds of stepping per repetition.
+    #[arg(long, default_value_t = 0.5)]
+    pub seconds: f64,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The Sugiyama-ring humans (scenarios/sugiyama_ring.toml) at the same
+/// density on a ring of `n` vehicles, with a small perturbation.
+pub fn bench_ring(n: usize, tau: f64) -> Sim {
+    let law = Fvdm {
+        alpha: 1.0,
+        beta: 0.2,
+        v0: 8.0,
+        m: 0.15,
+        bf: 10.0,
+        bc: 5.0,
+    };
+    let h = 230.0 / 22.0;
+    let specs = (0..n)
+        .map(|i| VehicleSpec {
+            kind: Kind::Hdv,
+            model: Model::Fvdm(law),
+            tau,
+            length: 4.5,
+            accel_min: f64::NEG_INFINITY,
+            accel_max: f64::INFINITY,
+            x0: -(i as f64) * h + if i == 0 { 0.5 } else { 0.0 },
+            v0: law.ov(h),
+        })
+        .collect();
+    Sim::new(
+        Topology::Ring {
+            length: h * n as f64,
+        },
+        specs,
+        0.1,
+        UpdateRule::Ballistic,
+        VStarSource::MeanSpeed,
+    )
+}
+
+#[derive(serde::Serialize)]
+pub struct BenchRow {
+    pub vehicles: usize,
+    pub steps: u64,
+    pub repetitions: usize,
+    /// Median over repetitions (vehicle-steps per second).
+    pub vehicle_steps_per_s: f64,
+    pub best_vehicle_steps_per_s: f64,
+}
+
+pub fn measure(n: usize, tau: f64, seconds: f64) -> BenchRow {
+    let mut sim = bench_ring(n, tau);
+    // calibrate the step count to the time budget
+    let t0 = Instant::now();
+    let mut probe = 0u64;
+    while t0.elapsed().as_secs_f64() < 0.05 {
+        sim.step();
+        probe += 1;
+    }
+    let per_step = t0.elapsed().as_secs_f64() / probe as f64;
+    let steps = ((seconds / per_step) as u64).max(10);
+    let reps = 5;
+    let mut rates: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..steps {
+                sim.step();
+            }
+            (n as u64 * steps) as f64 / t.elapsed().as_secs_f64()
+        })
+        .collect();
+    rates.sort_by(f64::total_cmp);
+    assert!(sim.x.iter().all(|x| x.is_finite()));
+    BenchRow {
+        vehicles: n,
+        steps,
+        repetitions: reps,
+        vehicle_steps_per_s: rates[reps / 2],
+        best_vehicle_steps_per_s: rates[reps - 1],
+    }
+}
+
+pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
+    let rows: Vec<BenchRow> = args
+        .sizes
+        .iter()
+        .map(|&n| measure(n, args.tau, args.seconds))
+        .collect();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "benchmark": "ring of FVDM humans with reaction delay, one core",
+                "tau": args.tau,
+                "dt": 0.1,
+                "rows": rows,
+            }))?
+        );
+    } else {
+        println!(
+            "ring of FVDM humans, tau = {} s, dt = 0.1 s, one core",
+            args.tau
+        );
+        println!(
+            "{:>10} {:>12} {:>22} {:>22}",
+            "vehicles", "steps", "veh-steps/s (median)", "veh-steps/s (best)"
+        );
+        for r in &rows {
+            println!(
+                "{:>10} {:>12} {:>19.1} M {:>19.1} M",
+                r.vehicles,
+                r.steps,
+                r.vehicle_steps_per_s / 1e6,
+                r.best_vehicle_steps_per_s / 1e6
+            );
+        }
+    }
+    Ok(())
+}

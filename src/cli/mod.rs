@@ -1,0 +1,5 @@
+//! The command implementations behind `main.rs`, one file per command.
+
+pub mod bench;
+pub mod progress;
+pub mod run;

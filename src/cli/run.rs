@@ -1,0 +1,110 @@
+//! `cavsim run` and `cavsim check`.
+
+use super::progress::Progress;
+use crate::report::run_output::write_run;
+use crate::scenario::Scenario;
+use crate::sim::run::{run, RunSettings};
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Output folder; default: results/<scenario name>/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed of every random draw (default: the scenario's `seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct CheckArgs {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+}
+
+/// The result of one scenario run, as `cavsim run` reports it.
+pub struct RunResult {
+    pub summary: crate::sim::metrics::Summary,
+    pub out: PathBuf,
+}
+
+pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
+    let sc = Scenario::load(&args.scenario)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("results").join(&sc.name));
+    let res = run_scenario(&sc, args.seed, &out, true)?;
+    let s = &res.summary;
+    println!(
+        "{}: {} vehicles ({} CAV), {} s: mean speed {:.3} m/s, speed std {:.3} m/s, min headway {:.2} m, collisions {}, stops {}{}{}",
+        sc.name,
+        s.vehicles,
+        s.cavs,
+        s.duration,
+        s.mean_speed,
+        s.speed_std,
+        s.min_headway,
+        s.collisions,
+        s.stops,
+        s.wave_speed_kmh.map(|w| format!(", jam wave {w:.1} km/h")).unwrap_or_default(),
+        s.amplification.map(|a| format!(", amplification {a:.3}")).unwrap_or_default(),
+    );
+    println!("wrote {}", res.out.display());
+    Ok(())
+}
+
+/// Build, run and write one scenario for one seed.
+pub fn run_scenario(
+    sc: &Scenario,
+    seed: Option<u64>,
+    out: &Path,
+    show_progress: bool,
+) -> anyhow::Result<RunResult> {
+    let seed = seed.unwrap_or(sc.file.seed);
+    let mut b = sc.build(seed)?;
+    let settings = RunSettings {
+        duration: b.duration,
+        warmup: b.warmup,
+        interval: b.interval,
+        record: b.trajectories,
+        seed,
+    };
+    let mut bar = show_progress.then(|| Progress::new(1000, &sc.name));
+    let (summary, traj) = run(&mut b.sim, &settings, &mut |f| {
+        if let Some(p) = bar.as_mut() {
+            p.set((f * 1000.0) as u64)
+        }
+    });
+    if let Some(p) = bar {
+        p.finish();
+    }
+    let extra = serde_json::json!({
+        "scenario": sc.name,
+        "scenario_file": sc.path.display().to_string(),
+        "cav_indices": b.cav_indices,
+        "update": b.sim.rule,
+    });
+    write_run(out, &b.sim, &summary, extra, &traj, b.plots)
+        .with_context(|| format!("writing results to {}", out.display()))?;
+    Ok(RunResult {
+        summary,
+        out: out.to_path_buf(),
+    })
+}
+
+pub fn check(args: &CheckArgs) -> anyhow::Result<()> {
+    let sc = Scenario::load(&args.scenario)?;
+    // a build also checks what only a draw can reveal (e.g. equilibria)
+    sc.build(sc.file.seed)?;
+    println!(
+        "{}: ok ({} vehicles, {} CAV)",
+        args.scenario.display(),
+        sc.vehicle_count(),
+        sc.cav_count()
+    );
+    Ok(())
+}

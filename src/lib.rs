@@ -1,0 +1,9 @@
+//! cavsim: microscopic mixed-traffic simulation with calibrated human drivers
+//! and CAV controller design for string stability.
+
+pub mod calibrate;
+pub mod cli;
+pub mod model;
+pub mod report;
+pub mod scenario;
+pub mod sim;

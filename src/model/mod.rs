@@ -1,0 +1,130 @@
+//! Pure car-following laws. Every model is a function of the (possibly
+//! delayed) spacing input, the own speed and the speed difference
+//! `dv = v_leader - v`; none holds state. The simulator, the calibration and
+//! the linearisation all call these same functions.
+
+mod cav;
+mod fvdm;
+mod idm;
+
+pub use cav::{CavController, VStarSource};
+pub use fvdm::Fvdm;
+pub use idm::Idm;
+
+use serde::{Deserialize, Serialize};
+
+/// One vehicle's acceleration law. An enum rather than a trait object so the
+/// stepping loop branches (well predicted) instead of dispatching dynamically.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "lowercase")]
+pub enum Model {
+    /// Full velocity difference model; OVM when `beta = 0`.
+    Fvdm(Fvdm),
+    /// Intelligent driver model (Treiber).
+    Idm(Idm),
+    /// The CAV's linear controller.
+    Cav(CavController),
+}
+
+impl Model {
+    /// Acceleration for headway `h` (front to front), gap `s` (bumper to
+    /// bumper), speed `v` and speed difference `dv` (leader minus own).
+    /// `v_star` is only read by the CAV controller.
+    #[inline(always)]
+    pub fn accel(&self, h: f64, s: f64, v: f64, dv: f64, v_star: f64) -> f64 {
+        match self {
+            Model::Fvdm(m) => m.accel(h, v, dv),
+            Model::Idm(m) => m.accel(s, v, dv),
+            Model::Cav(m) => m.accel(h, v, dv, v_star),
+        }
+    }
+
+    /// Speed at which a long uniform string of this model is at rest relative
+    /// to its leader when the headway is `h` (leader length `l_leader`).
+    pub fn equilibrium_speed(&self, h: f64, l_leader: f64, v_star: f64) -> f64 {
+        match self {
+            Model::Fvdm(m) => m.ov(h).max(0.0),
+            Model::Idm(m) => m.equilibrium_speed(h - l_leader),
+            Model::Cav(m) => m.equilibrium_speed(h, v_star),
+        }
+    }
+
+    /// Headway of this model in equilibrium at speed `v`, if one exists.
+    pub fn equilibrium_headway(&self, v: f64, l_leader: f64, v_star: f64) -> Option<f64> {
+        match self {
+            Model::Fvdm(m) => m.ov_inverse(v),
+            Model::Idm(m) => m.equilibrium_gap(v).map(|s| s + l_leader),
+            Model::Cav(m) => m.equilibrium_headway(v, v_star),
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Model::Fvdm(m) if m.beta == 0.0 => "ovm",
+            Model::Fvdm(_) => "fvdm",
+            Model::Idm(_) => "idm",
+            Model::Cav(_) => "cav",
+        }
+    }
+
+    pub fn is_cav(&self) -> bool {
+        matches!(self, Model::Cav(_))
+    }
+}
+
+/// Linearised gains at an equilibrium: `k1 = df/dh`, `k2 = -df/dv`,
+/// `k3 = df/d(dv)` (model-notes, "Linearisation"). For the FVDM these are
+/// `alpha V'(h*)`, `alpha`, `beta`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Gains {
+    pub k1: f64,
+    pub k2: f64,
+    pub k3: f64,
+}
+
+impl Model {
+    /// Linearised gains at headway `h`, speed `v` and `dv = 0`, by central
+    /// differences of the model's own law (exact to ~1e-8 for smooth laws);
+    /// FVDM gets its closed form.
+    pub fn gains_at(&self, h: f64, l_leader: f64, v: f64, v_star: f64) -> Gains {
+        if let Model::Fvdm(m) = self {
+            return Gains {
+                k1: m.alpha * m.ov_deriv(h),
+                k2: m.alpha,
+                k3: m.beta,
+            };
+        }
+        let f = |h: f64, v: f64, dv: f64| self.accel(h, h - l_leader, v, dv, v_star);
+        let eh = 1e-5 * h.abs().max(1.0);
+        let ev = 1e-5 * v.abs().max(1.0);
+        Gains {
+            k1: (f(h + eh, v, 0.0) - f(h - eh, v, 0.0)) / (2.0 * eh),
+            k2: -(f(h, v + ev, 0.0) - f(h, v - ev, 0.0)) / (2.0 * ev),
+            k3: (f(h, v, ev) - f(h, v, -ev)) / (2.0 * ev),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numeric_gains_match_fvdm_closed_form() {
+        let m = Fvdm {
+            alpha: 0.8,
+            beta: 0.3,
+            v0: 8.0,
+            m: 0.15,
+            bf: 10.0,
+            bc: 5.0,
+        };
+        let exact = Model::Fvdm(m).gains_at(11.0, 4.0, 6.0, 0.0);
+        // the same derivatives by finite differences of the raw law
+        let e = 1e-6;
+        let k1 = (m.accel(11.0 + e, 6.0, 0.0) - m.accel(11.0 - e, 6.0, 0.0)) / (2.0 * e);
+        assert!((exact.k1 - k1).abs() < 1e-7, "{} vs {}", exact.k1, k1);
+        assert_eq!(exact.k2, 0.8);
+        assert_eq!(exact.k3, 0.3);
+    }
+}

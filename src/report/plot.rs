@@ -1,0 +1,315 @@
+//! SVG plots with plotters, rendered to a string and written atomically.
+
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One named curve.
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    /// Optional band `(x, lo, hi)` drawn shaded under the curve.
+    pub band: Vec<(f64, f64, f64)>,
+}
+
+impl Series {
+    pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            name: name.into(),
+            points,
+            band: Vec::new(),
+        }
+    }
+}
+
+pub fn palette(i: usize) -> RGBColor {
+    const C: [RGBColor; 10] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+    ];
+    C[i % C.len()]
+}
+
+/// Map `t` in [0, 1] to a colour from dark red (slow) through yellow to
+/// green and blue (fast): the usual time-space diagram colouring.
+pub fn speed_color(t: f64) -> RGBColor {
+    let t = t.clamp(0.0, 1.0);
+    let stops = [
+        (0.0, (128.0, 0.0, 0.0)),
+        (0.25, (230.0, 30.0, 20.0)),
+        (0.5, (250.0, 210.0, 30.0)),
+        (0.75, (60.0, 180.0, 75.0)),
+        (1.0, (30.0, 80.0, 200.0)),
+    ];
+    for w in stops.windows(2) {
+        let (t0, c0) = w[0];
+        let (t1, c1) = w[1];
+        if t <= t1 {
+            let u = (t - t0) / (t1 - t0);
+            let m = |a: f64, b: f64| (a + u * (b - a)) as u8;
+            return RGBColor(m(c0.0, c1.0), m(c0.1, c1.1), m(c0.2, c1.2));
+        }
+    }
+    RGBColor(30, 80, 200)
+}
+
+fn bounds(it: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for x in it.filter(|x| x.is_finite()) {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-12 {
+        let d = lo.abs().max(1.0) * 0.05;
+        return (lo - d, hi + d);
+    }
+    let pad = 0.03 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+fn err(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("plotting failed: {e}")
+}
+
+/// Curves against a common x axis.
+pub fn lines(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+) -> anyhow::Result<()> {
+    lines_scaled(path, title, xlabel, ylabel, series, false)
+}
+
+/// Curves with an optional logarithmic y axis (values <= 0 are dropped).
+pub fn lines_scaled(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+    log_y: bool,
+) -> anyhow::Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 520)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let all = || series.iter().flat_map(|s| s.points.iter().copied());
+        let bands = || {
+            series
+                .iter()
+                .flat_map(|s| s.band.iter().flat_map(|b| [b.1, b.2]))
+        };
+        let (x0, x1) = bounds(all().map(|p| p.0));
+        let tr = |y: f64| if log_y { y.log10() } else { y };
+        let (y0, y1) = bounds(
+            all()
+                .map(|p| p.1)
+                .chain(bands())
+                .filter(|y| !log_y || *y > 0.0)
+                .map(tr),
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        let ylab = if log_y {
+            format!("log10 {ylabel}")
+        } else {
+            ylabel.to_string()
+        };
+        chart
+            .configure_mesh()
+            .x_desc(xlabel)
+            .y_desc(ylab)
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(err)?;
+        for (k, s) in series.iter().enumerate() {
+            let c = palette(k);
+            if !s.band.is_empty() {
+                let mut poly: Vec<(f64, f64)> = s.band.iter().map(|b| (b.0, tr(b.2))).collect();
+                poly.extend(s.band.iter().rev().map(|b| (b.0, tr(b.1))));
+                chart
+                    .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.2))))
+                    .map_err(err)?;
+            }
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .filter(|p| p.1.is_finite() && (!log_y || p.1 > 0.0))
+                .map(|p| (p.0, tr(p.1)))
+                .collect();
+            let drawn = chart
+                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                .map_err(err)?;
+            if !s.name.is_empty() {
+                drawn.label(s.name.clone()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
+            }
+        }
+        if series.iter().any(|s| !s.name.is_empty()) {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(err)?;
+        }
+        root.present().map_err(err)?;
+    }
+    super::write_atomic(path, svg.as_bytes())
+}
+
+/// Normalised histograms of several samples over common bins, as step
+/// curves (so that raw and smoothed overlay in one plot).
+pub fn histogram(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    samples: &[(&str, &[f64])],
+    range: (f64, f64),
+    bins: usize,
+    log_y: bool,
+) -> anyhow::Result<()> {
+    let (lo, hi) = range;
+    let w = (hi - lo) / bins as f64;
+    let series: Vec<Series> = samples
+        .iter()
+        .map(|(name, xs)| {
+            let mut counts = vec![0.0; bins];
+            let mut n = 0.0;
+            for &x in xs.iter().filter(|x| x.is_finite()) {
+                n += 1.0;
+                let b = ((x - lo) / w).floor();
+                if b >= 0.0 && (b as usize) < bins {
+                    counts[b as usize] += 1.0;
+                }
+            }
+            let mut pts = Vec::with_capacity(2 * bins);
+            for (b, c) in counts.iter().enumerate() {
+                let d = if n > 0.0 { c / (n * w) } else { 0.0 };
+                pts.push((lo + b as f64 * w, d));
+                pts.push((lo + (b + 1) as f64 * w, d));
+            }
+            Series::new(*name, pts)
+        })
+        .collect();
+    lines_scaled(path, title, xlabel, "density", &series, log_y)
+}
+
+/// A heat map of `z[iy][ix]` over the grid `xs` by `ys`, with the colour
+/// scale's range in the title.
+pub fn heatmap(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    xs: &[f64],
+    ys: &[f64],
+    z: &[Vec<f64>],
+) -> anyhow::Result<()> {
+    let (zlo, zhi) = bounds(z.iter().flatten().copied());
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (640, 560)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let step = |v: &[f64]| if v.len() > 1 { v[1] - v[0] } else { 1.0 };
+        let (dx, dy) = (step(xs), step(ys));
+        let (x0, x1) = (xs[0] - dx / 2.0, xs[xs.len() - 1] + dx / 2.0);
+        let (y0, y1) = (ys[0] - dy / 2.0, ys[ys.len() - 1] + dy / 2.0);
+        let cap = format!("{title} (dark red {zlo:.3} .. blue {zhi:.3})");
+        let mut chart = ChartBuilder::on(&root)
+            .caption(cap, ("sans-serif", 16))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(xlabel)
+            .y_desc(ylabel)
+            .disable_mesh()
+            .draw()
+            .map_err(err)?;
+        let span = (zhi - zlo).max(1e-12);
+        let cells = ys.iter().enumerate().flat_map(|(iy, &y)| {
+            xs.iter().enumerate().map(move |(ix, &x)| {
+                let v = z[iy][ix];
+                let c = speed_color((v - zlo) / span);
+                Rectangle::new(
+                    [(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)],
+                    c.filled(),
+                )
+            })
+        });
+        chart.draw_series(cells).map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    super::write_atomic(path, svg.as_bytes())
+}
+
+/// Points `(x, y, value)` coloured by value (time-space diagrams).
+pub fn colored_points(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    pts: &[(f64, f64, f64)],
+    vrange: (f64, f64),
+) -> anyhow::Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 560)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let (x0, x1) = bounds(pts.iter().map(|p| p.0));
+        let (y0, y1) = bounds(pts.iter().map(|p| p.1));
+        let cap = format!(
+            "{title} (colour: speed, dark red {:.1} .. blue {:.1} m/s)",
+            vrange.0, vrange.1
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(cap, ("sans-serif", 16))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(xlabel)
+            .y_desc(ylabel)
+            .disable_mesh()
+            .draw()
+            .map_err(err)?;
+        let span = (vrange.1 - vrange.0).max(1e-9);
+        chart
+            .draw_series(pts.iter().map(|&(x, y, v)| {
+                Circle::new((x, y), 1, speed_color((v - vrange.0) / span).filled())
+            }))
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    super::write_atomic(path, svg.as_bytes())
+}
+
+/// Write `svg` text prepared elsewhere.
+pub fn save(path: &Path, svg: &str) -> anyhow::Result<()> {
+    super::write_atomic(path, svg.as_bytes())
+}

@@ -1,0 +1,118 @@
+//! The files of `cavsim run`: trajectories.csv, summary.json, time_space.svg
+//! and speeds.svg.
+
+use super::plot::{self, Series};
+use crate::sim::metrics::Summary;
+use crate::sim::run::Trajectory;
+use crate::sim::{Kind, Sim, Topology};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// `t,id,kind,x,v,a,headway` in SI units; the head of a straight platoon
+/// has no headway (empty field).
+pub fn trajectories_csv(traj: &Trajectory, kinds: &[Kind]) -> String {
+    let mut s = String::with_capacity(traj.len() * 48 + 32);
+    s.push_str("t,id,kind,x,v,a,headway\n");
+    for k in 0..traj.len() {
+        let id = traj.id[k] as usize;
+        let _ = write!(
+            s,
+            "{:.3},{},{},{:.6},{:.6},{:.6},",
+            traj.t[k],
+            id,
+            kinds[id].as_str(),
+            traj.x[k],
+            traj.v[k],
+            traj.a[k]
+        );
+        if traj.h[k].is_finite() {
+            let _ = write!(s, "{:.6}", traj.h[k]);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Everything `cavsim run` writes into `dir`.
+pub fn write_run(
+    dir: &Path,
+    sim: &Sim,
+    summary: &Summary,
+    extra: serde_json::Value,
+    traj: &Trajectory,
+    plots: bool,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let mut json = serde_json::to_value(summary)?;
+    if let (Some(obj), serde_json::Value::Object(more)) = (json.as_object_mut(), extra) {
+        for (k, v) in more {
+            obj.insert(k, v);
+        }
+        let col: Vec<serde_json::Value> = sim
+            .collisions
+            .iter()
+            .take(1000)
+            .map(|c| serde_json::json!({"t": c.t, "follower": c.follower, "leader": c.leader}))
+            .collect();
+        obj.insert("collision_events".into(), col.into());
+    }
+    if !traj.is_empty() {
+        super::write_atomic(
+            &dir.join("trajectories.csv"),
+            trajectories_csv(traj, &sim.kind).as_bytes(),
+        )?;
+    }
+    super::write_json(&dir.join("summary.json"), &json)?;
+    if plots && !traj.is_empty() {
+        write_plots(dir, sim, traj)?;
+    }
+    Ok(())
+}
+
+pub fn write_plots(dir: &Path, sim: &Sim, traj: &Trajectory) -> anyhow::Result<()> {
+    let vmax = traj.v.iter().cloned().fold(0.0f64, f64::max).max(1e-3);
+    // time-space: on a ring the position along the ring; thin out to ~40k points
+    let stride = (traj.len() / 40_000).max(1);
+    let pts: Vec<(f64, f64, f64)> = (0..traj.len())
+        .step_by(stride)
+        .map(|k| (traj.t[k], traj.x[k], traj.v[k]))
+        .collect();
+    let ylabel = match sim.topology {
+        Topology::Ring { .. } => "position on ring (m)",
+        Topology::Straight { .. } => "position (m)",
+    };
+    plot::colored_points(
+        &dir.join("time_space.svg"),
+        "Time-space diagram",
+        "time (s)",
+        ylabel,
+        &pts,
+        (0.0, vmax),
+    )?;
+    // speeds over time: every vehicle when few, else an even selection
+    let n = sim.n;
+    let show: Vec<usize> = if n <= 12 {
+        (0..n).collect()
+    } else {
+        (0..12).map(|k| k * n / 12).collect()
+    };
+    let mut series: Vec<Series> = show
+        .iter()
+        .map(|&i| {
+            let name = format!("{} {}", sim.kind[i].as_str(), i);
+            Series::new(name, Vec::new())
+        })
+        .collect();
+    for k in 0..traj.len() {
+        if let Some(j) = show.iter().position(|&i| i == traj.id[k] as usize) {
+            series[j].points.push((traj.t[k], traj.v[k]));
+        }
+    }
+    plot::lines(
+        &dir.join("speeds.svg"),
+        "Speeds",
+        "time (s)",
+        "speed (m/s)",
+        &series,
+    )
+}

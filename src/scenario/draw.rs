@@ -1,0 +1,229 @@
+//! Seeded draws: CAV placement and per-vehicle parameters.
+
+use super::schema::{Dist, ParamSpec, Placement};
+use crate::model::{Fvdm, Idm, Model};
+use rand::Rng;
+use rand_distr::{Distribution, LogNormal, Normal};
+use std::collections::BTreeMap;
+
+/// Parameter names of each human model, in the order they are drawn.
+pub fn param_names(model: &str) -> Option<&'static [&'static str]> {
+    match model {
+        "fvdm" => Some(&["alpha", "beta", "v0", "m", "bf", "bc"]),
+        "ovm" => Some(&["alpha", "v0", "m", "bf", "bc"]),
+        "idm" => Some(&["v0", "T", "a", "b", "s0", "delta"]),
+        _ => None,
+    }
+}
+
+/// Check a parameter table against a model: every name known and, when
+/// `complete`, every required name present. Errors are `(key, message)`.
+pub fn check_params(
+    model: &str,
+    params: &BTreeMap<String, ParamSpec>,
+    complete: bool,
+) -> Result<(), (String, String)> {
+    let names = param_names(model).ok_or_else(|| {
+        (
+            String::new(),
+            format!("unknown model `{model}`: expected fvdm, ovm or idm"),
+        )
+    })?;
+    for (k, spec) in params {
+        if !names.contains(&k.as_str()) {
+            return Err((
+                k.clone(),
+                format!(
+                    "`{k}` is not a parameter of {model} (expected one of {})",
+                    names.join(", ")
+                ),
+            ));
+        }
+        check_spec(spec, f64::NEG_INFINITY).map_err(|m| (k.clone(), m))?;
+    }
+    if complete {
+        for n in names {
+            if !params.contains_key(*n) && !(model == "idm" && *n == "delta") {
+                return Err((n.to_string(), format!("missing parameter `{n}` of {model}")));
+            }
+        }
+    }
+    Ok(())
+}
+
+pub fn check_spec(spec: &ParamSpec, min: f64) -> Result<(), String> {
+    match spec {
+        ParamSpec::Fixed(x) if !x.is_finite() || *x < min => Err(format!("invalid value {x}")),
+        ParamSpec::Dist(Dist::Normal {
+            std,
+            min: lo,
+            max: hi,
+            ..
+        }) if *std < 0.0 || lo >= hi => Err("normal needs std >= 0 and min < max".into()),
+        ParamSpec::Dist(Dist::Uniform { low, high }) if low > high => {
+            Err(format!("uniform needs low <= high, found {low} > {high}"))
+        }
+        ParamSpec::Dist(Dist::Lognormal { median, sigma }) if *median <= 0.0 || *sigma < 0.0 => {
+            Err("lognormal needs median > 0 and sigma >= 0".into())
+        }
+        _ => Ok(()),
+    }
+}
+
+pub fn sample(spec: &ParamSpec, rng: &mut impl Rng) -> f64 {
+    match spec {
+        ParamSpec::Fixed(x) => *x,
+        ParamSpec::Dist(Dist::Normal {
+            mean,
+            std,
+            min,
+            max,
+        }) => {
+            if *std == 0.0 {
+                return mean.clamp(*min, *max);
+            }
+            let d = Normal::new(*mean, *std).expect("checked std >= 0");
+            for _ in 0..1000 {
+                let x = d.sample(rng);
+                if x >= *min && x <= *max {
+                    return x;
+                }
+            }
+            mean.clamp(*min, *max)
+        }
+        ParamSpec::Dist(Dist::Uniform { low, high }) => {
+            if low == high {
+                *low
+            } else {
+                rng.random_range(*low..*high)
+            }
+        }
+        ParamSpec::Dist(Dist::Lognormal { median, sigma }) => LogNormal::new(median.ln(), *sigma)
+            .expect("checked sigma >= 0")
+            .sample(rng),
+    }
+}
+
+/// Draw a complete law of model `name` (checked by `check_params`).
+pub fn model(name: &str, params: &BTreeMap<String, ParamSpec>, rng: &mut impl Rng) -> Model {
+    let mut get = |k: &str, default: f64| params.get(k).map(|s| sample(s, rng)).unwrap_or(default);
+    match name {
+        "fvdm" | "ovm" => {
+            let alpha = get("alpha", 0.0);
+            let beta = if name == "fvdm" {
+                get("beta", 0.0)
+            } else {
+                0.0
+            };
+            Model::Fvdm(Fvdm {
+                alpha,
+                beta,
+                v0: get("v0", 0.0),
+                m: get("m", 0.0),
+                bf: get("bf", 0.0),
+                bc: get("bc", 0.0),
+            })
+        }
+        _ => Model::Idm(Idm {
+            v0: get("v0", 0.0),
+            t: get("T", 0.0),
+            a: get("a", 0.0),
+            b: get("b", 0.0),
+            s0: get("s0", 0.0),
+            delta: get("delta", 4.0),
+        }),
+    }
+}
+
+/// Replace the named parameters of an already drawn law.
+pub fn apply_overrides(
+    model: &mut Model,
+    params: &BTreeMap<String, ParamSpec>,
+    rng: &mut impl Rng,
+) {
+    for (k, spec) in params {
+        let x = sample(spec, rng);
+        match model {
+            Model::Fvdm(p) => match k.as_str() {
+                "alpha" => p.alpha = x,
+                "beta" => p.beta = x,
+                "v0" => p.v0 = x,
+                "m" => p.m = x,
+                "bf" => p.bf = x,
+                "bc" => p.bc = x,
+                _ => {}
+            },
+            Model::Idm(p) => match k.as_str() {
+                "v0" => p.v0 = x,
+                "T" => p.t = x,
+                "a" => p.a = x,
+                "b" => p.b = x,
+                "s0" => p.s0 = x,
+                "delta" => p.delta = x,
+                _ => {}
+            },
+            Model::Cav(_) => {}
+        }
+    }
+}
+
+pub fn pick<'a, T>(items: &'a [T], rng: &mut impl Rng) -> &'a T {
+    &items[rng.random_range(0..items.len())]
+}
+
+/// Indices of `m` CAVs among `eligible`, sorted.
+/// Uniform: `first + floor(k len / m)`; random: `m` distinct draws;
+/// clustered: `m` consecutive indices from a drawn start (wrapping).
+pub fn place(
+    eligible: std::ops::Range<usize>,
+    m: usize,
+    placement: Placement,
+    rng: &mut impl Rng,
+) -> Vec<usize> {
+    let len = eligible.len();
+    if m == 0 || len == 0 {
+        return Vec::new();
+    }
+    let first = eligible.start;
+    let mut idx: Vec<usize> = match placement {
+        Placement::Uniform => (0..m).map(|k| first + k * len / m).collect(),
+        Placement::Random => rand::seq::index::sample(rng, len, m)
+            .into_iter()
+            .map(|k| first + k)
+            .collect(),
+        Placement::Clustered => {
+            let start = rng.random_range(0..len);
+            (0..m).map(|k| first + (start + k) % len).collect()
+        }
+    };
+    idx.sort_unstable();
+    idx
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn placements_have_the_right_count_and_shape() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        assert_eq!(
+            place(0..22, 4, Placement::Uniform, &mut rng),
+            vec![0, 5, 11, 16]
+        );
+        assert_eq!(place(1..11, 2, Placement::Uniform, &mut rng), vec![1, 6]);
+        for _ in 0..50 {
+            let r = place(0..22, 7, Placement::Random, &mut rng);
+            assert_eq!(r.len(), 7);
+            assert!(r.windows(2).all(|w| w[0] < w[1]));
+            let c = place(0..22, 5, Placement::Clustered, &mut rng);
+            // consecutive modulo 22: exactly one break in the cyclic sequence at most
+            let breaks = (0..5)
+                .filter(|&k| (c[(k + 1) % 5] + 22 - c[k]) % 22 != 1)
+                .count();
+            assert_eq!(breaks, 1, "{c:?}");
+        }
+    }
+}

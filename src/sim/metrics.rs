@@ -1,0 +1,220 @@
+//! Run-level measures, collected outside the stepping loop.
+
+use super::{Sim, Topology};
+use serde::Serialize;
+
+/// Speed below which a vehicle counts as stopped (m/s).
+pub const STOP_SPEED: f64 = 0.1;
+/// Speed standard deviation above which a ring is said to carry a jam
+/// wave whose speed is then estimated (m/s).
+pub const JAM_SPEED_STD: f64 = 0.5;
+
+/// What `summary.json` reports about a run (README, "Outputs").
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Summary {
+    pub seed: u64,
+    pub vehicles: usize,
+    pub cavs: usize,
+    pub duration: f64,
+    pub warmup: f64,
+    pub dt: f64,
+    pub mean_speed: f64,
+    pub speed_std: f64,
+    pub min_speed: f64,
+    pub max_speed: f64,
+    pub min_headway: f64,
+    /// Minimum time to collision over closing pairs (s); null if no pair closed.
+    pub min_ttc: Option<f64>,
+    pub collisions: usize,
+    pub stops: usize,
+    pub amplification: Option<f64>,
+    pub wave_speed_kmh: Option<f64>,
+    /// Flow past a fixed point (veh/h): density times mean speed.
+    pub flow_veh_h: f64,
+}
+
+/// Accumulates the measures after warm-up.
+pub struct Observer {
+    warmup: f64,
+    count: u64,
+    sum_v: f64,
+    sum_v2: f64,
+    min_v: f64,
+    max_v: f64,
+    min_h: f64,
+    min_ttc: f64,
+    stops: usize,
+    stopped: Vec<bool>,
+    vmin: Vec<f64>,
+    vmax: Vec<f64>,
+    /// (t, phase of the first spatial Fourier mode of the speed field)
+    phase: Vec<(f64, f64)>,
+    first_obs: bool,
+}
+
+impl Observer {
+    pub fn new(sim: &Sim, warmup: f64) -> Observer {
+        Observer {
+            warmup,
+            count: 0,
+            sum_v: 0.0,
+            sum_v2: 0.0,
+            min_v: f64::INFINITY,
+            max_v: f64::NEG_INFINITY,
+            min_h: f64::INFINITY,
+            min_ttc: f64::INFINITY,
+            stops: 0,
+            stopped: vec![false; sim.n],
+            vmin: vec![f64::INFINITY; sim.n],
+            vmax: vec![f64::NEG_INFINITY; sim.n],
+            phase: Vec::new(),
+            first_obs: true,
+        }
+    }
+
+    fn active(&self, sim: &Sim) -> bool {
+        sim.t >= self.warmup - 1e-9
+    }
+
+    /// Called after every step: extremes, stops and time to collision.
+    pub fn every_step(&mut self, sim: &Sim) {
+        if !self.active(sim) {
+            return;
+        }
+        let first = self.first_obs;
+        self.first_obs = false;
+        for i in 0..sim.n {
+            let v = sim.v[i];
+            self.vmin[i] = self.vmin[i].min(v);
+            self.vmax[i] = self.vmax[i].max(v);
+            let stopped = v < STOP_SPEED;
+            if stopped && !self.stopped[i] && !first {
+                self.stops += 1;
+            }
+            self.stopped[i] = stopped;
+            let h = sim.h[i];
+            if h.is_finite() {
+                self.min_h = self.min_h.min(h);
+                let closing = -sim.dv[i];
+                if closing > 0.0 {
+                    let gap = (h - sim.leader_len(i)).max(0.0);
+                    self.min_ttc = self.min_ttc.min(gap / closing);
+                }
+            }
+        }
+    }
+
+    /// Called at output sampling times: the speed statistics.
+    pub fn sample(&mut self, sim: &Sim) {
+        if !self.active(sim) {
+            return;
+        }
+        let mut s = 0.0;
+        for &v in &sim.v {
+            self.sum_v += v;
+            self.sum_v2 += v * v;
+            self.min_v = self.min_v.min(v);
+            self.max_v = self.max_v.max(v);
+            s += v;
+        }
+        self.count += sim.n as u64;
+        if let Topology::Ring { length } = sim.topology {
+            let mean = s / sim.n as f64;
+            let (mut re, mut im) = (0.0, 0.0);
+            for i in 0..sim.n {
+                let th = 2.0 * std::f64::consts::PI * sim.position(i) / length;
+                re += (sim.v[i] - mean) * th.cos();
+                im += (sim.v[i] - mean) * th.sin();
+            }
+            self.phase.push((sim.t, im.atan2(re)));
+        }
+    }
+
+    pub fn finish(self, sim: &Sim, seed: u64, duration: f64) -> Summary {
+        let c = self.count.max(1) as f64;
+        let mean = self.sum_v / c;
+        let var = (self.sum_v2 / c - mean * mean).max(0.0);
+        let std = var.sqrt();
+        let amplification = match sim.topology {
+            Topology::Straight { .. } if sim.n > 1 => {
+                let amp = |i: usize| 0.5 * (self.vmax[i] - self.vmin[i]);
+                let a0 = amp(0);
+                (a0 > 0.0).then(|| amp(sim.n - 1) / a0)
+            }
+            _ => None,
+        };
+        let (wave, flow) = match sim.topology {
+            Topology::Ring { length } => {
+                let wave = if std > JAM_SPEED_STD {
+                    wave_speed(&self.phase, length).map(|w| w * 3.6)
+                } else {
+                    None
+                };
+                (wave, sim.n as f64 / length * mean * 3600.0)
+            }
+            Topology::Straight { .. } => {
+                let span = sim.x[0] - sim.x[sim.n - 1];
+                let density = if span > 0.0 {
+                    (sim.n - 1) as f64 / span
+                } else {
+                    0.0
+                };
+                (None, density * mean * 3600.0)
+            }
+        };
+        Summary {
+            seed,
+            vehicles: sim.n,
+            cavs: sim.kind.iter().filter(|k| **k == super::Kind::Cav).count(),
+            duration,
+            warmup: self.warmup,
+            dt: sim.dt,
+            mean_speed: mean,
+            speed_std: std,
+            min_speed: self.min_v,
+            max_speed: self.max_v,
+            min_headway: self.min_h,
+            min_ttc: self.min_ttc.is_finite().then_some(self.min_ttc),
+            collisions: sim.collisions.len(),
+            stops: self.stops,
+            amplification,
+            wave_speed_kmh: wave,
+            flow_veh_h: flow,
+        }
+    }
+}
+
+/// Road-frame speed of the jam (m/s). If the speed field is
+/// `mean + A cos(theta - theta0)` with `theta = 2 pi x / L`, its first Fourier
+/// mode `sum (v_i - mean) exp(i theta_i)` has phase `theta0`: the angle of
+/// the fastest part of the wave. The pattern moves rigidly, so the
+/// least-squares slope of the unwrapped phase times `L / (2 pi)` is the wave
+/// speed (negative: upstream).
+fn wave_speed(phase: &[(f64, f64)], length: f64) -> Option<f64> {
+    use std::f64::consts::PI;
+    if phase.len() < 10 {
+        return None;
+    }
+    let mut unwrapped = Vec::with_capacity(phase.len());
+    let mut offset = 0.0;
+    let mut prev = phase[0].1;
+    for &(t, p) in phase {
+        let d = p - prev;
+        if d > PI {
+            offset -= 2.0 * PI;
+        } else if d < -PI {
+            offset += 2.0 * PI;
+        }
+        prev = p;
+        unwrapped.push((t, p + offset));
+    }
+    let n = unwrapped.len() as f64;
+    let mt = unwrapped.iter().map(|p| p.0).sum::<f64>() / n;
+    let mp = unwrapped.iter().map(|p| p.1).sum::<f64>() / n;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for &(t, p) in &unwrapped {
+        sxy += (t - mt) * (p - mp);
+        sxx += (t - mt) * (t - mt);
+    }
+    (sxx > 0.0).then(|| sxy / sxx * length / (2.0 * PI))
+}

@@ -1,0 +1,294 @@
+//! The engine: vehicle state as flat arrays, reaction-delay buffers, the
+//! fixed-step integrator, and the ring or straight topology.
+//!
+//! Vehicle `i` follows vehicle `i - 1`. On a ring vehicle 0 follows vehicle
+//! `n - 1`; on a straight road vehicle 0 is the platoon head and drives the
+//! leader profile. Positions are front bumpers and are kept unwrapped (a
+//! ring position is reduced modulo the length only for output), so that
+//! headways stay exact for any number of laps.
+
+mod history;
+pub mod integrate;
+pub mod leader;
+pub mod metrics;
+pub mod run;
+
+pub use history::{Delay, History};
+pub use integrate::UpdateRule;
+pub use leader::LeaderProfile;
+
+use crate::model::{Model, VStarSource};
+use serde::{Deserialize, Serialize};
+
+/// Human-driven or automated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Kind {
+    Hdv,
+    Cav,
+}
+
+impl Kind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Kind::Hdv => "hdv",
+            Kind::Cav => "cav",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Topology {
+    Ring { length: f64 },
+    Straight { leader: LeaderProfile },
+}
+
+/// Everything the engine needs to know about one vehicle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleSpec {
+    pub kind: Kind,
+    pub model: Model,
+    /// Reaction (HDV) or communication/actuation (CAV) delay (s).
+    pub tau: f64,
+    /// Vehicle length (m).
+    pub length: f64,
+    /// Acceleration bounds applied after the law (m/s^2); infinite = none.
+    pub accel_min: f64,
+    pub accel_max: f64,
+    pub x0: f64,
+    pub v0: f64,
+}
+
+/// A vehicle whose headway fell below its leader's length.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Collision {
+    pub t: f64,
+    pub follower: usize,
+    pub leader: usize,
+}
+
+pub struct Sim {
+    pub n: usize,
+    pub dt: f64,
+    /// Time of the current state (s).
+    pub t: f64,
+    pub steps: u64,
+    pub topology: Topology,
+    pub rule: UpdateRule,
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    /// Acceleration applied in the last step.
+    pub a: Vec<f64>,
+    /// Headway (front to front) and speed difference of the current state;
+    /// `h[0]` of a straight platoon is infinite.
+    pub h: Vec<f64>,
+    pub dv: Vec<f64>,
+    pub kind: Vec<Kind>,
+    pub length: Vec<f64>,
+    leader_len: Vec<f64>,
+    model: Vec<Model>,
+    delay: Vec<Delay>,
+    a_lo: Vec<f64>,
+    a_hi: Vec<f64>,
+    hist: Option<History>,
+    v_star_source: VStarSource,
+    has_cav: bool,
+    /// The `v*` broadcast to CAVs in the last step.
+    pub v_star: f64,
+    in_collision: Vec<bool>,
+    pub collisions: Vec<Collision>,
+}
+
+impl Sim {
+    pub fn new(
+        topology: Topology,
+        vehicles: Vec<VehicleSpec>,
+        dt: f64,
+        rule: UpdateRule,
+        v_star_source: VStarSource,
+    ) -> Sim {
+        let n = vehicles.len();
+        assert!(n > 0, "a simulation needs at least one vehicle");
+        let col = |f: &dyn Fn(&VehicleSpec) -> f64| vehicles.iter().map(f).collect::<Vec<f64>>();
+        let length = col(&|s| s.length);
+        let leader_len = (0..n)
+            .map(|i| match (&topology, i) {
+                (Topology::Ring { .. }, 0) => length[n - 1],
+                (Topology::Straight { .. }, 0) => 0.0,
+                _ => length[i - 1],
+            })
+            .collect();
+        let delay: Vec<Delay> = vehicles.iter().map(|s| Delay::new(s.tau, dt)).collect();
+        let max_delay = delay
+            .iter()
+            .copied()
+            .max_by(|a, b| (a.steps as f64 + a.frac).total_cmp(&(b.steps as f64 + b.frac)))
+            .unwrap();
+        let any_delay = delay.iter().any(|d| d.steps > 0 || d.frac > 0.0);
+        let mut sim = Sim {
+            n,
+            dt,
+            t: 0.0,
+            steps: 0,
+            rule,
+            x: col(&|s| s.x0),
+            v: col(&|s| s.v0),
+            a: vec![0.0; n],
+            h: vec![0.0; n],
+            dv: vec![0.0; n],
+            kind: vehicles.iter().map(|s| s.kind).collect(),
+            length,
+            leader_len,
+            model: vehicles.iter().map(|s| s.model).collect(),
+            delay,
+            a_lo: col(&|s| s.accel_min),
+            a_hi: col(&|s| s.accel_max),
+            hist: if any_delay {
+                Some(History::new(n, max_delay))
+            } else {
+                None
+            },
+            v_star_source,
+            has_cav: vehicles.iter().any(|s| s.kind == Kind::Cav),
+            v_star: 0.0,
+            in_collision: vec![false; n],
+            collisions: Vec::with_capacity(64),
+            topology,
+        };
+        sim.perceive();
+        if let Some(hist) = sim.hist.as_mut() {
+            hist.fill(&sim.h, &sim.v, &sim.dv);
+        }
+        sim
+    }
+
+    pub fn model(&self, i: usize) -> &Model {
+        &self.model[i]
+    }
+
+    pub fn leader_len(&self, i: usize) -> f64 {
+        self.leader_len[i]
+    }
+
+    /// Index of the vehicle that `i` follows, if any.
+    pub fn leader_of(&self, i: usize) -> Option<usize> {
+        match (&self.topology, i) {
+            (Topology::Ring { .. }, 0) => Some(self.n - 1),
+            (Topology::Straight { .. }, 0) => None,
+            _ => Some(i - 1),
+        }
+    }
+
+    /// Position for output: reduced onto `[0, L)` on a ring.
+    pub fn position(&self, i: usize) -> f64 {
+        match self.topology {
+            Topology::Ring { length } => self.x[i].rem_euclid(length),
+            Topology::Straight { .. } => self.x[i],
+        }
+    }
+
+    /// Headways and speed differences of the current state, and collision
+    /// bookkeeping. Runs once per step.
+    fn perceive(&mut self) {
+        let n = self.n;
+        match self.topology {
+            Topology::Ring { length } => {
+                self.h[0] = self.x[n - 1] + length - self.x[0];
+                self.dv[0] = self.v[n - 1] - self.v[0];
+            }
+            Topology::Straight { .. } => {
+                self.h[0] = f64::INFINITY;
+                self.dv[0] = 0.0;
+            }
+        }
+        for i in 1..n {
+            self.h[i] = self.x[i - 1] - self.x[i];
+            self.dv[i] = self.v[i - 1] - self.v[i];
+        }
+        for i in 0..n {
+            let hit = self.h[i] < self.leader_len[i];
+            if hit && !self.in_collision[i] {
+                let leader = if i == 0 { n - 1 } else { i - 1 };
+                self.collisions.push(Collision {
+                    t: self.t,
+                    follower: i,
+                    leader,
+                });
+            }
+            self.in_collision[i] = hit;
+        }
+    }
+
+    /// Advance one step of `dt`.
+    pub fn step(&mut self) {
+        if let Some(hist) = self.hist.as_mut() {
+            hist.push(&self.h, &self.v, &self.dv);
+        }
+        if self.has_cav {
+            self.v_star = match self.v_star_source {
+                VStarSource::Fixed { value } => value,
+                VStarSource::MeanSpeed => self.v.iter().sum::<f64>() / self.n as f64,
+            };
+        }
+        let first = match self.topology {
+            Topology::Ring { .. } => 0,
+            Topology::Straight { .. } => 1,
+        };
+        let v_star = self.v_star;
+        match &self.hist {
+            Some(hist) => {
+                for i in first..self.n {
+                    let (h, v, dv) = hist.delayed(i, self.delay[i]);
+                    let s = h - self.leader_len[i];
+                    self.a[i] = bound(
+                        self.model[i].accel(h, s, v, dv, v_star),
+                        self.a_lo[i],
+                        self.a_hi[i],
+                    );
+                }
+            }
+            None => {
+                for i in first..self.n {
+                    let (h, v, dv) = (self.h[i], self.v[i], self.dv[i]);
+                    let s = h - self.leader_len[i];
+                    self.a[i] = bound(
+                        self.model[i].accel(h, s, v, dv, v_star),
+                        self.a_lo[i],
+                        self.a_hi[i],
+                    );
+                }
+            }
+        }
+        let dt = self.dt;
+        let rule = self.rule;
+        for i in first..self.n {
+            let (x, v) = rule.apply(self.x[i], self.v[i], self.a[i], dt);
+            self.x[i] = x;
+            self.v[i] = v;
+        }
+        if let Topology::Straight { leader } = &self.topology {
+            // the head follows its profile exactly in speed; position by the
+            // trapezoid rule, exact for piecewise-linear speed
+            let v1 = leader.speed(self.t + dt);
+            self.a[0] = (v1 - self.v[0]) / dt;
+            self.x[0] += 0.5 * (self.v[0] + v1) * dt;
+            self.v[0] = v1;
+        }
+        self.steps += 1;
+        self.t = self.steps as f64 * dt;
+        self.perceive();
+    }
+}
+
+/// Clamp to the vehicle's bounds; a non-finite law output (only possible from
+/// a degenerate parameter set) becomes the strongest braking, never NaN.
+#[inline(always)]
+fn bound(a: f64, lo: f64, hi: f64) -> f64 {
+    if a.is_nan() {
+        return if lo.is_finite() { lo } else { -9.0 };
+    }
+    a.max(lo).min(hi)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,71 @@
+use super::*;
+use crate::model::Fvdm;
+
+pub(crate) fn ring_of(n: usize, length: f64, law: Fvdm, tau: f64, dx: f64) -> Sim {
+    let h = length / n as f64;
+    let v = law.ov(h);
+    let specs = (0..n)
+        .map(|i| VehicleSpec {
+            kind: Kind::Hdv,
+            model: Model::Fvdm(law),
+            tau,
+            length: 4.0,
+            accel_min: f64::NEG_INFINITY,
+            accel_max: f64::INFINITY,
+            x0: -(i as f64) * h + if i == 0 { dx } else { 0.0 },
+            v0: v,
+        })
+        .collect();
+    Sim::new(
+        Topology::Ring { length },
+        specs,
+        0.1,
+        UpdateRule::Ballistic,
+        VStarSource::MeanSpeed,
+    )
+}
+
+#[test]
+fn equilibrium_ring_stays_at_equilibrium() {
+    // linearly stable parameters (V'(h*) = 1.19 < alpha/2 + beta = 1.5), with
+    // a delay; an unstable ring would amplify round-off instead
+    let law = Fvdm {
+        alpha: 2.0,
+        beta: 0.5,
+        v0: 8.0,
+        m: 0.15,
+        bf: 10.0,
+        bc: 5.0,
+    };
+    let mut sim = ring_of(22, 230.0, law, 0.25, 0.0);
+    let h0 = sim.h.clone();
+    for _ in 0..100_000 {
+        sim.step();
+    }
+    for (a, b) in sim.h.iter().zip(&h0) {
+        assert!((a - b).abs() < 1e-9, "headway drifted {a} vs {b}");
+    }
+    assert!(sim.collisions.is_empty());
+}
+
+#[test]
+fn collisions_are_recorded_and_state_stays_finite() {
+    // a vehicle placed on top of its leader
+    let law = Fvdm {
+        alpha: 2.0,
+        beta: 0.5,
+        v0: 8.0,
+        m: 0.15,
+        bf: 10.0,
+        bc: 5.0,
+    };
+    let mut sim = ring_of(10, 100.0, law, 0.0, 7.0);
+    for _ in 0..1000 {
+        sim.step();
+    }
+    assert!(!sim.collisions.is_empty());
+    assert_eq!(sim.collisions[0].t, 0.0);
+    assert_eq!(sim.collisions[0].leader, 9);
+    assert!(sim.x.iter().chain(&sim.v).all(|x| x.is_finite()));
+    assert!(sim.v.iter().all(|&v| v >= 0.0));
+}

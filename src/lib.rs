@@ -2,6 +2,7 @@
 //! and CAV controller design for string stability.
 
 pub mod calibrate;
+pub mod data;
 pub mod cli;
 pub mod model;
 pub mod report;

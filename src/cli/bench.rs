@@ -16,6 +16,10 @@ pub struct BenchArgs {
     /// Approximate seconds of stepping per repetition.
     #[arg(long, default_value_t = 0.5)]
     pub seconds: f64,
+    /// Fixed number of steps per repetition instead of a time budget (for
+    /// instruction counting under callgrind).
+    #[arg(long)]
+    pub steps: Option<u64>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -66,18 +70,22 @@ pub struct BenchRow {
     pub best_vehicle_steps_per_s: f64,
 }
 
-pub fn measure(n: usize, tau: f64, seconds: f64) -> BenchRow {
+pub fn measure(n: usize, tau: f64, seconds: f64, fixed_steps: Option<u64>) -> BenchRow {
     let mut sim = bench_ring(n, tau);
-    // calibrate the step count to the time budget
-    let t0 = Instant::now();
-    let mut probe = 0u64;
-    while t0.elapsed().as_secs_f64() < 0.05 {
-        sim.step();
-        probe += 1;
-    }
-    let per_step = t0.elapsed().as_secs_f64() / probe as f64;
-    let steps = ((seconds / per_step) as u64).max(10);
-    let reps = 5;
+    let (steps, reps) = match fixed_steps {
+        Some(s) => (s, 1),
+        None => {
+            // calibrate the step count to the time budget
+            let t0 = Instant::now();
+            let mut probe = 0u64;
+            while t0.elapsed().as_secs_f64() < 0.05 {
+                sim.step();
+                probe += 1;
+            }
+            let per_step = t0.elapsed().as_secs_f64() / probe as f64;
+            (((seconds / per_step) as u64).max(10), 5)
+        }
+    };
     let mut rates: Vec<f64> = (0..reps)
         .map(|_| {
             let t = Instant::now();
@@ -102,7 +110,7 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
     let rows: Vec<BenchRow> = args
         .sizes
         .iter()
-        .map(|&n| measure(n, args.tau, args.seconds))
+        .map(|&n| measure(n, args.tau, args.seconds, args.steps))
         .collect();
     if args.json {
         println!(

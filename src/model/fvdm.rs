@@ -22,8 +22,10 @@ pub struct Fvdm {
 }
 
 impl Fvdm {
+    /// `tanh(m (bc - bf))`, the constant that makes `V(bc) = 0`. The engine
+    /// computes it once per vehicle and passes it to [`Fvdm::accel_with`].
     #[inline(always)]
-    fn offset(&self) -> f64 {
+    pub fn offset(&self) -> f64 {
         (self.m * (self.bc - self.bf)).tanh()
     }
 
@@ -55,12 +57,20 @@ impl Fvdm {
 
     #[inline(always)]
     pub fn accel(&self, h: f64, v: f64, dv: f64) -> f64 {
-        self.alpha * (self.ov(h) - v) + self.beta * dv
+        self.accel_with(h, v, dv, self.offset())
+    }
+
+    /// [`Fvdm::accel`] with `offset = self.offset()` given by the caller.
+    #[inline(always)]
+    pub fn accel_with(&self, h: f64, v: f64, dv: f64, offset: f64) -> f64 {
+        let ov = self.v0 * (fast_tanh(self.m * (h - self.bf)) - offset);
+        self.alpha * (ov - v) + self.beta * dv
     }
 }
 
-/// `tanh` through one `exp`, about twice as fast as libm's and within 1e-15
-/// of it (it is the same identity evaluated in double precision).
+/// `tanh` through one `exp`: about twice as fast as libm's `tanh` in the
+/// stepping loop, where it is the costliest operation, and within 2e-15 of
+/// it (tested).
 #[inline(always)]
 pub(crate) fn fast_tanh(x: f64) -> f64 {
     let ax = x.abs();

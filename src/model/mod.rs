@@ -32,8 +32,23 @@ impl Model {
     /// `v_star` is only read by the CAV controller.
     #[inline(always)]
     pub fn accel(&self, h: f64, s: f64, v: f64, dv: f64, v_star: f64) -> f64 {
+        self.accel_with(h, s, v, dv, v_star, self.constant())
+    }
+
+    /// The law's parameter-only constant (FVDM: `tanh(m (bc - bf))`), which
+    /// the engine computes once per vehicle instead of once per step.
+    pub fn constant(&self) -> f64 {
         match self {
-            Model::Fvdm(m) => m.accel(h, v, dv),
+            Model::Fvdm(m) => m.offset(),
+            _ => 0.0,
+        }
+    }
+
+    /// [`Model::accel`] with `constant = self.constant()` given by the caller.
+    #[inline(always)]
+    pub fn accel_with(&self, h: f64, s: f64, v: f64, dv: f64, v_star: f64, constant: f64) -> f64 {
+        match self {
+            Model::Fvdm(m) => m.accel_with(h, v, dv, constant),
             Model::Idm(m) => m.accel(s, v, dv),
             Model::Cav(m) => m.accel(h, v, dv, v_star),
         }

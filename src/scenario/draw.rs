@@ -43,7 +43,7 @@ pub fn check_params(
     }
     if complete {
         for n in names {
-            if !params.contains_key(*n) && !(model == "idm" && *n == "delta") {
+            if !(params.contains_key(*n) || model == "idm" && *n == "delta") {
                 return Err((n.to_string(), format!("missing parameter `{n}` of {model}")));
             }
         }

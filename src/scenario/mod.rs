@@ -216,7 +216,7 @@ impl Scenario {
                 }
                 let lmax = v.length.max(v.cav_length.unwrap_or(v.length));
                 let need = v.count as f64 * lmax;
-                if !(*length > need) {
+                if *length <= need || length.is_nan() {
                     return Err(self.err(
                         "road.length",
                         format!(
@@ -243,7 +243,7 @@ impl Scenario {
                     ));
                 }
                 if let Some(Spacing::Headway(h)) = f.initial.spacing {
-                    if !(h > v.length) {
+                    if h <= v.length || h.is_nan() {
                         return Err(self.err(
                             "initial.spacing",
                             format!(
@@ -282,7 +282,7 @@ impl Scenario {
         }
         let f = &self.file;
         if let Some(LeaderProfile::Sine { period, .. }) = &f.leader {
-            if !(*period > 0.0) {
+            if *period <= 0.0 || period.is_nan() {
                 return Err(self.err("leader.period", format!("must be positive, found {period}")));
             }
         }

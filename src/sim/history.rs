@@ -1,17 +1,18 @@
 //! Reaction delays: a ring buffer of the perceived inputs `(h, v, dv)` of
 //! every vehicle, read back `tau` seconds late with linear interpolation.
 
-/// Ring buffer of `cap` past steps for `n` vehicles, slot-major so that
-/// writing one step touches contiguous memory.
+/// Ring buffer of past steps for `n` vehicles. Slot-major, and within a
+/// slot each vehicle's `[h, v, dv]` together, so one delayed read touches
+/// one cache line per slot. The slot count is a power of two (index by
+/// mask) with one spare slot, so the engine can write the new step while
+/// vehicles still read the old ones.
 #[derive(Debug, Clone)]
 pub struct History {
     n: usize,
-    cap: usize,
+    mask: usize,
     /// Slot holding the most recent step.
     head: usize,
-    h: Vec<f64>,
-    v: Vec<f64>,
-    dv: Vec<f64>,
+    data: Vec<[f64; 3]>,
 }
 
 /// A delay of `tau` seconds at step `dt` split into whole steps and the
@@ -36,68 +37,69 @@ impl Delay {
 }
 
 impl History {
-    /// A buffer deep enough for the largest delay in `delays`.
+    /// A buffer deep enough for `max_delay`.
     pub fn new(n: usize, max_delay: Delay) -> History {
-        let cap = max_delay.steps + 2;
+        // two slots for the interpolation, one being written
+        let cap = (max_delay.steps + 3).next_power_of_two();
         History {
             n,
-            cap,
+            mask: cap - 1,
             head: 0,
-            h: vec![0.0; n * cap],
-            v: vec![0.0; n * cap],
-            dv: vec![0.0; n * cap],
+            data: vec![[0.0; 3]; n * cap],
         }
     }
 
     /// Fill every slot with the current inputs: before t = 0 the road is
     /// taken to have been in its initial state.
     pub fn fill(&mut self, h: &[f64], v: &[f64], dv: &[f64]) {
-        for s in 0..self.cap {
-            let o = s * self.n;
-            self.h[o..o + self.n].copy_from_slice(h);
-            self.v[o..o + self.n].copy_from_slice(v);
-            self.dv[o..o + self.n].copy_from_slice(dv);
+        for s in 0..=self.mask {
+            for i in 0..self.n {
+                self.data[s * self.n + i] = [h[i], v[i], dv[i]];
+            }
         }
     }
 
-    /// Store this step's inputs as the newest slot.
-    #[inline]
+    /// Store a whole step's inputs as the newest slot.
     pub fn push(&mut self, h: &[f64], v: &[f64], dv: &[f64]) {
-        self.head = if self.head + 1 == self.cap {
-            0
-        } else {
-            self.head + 1
-        };
-        let o = self.head * self.n;
-        self.h[o..o + self.n].copy_from_slice(h);
-        self.v[o..o + self.n].copy_from_slice(v);
-        self.dv[o..o + self.n].copy_from_slice(dv);
+        let next = self.next_slot();
+        for i in 0..self.n {
+            self.data[next * self.n + i] = [h[i], v[i], dv[i]];
+        }
+        self.advance();
     }
 
+    /// The slot the next step goes into (not read by any delay).
     #[inline(always)]
-    fn slot(&self, back: usize) -> usize {
-        let s = self.head + self.cap - back;
-        if s >= self.cap {
-            s - self.cap
-        } else {
-            s
-        }
+    pub fn next_slot(&self) -> usize {
+        (self.head + 1) & self.mask
+    }
+
+    /// Write vehicle `i`'s inputs into `slot` (from [`History::next_slot`]).
+    #[inline(always)]
+    pub fn write(&mut self, slot: usize, i: usize, h: f64, v: f64, dv: f64) {
+        self.data[slot * self.n + i] = [h, v, dv];
+    }
+
+    /// Make the next slot the newest, once all vehicles are written.
+    #[inline(always)]
+    pub fn advance(&mut self) {
+        self.head = self.next_slot();
     }
 
     /// Inputs of vehicle `i` delayed by `d`: the two stored steps around
-    /// `t - tau`, linearly interpolated.
+    /// `t - tau`, linearly interpolated (exactly the newer one when `frac = 0`).
     #[inline(always)]
     pub fn delayed(&self, i: usize, d: Delay) -> (f64, f64, f64) {
-        let a = self.slot(d.steps) * self.n + i;
+        let a = self.data[(self.head.wrapping_sub(d.steps) & self.mask) * self.n + i];
         if d.frac == 0.0 {
-            return (self.h[a], self.v[a], self.dv[a]);
+            return (a[0], a[1], a[2]);
         }
-        let b = self.slot(d.steps + 1) * self.n + i;
+        let b = self.data[(self.head.wrapping_sub(d.steps + 1) & self.mask) * self.n + i];
         let w = d.frac;
         (
-            self.h[a] + w * (self.h[b] - self.h[a]),
-            self.v[a] + w * (self.v[b] - self.v[a]),
-            self.dv[a] + w * (self.dv[b] - self.dv[a]),
+            a[0] + w * (b[0] - a[0]),
+            a[1] + w * (b[1] - a[1]),
+            a[2] + w * (b[2] - a[2]),
         )
     }
 }

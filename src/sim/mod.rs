@@ -87,6 +87,8 @@ pub struct Sim {
     pub length: Vec<f64>,
     leader_len: Vec<f64>,
     model: Vec<Model>,
+    /// `Model::constant` of each vehicle, computed once.
+    law_const: Vec<f64>,
     delay: Vec<Delay>,
     a_lo: Vec<f64>,
     a_hi: Vec<f64>,
@@ -140,6 +142,7 @@ impl Sim {
             length,
             leader_len,
             model: vehicles.iter().map(|s| s.model).collect(),
+            law_const: vehicles.iter().map(|s| s.model.constant()).collect(),
             delay,
             a_lo: col(&|s| s.accel_min),
             a_hi: col(&|s| s.accel_max),
@@ -219,64 +222,118 @@ impl Sim {
         }
     }
 
-    /// Advance one step of `dt`.
+    /// Advance one step of `dt`. One fused pass per vehicle: delayed inputs,
+    /// law, update, then the new headway (its leader, `i - 1`, is already
+    /// updated), so the state is read and written once.
     pub fn step(&mut self) {
-        if let Some(hist) = self.hist.as_mut() {
-            hist.push(&self.h, &self.v, &self.dv);
-        }
         if self.has_cav {
             self.v_star = match self.v_star_source {
                 VStarSource::Fixed { value } => value,
                 VStarSource::MeanSpeed => self.v.iter().sum::<f64>() / self.n as f64,
             };
         }
-        let first = match self.topology {
-            Topology::Ring { .. } => 0,
-            Topology::Straight { .. } => 1,
-        };
-        let v_star = self.v_star;
-        match &self.hist {
-            Some(hist) => {
-                for i in first..self.n {
-                    let (h, v, dv) = hist.delayed(i, self.delay[i]);
-                    let s = h - self.leader_len[i];
-                    self.a[i] = bound(
-                        self.model[i].accel(h, s, v, dv, v_star),
-                        self.a_lo[i],
-                        self.a_hi[i],
-                    );
-                }
-            }
-            None => {
-                for i in first..self.n {
-                    let (h, v, dv) = (self.h[i], self.v[i], self.dv[i]);
-                    let s = h - self.leader_len[i];
-                    self.a[i] = bound(
-                        self.model[i].accel(h, s, v, dv, v_star),
-                        self.a_lo[i],
-                        self.a_hi[i],
-                    );
-                }
-            }
-        }
+        let n = self.n;
         let dt = self.dt;
-        let rule = self.rule;
-        for i in first..self.n {
-            let (x, v) = rule.apply(self.x[i], self.v[i], self.a[i], dt);
-            self.x[i] = x;
-            self.v[i] = v;
+        let t_new = (self.steps + 1) as f64 * dt;
+        let Sim {
+            x,
+            v,
+            a,
+            h,
+            dv,
+            leader_len,
+            model,
+            law_const,
+            delay,
+            a_lo,
+            a_hi,
+            hist,
+            in_collision,
+            collisions,
+            topology,
+            rule,
+            v_star,
+            ..
+        } = self;
+        let (x, v, a, h, dv) = (
+            &mut x[..n],
+            &mut v[..n],
+            &mut a[..n],
+            &mut h[..n],
+            &mut dv[..n],
+        );
+        let (leader_len, model, law_const, delay) =
+            (&leader_len[..n], &model[..n], &law_const[..n], &delay[..n]);
+        let (a_lo, a_hi, in_collision) = (&a_lo[..n], &a_hi[..n], &mut in_collision[..n]);
+        let rule = *rule;
+        let v_star = *v_star;
+        let first = match topology {
+            Topology::Ring { .. } => 0,
+            Topology::Straight { leader } => {
+                // the head follows its profile exactly in speed; position by the
+                // trapezoid rule, exact for piecewise-linear speed. Its old
+                // state is not read again: vehicle 1 reads h[1], dv[1].
+                let v1 = leader.speed(t_new);
+                a[0] = (v1 - v[0]) / dt;
+                x[0] += 0.5 * (v[0] + v1) * dt;
+                v[0] = v1;
+                1
+            }
+        };
+        let mut check = |i: usize, hi: f64, t: f64| {
+            let hit = hi < leader_len[i];
+            if hit != in_collision[i] {
+                if hit {
+                    let leader = if i == 0 { n - 1 } else { i - 1 };
+                    collisions.push(Collision {
+                        t,
+                        follower: i,
+                        leader,
+                    });
+                }
+                in_collision[i] = hit;
+            }
+        };
+        let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
+        for i in first..n {
+            let (hd, vd, dvd) = match hist {
+                Some(hist) => hist.delayed(i, delay[i]),
+                None => (h[i], v[i], dv[i]),
+            };
+            let acc = model[i].accel_with(hd, hd - leader_len[i], vd, dvd, v_star, law_const[i]);
+            let acc = bound(acc, a_lo[i], a_hi[i]);
+            let (xi, vi) = rule.apply(x[i], v[i], acc, dt);
+            a[i] = acc;
+            x[i] = xi;
+            v[i] = vi;
+            if i > 0 {
+                let hi = x[i - 1] - xi;
+                h[i] = hi;
+                let dvi = v[i - 1] - vi;
+                dv[i] = dvi;
+                check(i, hi, t_new);
+                if let Some(hist) = hist.as_mut() {
+                    hist.write(slot, i, hi, vi, dvi);
+                }
+            }
         }
-        if let Topology::Straight { leader } = &self.topology {
-            // the head follows its profile exactly in speed; position by the
-            // trapezoid rule, exact for piecewise-linear speed
-            let v1 = leader.speed(self.t + dt);
-            self.a[0] = (v1 - self.v[0]) / dt;
-            self.x[0] += 0.5 * (self.v[0] + v1) * dt;
-            self.v[0] = v1;
+        match topology {
+            Topology::Ring { length } => {
+                h[0] = x[n - 1] + *length - x[0];
+                dv[0] = v[n - 1] - v[0];
+                check(0, h[0], t_new);
+            }
+            Topology::Straight { .. } => {
+                h[0] = f64::INFINITY;
+                dv[0] = 0.0;
+            }
+        }
+        if let Some(hist) = hist.as_mut() {
+            hist.write(slot, 0, h[0], v[0], dv[0]);
+            hist.advance();
         }
         self.steps += 1;
-        self.t = self.steps as f64 * dt;
-        self.perceive();
+        self.t = t_new;
     }
 }
 

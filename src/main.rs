@@ -26,6 +26,11 @@ enum Cmd {
 }
 
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    // SAFETY: setting a signal disposition before any thread starts
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let res = match &cli.cmd {
         Cmd::Run(a) => cli::run::execute(a),

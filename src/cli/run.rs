@@ -7,10 +7,14 @@ use crate::sim::run::{run, RunSettings};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
+/// The README's main example, compiled in so that `cavsim run` works on a
+/// fresh machine without any file.
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/sugiyama_ring.toml");
+
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
-    /// Scenario file (TOML).
-    pub scenario: PathBuf,
+    /// Scenario file (TOML); default: the embedded scenarios/sugiyama_ring.toml.
+    pub scenario: Option<PathBuf>,
     /// Output folder; default: results/<scenario name>/.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -32,7 +36,10 @@ pub struct RunResult {
 }
 
 pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
-    let sc = Scenario::load(&args.scenario)?;
+    let sc = match &args.scenario {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::parse(DEFAULT_SCENARIO, Path::new("<embedded>/sugiyama_ring.toml"))?,
+    };
     let out = args
         .out
         .clone()

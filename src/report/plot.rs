@@ -265,7 +265,55 @@ pub fn heatmap(
     super::write_atomic(path, svg.as_bytes())
 }
 
-/// Points `(x, y, value)` coloured by value (time-space diagrams).
+/// Line segments `(from, to, value)` coloured by value (time-space
+/// diagrams: one polyline per vehicle, coloured by speed).
+pub fn colored_segments(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    segs: &[((f64, f64), (f64, f64), f64)],
+    vrange: (f64, f64),
+) -> anyhow::Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 560)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let (x0, x1) = bounds(segs.iter().flat_map(|s| [s.0 .0, s.1 .0]));
+        let (y0, y1) = bounds(segs.iter().flat_map(|s| [s.0 .1, s.1 .1]));
+        let cap = format!(
+            "{title} (colour: speed, dark red {:.1} .. blue {:.1} m/s)",
+            vrange.0, vrange.1
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(cap, ("sans-serif", 16))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(xlabel)
+            .y_desc(ylabel)
+            .disable_mesh()
+            .draw()
+            .map_err(err)?;
+        let span = (vrange.1 - vrange.0).max(1e-9);
+        chart
+            .draw_series(segs.iter().map(|&(a, b, v)| {
+                PathElement::new(
+                    vec![a, b],
+                    speed_color((v - vrange.0) / span).stroke_width(1),
+                )
+            }))
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    super::write_atomic(path, svg.as_bytes())
+}
+
+/// Points `(x, y, value)` coloured by value.
 pub fn colored_points(
     path: &Path,
     title: &str,

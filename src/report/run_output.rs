@@ -71,22 +71,40 @@ pub fn write_run(
 
 pub fn write_plots(dir: &Path, sim: &Sim, traj: &Trajectory) -> anyhow::Result<()> {
     let vmax = traj.v.iter().cloned().fold(0.0f64, f64::max).max(1e-3);
-    // time-space: on a ring the position along the ring; thin out to ~40k points
+    // time-space: one polyline per vehicle, broken where a ring position
+    // wraps; thinned to about 40k segments
+    let n = sim.n;
+    let samples = traj.len() / n;
     let stride = (traj.len() / 40_000).max(1);
-    let pts: Vec<(f64, f64, f64)> = (0..traj.len())
-        .step_by(stride)
-        .map(|k| (traj.t[k], traj.x[k], traj.v[k]))
-        .collect();
+    let wrap = match sim.topology {
+        Topology::Ring { length } => length / 2.0,
+        Topology::Straight { .. } => f64::INFINITY,
+    };
+    let mut segs = Vec::with_capacity(traj.len() / stride + n);
+    for i in 0..n {
+        let mut k = 0;
+        while k + stride < samples {
+            let (p, q) = (k * n + i, (k + stride) * n + i);
+            if (traj.x[q] - traj.x[p]).abs() < wrap {
+                segs.push((
+                    (traj.t[p], traj.x[p]),
+                    (traj.t[q], traj.x[q]),
+                    0.5 * (traj.v[p] + traj.v[q]),
+                ));
+            }
+            k += stride;
+        }
+    }
     let ylabel = match sim.topology {
         Topology::Ring { .. } => "position on ring (m)",
         Topology::Straight { .. } => "position (m)",
     };
-    plot::colored_points(
+    plot::colored_segments(
         &dir.join("time_space.svg"),
         "Time-space diagram",
         "time (s)",
         ylabel,
-        &pts,
+        &segs,
         (0.0, vmax),
     )?;
     // speeds over time: every vehicle when few, else an even selection

@@ -312,8 +312,14 @@ impl Scenario {
                     "missing: give a model (fvdm, ovm, idm) or an inventory",
                 )
             })?;
-            draw::check_params(model, &h.params, true)
-                .map_err(|(k, m)| self.err(&format!("humans.params.{k}"), m))?;
+            draw::check_params(model, &h.params, true).map_err(|(k, m)| {
+                let key = if k.is_empty() {
+                    "humans.model".into()
+                } else {
+                    format!("humans.params.{k}")
+                };
+                self.err(&key, m)
+            })?;
         }
         let f = &self.file;
         if let Some(tau) = &f.humans.tau {

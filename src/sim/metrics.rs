@@ -47,8 +47,9 @@ pub struct Observer {
     stopped: Vec<bool>,
     vmin: Vec<f64>,
     vmax: Vec<f64>,
-    /// (t, phase of the first spatial Fourier mode of the speed field)
-    phase: Vec<(f64, f64)>,
+    /// Per sample: t and the first `MODES` spatial Fourier modes of the
+    /// speed field on a ring.
+    modes: Vec<(f64, [(f64, f64); MODES])>,
     first_obs: bool,
 }
 
@@ -67,7 +68,7 @@ impl Observer {
             stopped: vec![false; sim.n],
             vmin: vec![f64::INFINITY; sim.n],
             vmax: vec![f64::NEG_INFINITY; sim.n],
-            phase: Vec::new(),
+            modes: Vec::new(),
             first_obs: true,
         }
     }
@@ -120,13 +121,16 @@ impl Observer {
         self.count += sim.n as u64;
         if let Topology::Ring { length } = sim.topology {
             let mean = s / sim.n as f64;
-            let (mut re, mut im) = (0.0, 0.0);
+            let mut m = [(0.0, 0.0); MODES];
             for i in 0..sim.n {
                 let th = 2.0 * std::f64::consts::PI * sim.position(i) / length;
-                re += (sim.v[i] - mean) * th.cos();
-                im += (sim.v[i] - mean) * th.sin();
+                for (k, mk) in m.iter_mut().enumerate() {
+                    let a = (k + 1) as f64 * th;
+                    mk.0 += (sim.v[i] - mean) * a.cos();
+                    mk.1 += (sim.v[i] - mean) * a.sin();
+                }
             }
-            self.phase.push((sim.t, im.atan2(re)));
+            self.modes.push((sim.t, m));
         }
     }
 
@@ -146,7 +150,7 @@ impl Observer {
         let (wave, flow) = match sim.topology {
             Topology::Ring { length } => {
                 let wave = if std > JAM_SPEED_STD {
-                    wave_speed(&self.phase, length).map(|w| w * 3.6)
+                    wave_speed(&self.modes, length).map(|w| w * 3.6)
                 } else {
                     None
                 };
@@ -184,21 +188,30 @@ impl Observer {
     }
 }
 
-/// Road-frame speed of the jam (m/s). If the speed field is
-/// `mean + A cos(theta - theta0)` with `theta = 2 pi x / L`, its first Fourier
-/// mode `sum (v_i - mean) exp(i theta_i)` has phase `theta0`: the angle of
-/// the fastest part of the wave. The pattern moves rigidly, so the
-/// least-squares slope of the unwrapped phase times `L / (2 pi)` is the wave
-/// speed (negative: upstream).
-fn wave_speed(phase: &[(f64, f64)], length: f64) -> Option<f64> {
+/// Spatial Fourier modes of the ring's speed field kept per sample.
+const MODES: usize = 4;
+
+/// Road-frame speed of the jam pattern (m/s). If the speed field is
+/// `mean + A cos(k theta - phi)` with `theta = 2 pi x / L`, its `k`-th
+/// Fourier mode `sum (v_i - mean) exp(i k theta_i)` has phase `phi`. The
+/// pattern moves rigidly, so the least-squares slope of the unwrapped phase
+/// of the strongest mode, times `L / (2 pi k)`, is the wave speed (negative:
+/// upstream). With `k` jams on the ring the `k`-th mode dominates.
+fn wave_speed(modes: &[(f64, [(f64, f64); MODES])], length: f64) -> Option<f64> {
     use std::f64::consts::PI;
-    if phase.len() < 10 {
+    if modes.len() < 10 {
         return None;
     }
+    let power = |k: usize| modes.iter().map(|m| m.1[k].0.hypot(m.1[k].1)).sum::<f64>();
+    let k = (0..MODES).max_by(|&a, &b| power(a).total_cmp(&power(b)))?;
+    let phase: Vec<(f64, f64)> = modes
+        .iter()
+        .map(|m| (m.0, m.1[k].1.atan2(m.1[k].0)))
+        .collect();
     let mut unwrapped = Vec::with_capacity(phase.len());
     let mut offset = 0.0;
     let mut prev = phase[0].1;
-    for &(t, p) in phase {
+    for &(t, p) in &phase {
         let d = p - prev;
         if d > PI {
             offset -= 2.0 * PI;
@@ -216,5 +229,37 @@ fn wave_speed(phase: &[(f64, f64)], length: f64) -> Option<f64> {
         sxy += (t - mt) * (p - mp);
         sxx += (t - mt) * (t - mt);
     }
-    (sxx > 0.0).then(|| sxy / sxx * length / (2.0 * PI))
+    (sxx > 0.0).then(|| sxy / sxx * length / (2.0 * PI * (k + 1) as f64))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn wave_speed_of_rigid_patterns() {
+        // one and two jams moving upstream at 5 m/s on a 230 m ring, sampled every 0.5 s
+        let length = 230.0;
+        for (jams, c) in [(1usize, -5.0), (2, -5.0), (1, 3.0)] {
+            let modes: Vec<_> = (0..400)
+                .map(|s| {
+                    let t = s as f64 * 0.5;
+                    let mut m = [(0.0, 0.0); MODES];
+                    for i in 0..40 {
+                        let x = (i as f64 * length / 40.0 + 2.0 * t).rem_euclid(length);
+                        let v = 5.0 + 3.0 * (jams as f64 * 2.0 * PI * (x - c * t) / length).cos();
+                        let th = 2.0 * PI * x / length;
+                        for (k, mk) in m.iter_mut().enumerate() {
+                            mk.0 += (v - 5.0) * ((k + 1) as f64 * th).cos();
+                            mk.1 += (v - 5.0) * ((k + 1) as f64 * th).sin();
+                        }
+                    }
+                    (t, m)
+                })
+                .collect();
+            let w = wave_speed(&modes, length).unwrap();
+            assert!((w - c).abs() < 0.05, "{jams} jams: {w} vs {c}");
+        }
+    }
 }

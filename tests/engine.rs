@@ -1,0 +1,317 @@
+//! The engine against independent truth: the linear stability threshold of
+//! the FVDM on a ring, equilibria, and the scenario front end.
+
+use cavsim::model::{Fvdm, Model, VStarSource};
+use cavsim::sim::{Kind, Sim, Topology, UpdateRule, VehicleSpec};
+use num_complex::Complex64;
+use std::path::Path;
+use std::process::Command;
+
+fn ring(n: usize, h: f64, law: Fvdm, tau: f64, eps: f64, dt: f64) -> Sim {
+    let v = law.ov(h);
+    let specs = (0..n)
+        .map(|i| VehicleSpec {
+            kind: Kind::Hdv,
+            model: Model::Fvdm(law),
+            tau,
+            length: 4.5,
+            accel_min: f64::NEG_INFINITY,
+            accel_max: f64::INFINITY,
+            x0: -(i as f64) * h + if i == 0 { eps } else { 0.0 },
+            v0: v,
+        })
+        .collect();
+    Sim::new(
+        Topology::Ring {
+            length: h * n as f64,
+        },
+        specs,
+        dt,
+        UpdateRule::Ballistic,
+        VStarSource::MeanSpeed,
+    )
+}
+
+/// Amplitude of the headway pattern's longest-wave mode (one wave around
+/// the ring), the last one to lose stability.
+fn mode1(sim: &Sim) -> f64 {
+    let n = sim.n as f64;
+    let (mut re, mut im) = (0.0, 0.0);
+    for (i, h) in sim.h.iter().enumerate() {
+        let th = 2.0 * std::f64::consts::PI * i as f64 / n;
+        re += h * th.cos();
+        im += h * th.sin();
+    }
+    re.hypot(im)
+}
+
+fn headway_std(sim: &Sim) -> f64 {
+    let m = sim.h.iter().sum::<f64>() / sim.n as f64;
+    (sim.h.iter().map(|h| (h - m) * (h - m)).sum::<f64>() / sim.n as f64).sqrt()
+}
+
+/// Growth factor of the longest-wave mode of a 1 mm perturbation between
+/// 200 s and 1200 s.
+fn growth(n: usize, h: f64, law: Fvdm) -> f64 {
+    let mut sim = ring(n, h, law, 0.0, 1e-3, 0.1);
+    for _ in 0..2000 {
+        sim.step();
+    }
+    let a = mode1(&sim);
+    for _ in 0..10_000 {
+        sim.step();
+    }
+    mode1(&sim) / a
+}
+
+/// Largest real part over the ring's modes `theta = 2 pi j / n` of the
+/// linearised FVDM, `lambda^2 + lambda (alpha + beta (1 - z)) + alpha V' (1 - z) = 0`
+/// with `z = exp(-i theta)`: an independent (continuous-time) statement of
+/// the finite ring's stability.
+fn max_growth_rate(n: usize, alpha: f64, beta: f64, vp: f64) -> f64 {
+    (1..n)
+        .map(|j| {
+            let th = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
+            let one_z = Complex64::new(1.0, 0.0) - Complex64::from_polar(1.0, -th);
+            let b = alpha + beta * one_z;
+            let c = alpha * vp * one_z;
+            let d = (b * b - 4.0 * c).sqrt();
+            ((-b + d) / 2.0).re.max(((-b - d) / 2.0).re)
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn ring_stability_threshold_matches_linear_theory() {
+    // (law without alpha, equilibrium headway); alpha is searched
+    let cases = [
+        (
+            Fvdm {
+                alpha: 0.0,
+                beta: 0.2,
+                v0: 10.0,
+                m: 0.15,
+                bf: 10.0,
+                bc: 7.0,
+            },
+            230.0 / 22.0,
+        ),
+        (
+            Fvdm {
+                alpha: 0.0,
+                beta: 0.0,
+                v0: 8.0,
+                m: 0.3,
+                bf: 12.0,
+                bc: 5.0,
+            },
+            12.5,
+        ),
+        (
+            Fvdm {
+                alpha: 0.0,
+                beta: 0.5,
+                v0: 15.0,
+                m: 0.1,
+                bf: 20.0,
+                bc: 6.0,
+            },
+            18.0,
+        ),
+    ];
+    let n = 60;
+    for (law, h) in cases {
+        let vp = law.ov_deriv(h);
+        // V'(h*) = alpha/2 + beta  <=>  alpha_c = 2 (V' - beta)
+        let alpha_c = 2.0 * (vp - law.beta);
+        assert!(alpha_c > 0.0);
+        let with = |alpha: f64| Fvdm { alpha, ..law };
+        // on either side of the threshold: decays above alpha_c, grows below
+        assert!(
+            growth(n, h, with(1.1 * alpha_c)) < 1.0,
+            "{law:?} should be stable"
+        );
+        assert!(
+            growth(n, h, with(0.9 * alpha_c)) > 1.0,
+            "{law:?} should be unstable"
+        );
+        // the boundary by bisection on alpha
+        let (mut lo, mut hi) = (0.9 * alpha_c, 1.1 * alpha_c);
+        for _ in 0..10 {
+            let mid = 0.5 * (lo + hi);
+            if growth(n, h, with(mid)) > 1.0 {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        let alpha_sim = 0.5 * (lo + hi);
+        let rel = (alpha_sim - alpha_c).abs() / alpha_c;
+        assert!(
+            rel < 0.03,
+            "{law:?}: simulated threshold {alpha_sim} vs theory {alpha_c} ({rel})"
+        );
+        // and the finite ring's exact modes agree with the simulation's side
+        assert!(max_growth_rate(n, 1.02 * alpha_sim, law.beta, vp) < 0.0);
+        assert!(max_growth_rate(n, 0.98 * alpha_sim, law.beta, vp) > 0.0);
+    }
+}
+
+#[test]
+fn reaction_delay_destabilises() {
+    // stable without delay (V' = 1.49 < alpha/2 + beta = 1.7), unstable with 0.6 s
+    let law = Fvdm {
+        alpha: 3.0,
+        beta: 0.2,
+        v0: 10.0,
+        m: 0.15,
+        bf: 10.0,
+        bc: 7.0,
+    };
+    let h = 230.0 / 22.0;
+    let run = |tau: f64| {
+        let mut sim = ring(22, h, law, tau, 1e-3, 0.1);
+        for _ in 0..1000 {
+            sim.step();
+        }
+        let a = headway_std(&sim);
+        for _ in 0..2000 {
+            sim.step();
+        }
+        headway_std(&sim) / a
+    };
+    assert!(run(0.0) < 1.0);
+    assert!(run(0.6) > 1.0);
+}
+
+fn cavsim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cavsim"))
+}
+
+#[test]
+fn every_bad_scenario_fails_with_its_message() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad_scenarios");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert!(files.len() >= 15);
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let expect = text
+            .lines()
+            .next()
+            .unwrap()
+            .strip_prefix("# expect: ")
+            .expect("first line: # expect: ...");
+        let out = cavsim().arg("check").arg(&f).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{}: {err}", f.display());
+        assert!(
+            err.contains(expect.trim()),
+            "{}: expected `{expect}` in `{err}`",
+            f.display()
+        );
+        assert!(
+            err.contains(&*f.file_name().unwrap().to_string_lossy()),
+            "error names the file: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn shipped_scenarios_are_valid() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let out = cavsim().arg("check").arg(&p).output().unwrap();
+            assert!(
+                out.status.success(),
+                "{}: {}",
+                p.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+    }
+}
+
+#[test]
+fn sugiyama_jams_and_one_cav_prevents_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let run = |name: &str| -> serde_json::Value {
+        let out_dir = tmp.path().join(name);
+        let out = cavsim()
+            .args(["run"])
+            .arg(root.join(format!("scenarios/{name}.toml")))
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        for f in [
+            "trajectories.csv",
+            "summary.json",
+            "time_space.svg",
+            "speeds.svg",
+        ] {
+            assert!(out_dir.join(f).exists(), "{f} missing");
+        }
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap()
+    };
+    let jam = run("sugiyama_ring");
+    assert!(jam["stops"].as_u64().unwrap() > 0, "{jam}");
+    assert!(jam["speed_std"].as_f64().unwrap() > 1.0);
+    assert_eq!(jam["collisions"].as_u64(), Some(0));
+    // the jam travels upstream
+    assert!(jam["wave_speed_kmh"].as_f64().unwrap() < 0.0);
+    let cav = run("ring_one_cav");
+    assert_eq!(cav["stops"].as_u64(), Some(0), "{cav}");
+    assert!(cav["speed_std"].as_f64().unwrap() < 0.1);
+    assert!(cav["wave_speed_kmh"].is_null());
+}
+
+#[test]
+fn trajectories_csv_is_consistent_with_the_summary() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = cavsim()
+        .arg("run")
+        .arg(root.join("scenarios/platoon_brake.toml"))
+        .arg("--out")
+        .arg(tmp.path())
+        .arg("--seed")
+        .arg("11")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let mut rdr = csv::Reader::from_path(tmp.path().join("trajectories.csv")).unwrap();
+    assert_eq!(
+        rdr.headers().unwrap(),
+        vec!["t", "id", "kind", "x", "v", "a", "headway"]
+    );
+    let mut min_h = f64::INFINITY;
+    let mut kinds = std::collections::BTreeSet::new();
+    for r in rdr.records() {
+        let r = r.unwrap();
+        kinds.insert(r[2].to_string());
+        if !r[6].is_empty() {
+            min_h = min_h.min(r[6].parse::<f64>().unwrap());
+        }
+    }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(s["seed"].as_u64(), Some(11));
+    // every-step minimum is at most the sampled one
+    assert!(s["min_headway"].as_f64().unwrap() <= min_h + 1e-9);
+    assert_eq!(kinds.into_iter().collect::<Vec<_>>(), vec!["cav", "hdv"]);
+}

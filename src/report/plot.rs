@@ -265,6 +265,9 @@ pub fn heatmap(
     super::write_atomic(path, svg.as_bytes())
 }
 
+/// A line segment from one point to another, with the value that colours it.
+pub type Segment = ((f64, f64), (f64, f64), f64);
+
 /// Line segments `(from, to, value)` coloured by value (time-space
 /// diagrams: one polyline per vehicle, coloured by speed).
 pub fn colored_segments(
@@ -272,7 +275,7 @@ pub fn colored_segments(
     title: &str,
     xlabel: &str,
     ylabel: &str,
-    segs: &[((f64, f64), (f64, f64), f64)],
+    segs: &[Segment],
     vrange: (f64, f64),
 ) -> anyhow::Result<()> {
     let mut svg = String::new();

@@ -23,6 +23,10 @@ enum Cmd {
     Check(cli::run::CheckArgs),
     /// Measure the engine's speed (vehicle-steps per second, one core).
     Bench(cli::bench::BenchArgs),
+    /// Run a scenario over CAV penetration rates and seeds, in parallel.
+    Sweep(cli::sweep::SweepArgs),
+    /// Combine the folders of sweep shards into one sweep.
+    Merge(cli::sweep::MergeArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +40,8 @@ fn main() -> ExitCode {
         Cmd::Run(a) => cli::run::execute(a),
         Cmd::Check(a) => cli::run::check(a),
         Cmd::Bench(a) => cli::bench::execute(a),
+        Cmd::Sweep(a) => cli::sweep::execute(a),
+        Cmd::Merge(a) => cli::sweep::merge(a),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

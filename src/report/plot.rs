@@ -105,75 +105,109 @@ pub fn lines_scaled(
     {
         let root = SVGBackend::with_string(&mut svg, (900, 520)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let all = || series.iter().flat_map(|s| s.points.iter().copied());
-        let bands = || {
-            series
-                .iter()
-                .flat_map(|s| s.band.iter().flat_map(|b| [b.1, b.2]))
-        };
-        let (x0, x1) = bounds(all().map(|p| p.0));
-        let tr = |y: f64| if log_y { y.log10() } else { y };
-        let (y0, y1) = bounds(
-            all()
-                .map(|p| p.1)
-                .chain(bands())
-                .filter(|y| !log_y || *y > 0.0)
-                .map(tr),
-        );
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
-        let ylab = if log_y {
-            format!("log10 {ylabel}")
-        } else {
-            ylabel.to_string()
-        };
-        chart
-            .configure_mesh()
-            .x_desc(xlabel)
-            .y_desc(ylab)
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(err)?;
-        for (k, s) in series.iter().enumerate() {
-            let c = palette(k);
-            if !s.band.is_empty() {
-                let mut poly: Vec<(f64, f64)> = s.band.iter().map(|b| (b.0, tr(b.2))).collect();
-                poly.extend(s.band.iter().rev().map(|b| (b.0, tr(b.1))));
-                chart
-                    .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.2))))
-                    .map_err(err)?;
-            }
-            let pts: Vec<(f64, f64)> = s
-                .points
-                .iter()
-                .filter(|p| p.1.is_finite() && (!log_y || p.1 > 0.0))
-                .map(|p| (p.0, tr(p.1)))
-                .collect();
-            let drawn = chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                .map_err(err)?;
-            if !s.name.is_empty() {
-                drawn.label(s.name.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                });
-            }
-        }
-        if series.iter().any(|s| !s.name.is_empty()) {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
+        draw_lines(&root, title, xlabel, ylabel, series, log_y)?;
+        root.present().map_err(err)?;
+    }
+    super::write_atomic(path, svg.as_bytes())
+}
+
+/// Several charts stacked vertically over a common x quantity, each
+/// `(title, ylabel, series)`.
+pub fn panels(
+    path: &Path,
+    xlabel: &str,
+    charts: &[(&str, &str, Vec<Series>)],
+) -> anyhow::Result<()> {
+    let mut svg = String::new();
+    {
+        let h = 320 * charts.len().max(1) as u32;
+        let root = SVGBackend::with_string(&mut svg, (900, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        for (area, (title, ylabel, series)) in
+            root.split_evenly((charts.len(), 1)).iter().zip(charts)
+        {
+            draw_lines(area, title, xlabel, ylabel, series, false)?;
         }
         root.present().map_err(err)?;
     }
     super::write_atomic(path, svg.as_bytes())
+}
+
+fn draw_lines<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+    log_y: bool,
+) -> anyhow::Result<()> {
+    let all = || series.iter().flat_map(|s| s.points.iter().copied());
+    let bands = || {
+        series
+            .iter()
+            .flat_map(|s| s.band.iter().flat_map(|b| [b.1, b.2]))
+    };
+    let (x0, x1) = bounds(all().map(|p| p.0));
+    let tr = |y: f64| if log_y { y.log10() } else { y };
+    let (y0, y1) = bounds(
+        all()
+            .map(|p| p.1)
+            .chain(bands())
+            .filter(|y| !log_y || *y > 0.0)
+            .map(tr),
+    );
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    let ylab = if log_y {
+        format!("log10 {ylabel}")
+    } else {
+        ylabel.to_string()
+    };
+    chart
+        .configure_mesh()
+        .x_desc(xlabel)
+        .y_desc(ylab)
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    for (k, s) in series.iter().enumerate() {
+        let c = palette(k);
+        if !s.band.is_empty() {
+            let mut poly: Vec<(f64, f64)> = s.band.iter().map(|b| (b.0, tr(b.2))).collect();
+            poly.extend(s.band.iter().rev().map(|b| (b.0, tr(b.1))));
+            chart
+                .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.2))))
+                .map_err(err)?;
+        }
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .filter(|p| p.1.is_finite() && (!log_y || p.1 > 0.0))
+            .map(|p| (p.0, tr(p.1)))
+            .collect();
+        let drawn = chart
+            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+            .map_err(err)?;
+        if !s.name.is_empty() {
+            drawn.label(s.name.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+            });
+        }
+    }
+    if series.iter().any(|s| !s.name.is_empty()) {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+    }
+    Ok(())
 }
 
 /// Normalised histograms of several samples over common bins, as step

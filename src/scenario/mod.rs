@@ -571,6 +571,12 @@ impl Scenario {
                 let target = length / n as f64;
                 let v = match &init.speed {
                     Some(SpeedInit::Value(v)) => *v,
+                    // no vehicle has an equilibrium law (only gap-free CAVs):
+                    // the speed the scenario's humans would have
+                    _ if (0..n).all(|i| eq_h(specs, i, 1.0).is_none()) => match fixed_vstar {
+                        Some(v) => v,
+                        None => self.reference_human_speed(target),
+                    },
                     _ => solve_speed(|v| mean_eq(specs, v), target),
                 };
                 let equilibrium = init.spacing == Some(Spacing::Named(SpacingRule::Equilibrium));
@@ -631,6 +637,40 @@ impl Scenario {
             specs[p.vehicle].v0 = (specs[p.vehicle].v0 + p.dv).max(0.0);
         }
         Ok(())
+    }
+}
+
+impl Scenario {
+    /// Equilibrium speed at headway `h` of the scenario's typical human: the
+    /// mean over the inventory, or the central value of each parameter.
+    fn reference_human_speed(&self, h: f64) -> f64 {
+        let l = self.file.vehicles.length;
+        if let Some(inv) = &self.inventory {
+            let s: f64 = inv
+                .entries
+                .iter()
+                .map(|e| e.params.equilibrium_speed(h, l, 0.0))
+                .sum();
+            return s / inv.entries.len() as f64;
+        }
+        let central: std::collections::BTreeMap<String, ParamSpec> = self
+            .file
+            .humans
+            .params
+            .iter()
+            .map(|(k, p)| {
+                let c = match p {
+                    ParamSpec::Fixed(x) => *x,
+                    ParamSpec::Dist(Dist::Normal { mean, min, max, .. }) => mean.clamp(*min, *max),
+                    ParamSpec::Dist(Dist::Uniform { low, high }) => 0.5 * (low + high),
+                    ParamSpec::Dist(Dist::Lognormal { median, .. }) => *median,
+                };
+                (k.clone(), ParamSpec::Fixed(c))
+            })
+            .collect();
+        let name = self.file.humans.model.as_deref().unwrap_or("fvdm");
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        draw::model(name, &central, &mut rng).equilibrium_speed(h, l, 0.0)
     }
 }
 

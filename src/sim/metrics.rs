@@ -3,6 +3,9 @@
 use super::{Sim, Topology};
 use serde::Serialize;
 
+/// Closing speed below which a pair is not counted for the time to
+/// collision (m/s): round-off in a uniform flow would give absurd TTCs.
+pub const MIN_CLOSING_SPEED: f64 = 1e-3;
 /// Speed below which a vehicle counts as stopped (m/s).
 pub const STOP_SPEED: f64 = 0.1;
 /// Speed standard deviation above which a ring is said to carry a jam
@@ -97,7 +100,7 @@ impl Observer {
             if h.is_finite() {
                 self.min_h = self.min_h.min(h);
                 let closing = -sim.dv[i];
-                if closing > 0.0 {
+                if closing > MIN_CLOSING_SPEED {
                     let gap = (h - sim.leader_len(i)).max(0.0);
                     self.min_ttc = self.min_ttc.min(gap / closing);
                 }

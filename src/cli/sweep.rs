@@ -1,0 +1,216 @@
+//! `cavsim sweep` and `cavsim merge`.
+
+use super::progress::Progress;
+use crate::scenario::{Placement, Scenario};
+use crate::sweep::{self, Manifest, Row, RowWriter};
+use anyhow::{bail, Context};
+use rayon::prelude::*;
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+#[derive(clap::Args, Debug)]
+pub struct SweepArgs {
+    /// Scenario file (TOML) with a [cav] section giving the CAVs' gains.
+    pub scenario: PathBuf,
+    /// CAV shares: start:stop:step (stop included) or a list 0,0.05,0.1.
+    #[arg(long, default_value = "0:1:0.1")]
+    pub penetration: String,
+    /// Seeds per rate: the scenario's seed, seed+1, ...
+    #[arg(long, default_value_t = 20)]
+    pub seeds: u64,
+    #[arg(long, value_enum, default_value = "uniform")]
+    pub placement: PlacementArg,
+    /// Output folder; default: results/<scenario name>_sweep/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Run only share I of N of the grid (0 <= I < N), for array jobs.
+    #[arg(long)]
+    pub shard: Option<String>,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum PlacementArg {
+    Uniform,
+    Random,
+    Clustered,
+}
+
+impl From<PlacementArg> for Placement {
+    fn from(p: PlacementArg) -> Placement {
+        match p {
+            PlacementArg::Uniform => Placement::Uniform,
+            PlacementArg::Random => Placement::Random,
+            PlacementArg::Clustered => Placement::Clustered,
+        }
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub struct MergeArgs {
+    /// Sweep folders (shards) to combine.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
+    let sc = Scenario::load(&args.scenario)?;
+    let text = std::fs::read_to_string(&args.scenario)?;
+    let placement: Placement = args.placement.into();
+    sweep::scenario_for(&sc, 0.0, placement)?;
+    let manifest = Manifest {
+        format: "cavsim-sweep/1".into(),
+        scenario: sc.name.clone(),
+        scenario_hash: sweep::fnv1a(&text),
+        rates: sweep::parse_rates(&args.penetration)?,
+        seeds: (0..args.seeds).map(|k| sc.file.seed + k).collect(),
+        placement,
+    };
+    let shard = args.shard.as_deref().map(sweep::parse_shard).transpose()?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("results").join(format!("{}_sweep", sc.name)));
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mpath = out.join("sweep.json");
+    if mpath.exists() {
+        let old = sweep::read_manifest(&out)?;
+        if old != manifest {
+            bail!(
+                "{}: holds a different sweep (scenario, grid or placement differ); use another --out",
+                mpath.display()
+            );
+        }
+    } else {
+        crate::report::write_json(&mpath, &manifest)?;
+    }
+    let csv = out.join("sweep.csv");
+    let existing = sweep::read_rows(&csv, true)?;
+    let done: HashSet<_> = existing.iter().map(|r| r.key()).collect();
+    let pname = serde_json::to_value(placement)?
+        .as_str()
+        .unwrap()
+        .to_string();
+    let todo: Vec<sweep::Job> = manifest
+        .jobs()
+        .into_iter()
+        .filter(|j| shard.is_none_or(|(i, n)| j.index % n == i))
+        .filter(|j| !done.contains(&(j.rate.to_bits(), j.seed, pname.clone())))
+        .collect();
+    let mine = manifest
+        .jobs()
+        .iter()
+        .filter(|j| shard.is_none_or(|(i, n)| j.index % n == i))
+        .count();
+    if !existing.is_empty() {
+        eprintln!(
+            "{}: {} of {} runs already present, skipping them",
+            csv.display(),
+            mine - todo.len(),
+            mine
+        );
+    }
+    let writer = Mutex::new(RowWriter::open(&csv)?);
+    let bar = Mutex::new(Progress::new(todo.len() as u64, "sweep"));
+    let t0 = Instant::now();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()?;
+    pool.install(|| {
+        todo.par_iter().try_for_each(|job| -> anyhow::Result<()> {
+            let s = sweep::run_job(&sc, placement, *job)?;
+            let line = sweep::row(job.rate, job.seed, placement, &s);
+            writer.lock().unwrap().append(&line)?;
+            bar.lock().unwrap().inc(1);
+            Ok(())
+        })
+    })?;
+    bar.into_inner().unwrap().finish();
+    drop(writer);
+    let secs = t0.elapsed().as_secs_f64();
+    let mut rows = sweep::read_rows(&csv, false)?;
+    let stats = sweep::finish(&out, &mut rows)?;
+    print_table(&stats);
+    println!(
+        "{} runs in {secs:.2} s ({} rows in {}); summary: {}",
+        todo.len(),
+        rows.len(),
+        csv.display(),
+        out.join("sweep_summary.csv").display()
+    );
+    Ok(())
+}
+
+fn print_table(stats: &sweep::Stats) {
+    let col = |n: &str| sweep::METRICS.iter().position(|m| *m == n).unwrap();
+    let (sd, ttc, fl, st) = (
+        col("speed_std"),
+        col("min_ttc"),
+        col("flow_veh_h"),
+        col("stops"),
+    );
+    println!(
+        "{:>6} {:>5} {:>16} {:>14} {:>12} {:>10}",
+        "rate", "runs", "speed_std m/s", "min_ttc s", "flow veh/h", "stops"
+    );
+    for (rate, s) in stats {
+        println!(
+            "{:>6.3} {:>5} {:>9.3} ± {:<5.3} {:>14} {:>12.0} {:>10.1}",
+            f64::from_bits(*rate),
+            s[sd].0,
+            s[sd].1,
+            (s[sd].4 - s[sd].1).max(0.0),
+            if s[ttc].0 > 0 {
+                format!("{:.2}", s[ttc].1)
+            } else {
+                "-".into()
+            },
+            s[fl].1,
+            s[st].1
+        );
+    }
+}
+
+pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
+    let first = sweep::read_manifest(&args.dirs[0])?;
+    let mut rows: Vec<Row> = Vec::new();
+    let mut seen = HashSet::new();
+    for d in &args.dirs {
+        let m = sweep::read_manifest(d)?;
+        if m != first {
+            bail!(
+                "{} and {} are shards of different sweeps (scenario, grid or placement differ): refusing to merge",
+                args.dirs[0].display(),
+                d.display()
+            );
+        }
+        for r in sweep::read_rows(&d.join("sweep.csv"), false)? {
+            if seen.insert(r.key()) {
+                rows.push(r);
+            }
+        }
+    }
+    std::fs::create_dir_all(&args.out)?;
+    crate::report::write_json(&args.out.join("sweep.json"), &first)?;
+    let stats = sweep::finish(&args.out, &mut rows)?;
+    print_table(&stats);
+    let total = first.rates.len() * first.seeds.len();
+    println!(
+        "merged {} of {total} runs into {}",
+        rows.len(),
+        args.out.display()
+    );
+    if rows.len() < total {
+        eprintln!(
+            "warning: {} runs of the grid are missing",
+            total - rows.len()
+        );
+    }
+    Ok(())
+}

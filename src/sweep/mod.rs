@@ -1,0 +1,453 @@
+//! Penetration-rate sweeps: one scenario over a grid of CAV shares and
+//! seeds, rows appended as runs finish, resumable, shardable, mergeable.
+//!
+//! Files of a sweep folder: `sweep.json` (the manifest: scenario, its text's
+//! hash, the grid), `sweep.csv` (one row per run), `sweep_summary.csv` (per
+//! rate: mean, standard deviation and 95 % interval of every metric) and
+//! `sweep.svg`.
+
+use crate::report::plot::{self, Series};
+use crate::scenario::{Placement, Scenario};
+use crate::sim::metrics::Summary;
+use crate::sim::run::{run, RunSettings};
+use anyhow::{bail, Context};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+/// The metrics of `summary.json` that become columns, in order.
+pub const METRICS: [&str; 13] = [
+    "vehicles",
+    "cavs",
+    "mean_speed",
+    "speed_std",
+    "min_speed",
+    "max_speed",
+    "min_headway",
+    "min_ttc",
+    "collisions",
+    "stops",
+    "amplification",
+    "wave_speed_kmh",
+    "flow_veh_h",
+];
+
+/// Times to collision above this are drawn at it in `sweep.svg` (s).
+pub const TTC_CAP: f64 = 60.0;
+
+/// What identifies a sweep: runs of different manifests are never mixed.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Manifest {
+    pub format: String,
+    pub scenario: String,
+    /// FNV-1a hash of the scenario file's text.
+    pub scenario_hash: String,
+    pub rates: Vec<f64>,
+    pub seeds: Vec<u64>,
+    pub placement: Placement,
+}
+
+/// One (rate, seed) of the grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Job {
+    pub index: usize,
+    pub rate: f64,
+    pub seed: u64,
+}
+
+/// Parse `0:1:0.1` (start:stop:step, stop included) or `0,0.05,0.1`.
+pub fn parse_rates(s: &str) -> anyhow::Result<Vec<f64>> {
+    let num = |x: &str| -> anyhow::Result<f64> {
+        x.trim()
+            .parse::<f64>()
+            .with_context(|| format!("--penetration: `{x}` is not a number"))
+    };
+    let rates: Vec<f64> = if s.contains(':') {
+        let p: Vec<&str> = s.split(':').collect();
+        if p.len() != 3 {
+            bail!("--penetration: expected start:stop:step, found `{s}`");
+        }
+        let (a, b, st) = (num(p[0])?, num(p[1])?, num(p[2])?);
+        if st <= 0.0 || b < a {
+            bail!("--penetration: need start <= stop and step > 0 in `{s}`");
+        }
+        let n = ((b - a) / st + 1e-9).floor() as usize;
+        // rounded to 1e-9 so that 0.1 * 3 is written as 0.3
+        (0..=n)
+            .map(|k| ((a + k as f64 * st) * 1e9).round() / 1e9)
+            .collect()
+    } else {
+        s.split(',').map(num).collect::<anyhow::Result<_>>()?
+    };
+    if rates.is_empty() {
+        bail!("--penetration: no rates in `{s}`");
+    }
+    for r in &rates {
+        if !(0.0..=1.0).contains(r) {
+            bail!("--penetration: rate {r} is outside [0, 1]");
+        }
+    }
+    Ok(rates)
+}
+
+/// Parse `I/N` (0 <= I < N).
+pub fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
+    let (i, n) = s
+        .split_once('/')
+        .with_context(|| format!("--shard: expected I/N, found `{s}`"))?;
+    let (i, n): (usize, usize) = (
+        i.trim()
+            .parse()
+            .with_context(|| format!("--shard: `{i}` is not a whole number"))?,
+        n.trim()
+            .parse()
+            .with_context(|| format!("--shard: `{n}` is not a whole number"))?,
+    );
+    if n == 0 || i >= n {
+        bail!("--shard: need 0 <= I < N, found {i}/{n}");
+    }
+    Ok((i, n))
+}
+
+pub fn fnv1a(text: &str) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+impl Manifest {
+    /// The full grid in a fixed order: rates outer, seeds inner.
+    pub fn jobs(&self) -> Vec<Job> {
+        let mut v = Vec::with_capacity(self.rates.len() * self.seeds.len());
+        for &rate in &self.rates {
+            for &seed in &self.seeds {
+                v.push(Job {
+                    index: v.len(),
+                    rate,
+                    seed,
+                });
+            }
+        }
+        v
+    }
+}
+
+/// The scenario for one grid point: CAV share and placement set by the sweep.
+pub fn scenario_for(base: &Scenario, rate: f64, placement: Placement) -> anyhow::Result<Scenario> {
+    let mut sc = base.clone();
+    let cav = sc.file.cav.as_mut().with_context(|| {
+        format!(
+            "{}: a sweep needs a [cav] section with the CAVs' gains (count and penetration are set by the sweep)",
+            base.path.display()
+        )
+    })?;
+    cav.count = None;
+    cav.penetration = Some(rate);
+    cav.placement = placement;
+    Ok(sc)
+}
+
+/// Run one grid point and return its summary (no files written).
+pub fn run_job(base: &Scenario, placement: Placement, job: Job) -> anyhow::Result<Summary> {
+    let sc = scenario_for(base, job.rate, placement)?;
+    let mut b = sc.build(job.seed)?;
+    let settings = RunSettings {
+        duration: b.duration,
+        warmup: b.warmup,
+        interval: b.interval,
+        record: false,
+        seed: job.seed,
+    };
+    Ok(run(&mut b.sim, &settings, &mut |_| {}).0)
+}
+
+pub fn header() -> String {
+    let mut h = String::from("rate,seed,placement");
+    for m in METRICS {
+        h.push(',');
+        h.push_str(m);
+    }
+    h
+}
+
+fn fmt_opt(x: Option<f64>) -> String {
+    x.map(|v| format!("{v}")).unwrap_or_default()
+}
+
+/// One CSV row (no newline): rate, seed, placement, then [`METRICS`];
+/// an absent metric (`null` in summary.json) is an empty field.
+pub fn row(rate: f64, seed: u64, placement: Placement, s: &Summary) -> String {
+    let p = serde_json::to_value(placement).unwrap();
+    let fields = [
+        format!("{}", s.vehicles),
+        format!("{}", s.cavs),
+        format!("{}", s.mean_speed),
+        format!("{}", s.speed_std),
+        format!("{}", s.min_speed),
+        format!("{}", s.max_speed),
+        format!("{}", s.min_headway),
+        fmt_opt(s.min_ttc),
+        format!("{}", s.collisions),
+        format!("{}", s.stops),
+        fmt_opt(s.amplification),
+        fmt_opt(s.wave_speed_kmh),
+        format!("{}", s.flow_veh_h),
+    ];
+    format!("{rate},{seed},{},{}", p.as_str().unwrap(), fields.join(","))
+}
+
+/// A parsed row: its key and its text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub rate: f64,
+    pub seed: u64,
+    pub placement: String,
+    pub values: Vec<Option<f64>>,
+    pub text: String,
+}
+
+impl Row {
+    pub fn key(&self) -> (u64, u64, String) {
+        (self.rate.to_bits(), self.seed, self.placement.clone())
+    }
+}
+
+/// Read `sweep.csv`, ignoring a last line cut off by an interruption (no
+/// newline), which is removed from the file so appends start clean.
+pub fn read_rows(path: &Path, truncate_partial: bool) -> anyhow::Result<Vec<Row>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+    };
+    let complete = match text.rfind('\n') {
+        Some(p) => &text[..=p],
+        None => "",
+    };
+    if truncate_partial && complete.len() < text.len() {
+        let f = std::fs::OpenOptions::new().write(true).open(path)?;
+        f.set_len(complete.len() as u64)?;
+    }
+    let mut rows = Vec::new();
+    for (k, line) in complete.lines().enumerate() {
+        if k == 0 {
+            if line != header() {
+                bail!(
+                    "{}:1: not a sweep file of this version (header differs)",
+                    path.display()
+                );
+            }
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 3 + METRICS.len() {
+            bail!(
+                "{}:{}: expected {} fields, found {}",
+                path.display(),
+                k + 1,
+                3 + METRICS.len(),
+                f.len()
+            );
+        }
+        let bad = |c: usize| {
+            anyhow::anyhow!(
+                "{}:{}: field {} is not a number",
+                path.display(),
+                k + 1,
+                c + 1
+            )
+        };
+        let mut values = Vec::with_capacity(METRICS.len());
+        for (c, x) in f[3..].iter().enumerate() {
+            values.push(if x.is_empty() {
+                None
+            } else {
+                Some(x.parse::<f64>().map_err(|_| bad(c + 3))?)
+            });
+        }
+        rows.push(Row {
+            rate: f[0].parse().map_err(|_| bad(0))?,
+            seed: f[1].parse().map_err(|_| bad(1))?,
+            placement: f[2].to_string(),
+            values,
+            text: line.to_string(),
+        });
+    }
+    Ok(rows)
+}
+
+/// Appends whole rows, one `write` each, so an interruption loses at most
+/// the row being written (and `read_rows` drops that partial line).
+pub struct RowWriter {
+    file: std::fs::File,
+}
+
+impl RowWriter {
+    pub fn open(path: &Path) -> anyhow::Result<RowWriter> {
+        let new = !path.exists() || std::fs::metadata(path)?.len() == 0;
+        let mut file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        if new {
+            file.write_all(format!("{}\n", header()).as_bytes())?;
+        }
+        Ok(RowWriter { file })
+    }
+
+    pub fn append(&mut self, line: &str) -> anyhow::Result<()> {
+        self.file.write_all(format!("{line}\n").as_bytes())?;
+        self.file.flush()?;
+        Ok(())
+    }
+}
+
+/// Two-sided 95 % Student-t quantile for `df` degrees of freedom.
+pub fn t95(df: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::NAN,
+        d if d <= 30 => T[d - 1],
+        d if d <= 60 => 2.042 - (d - 30) as f64 * (2.042 - 2.000) / 30.0,
+        _ => 1.96,
+    }
+}
+
+/// Per rate and metric: `(n, mean, std, lo, hi)` over the seeds that have
+/// a value (the t interval of the mean).
+pub type Stats = BTreeMap<u64, Vec<(usize, f64, f64, f64, f64)>>;
+
+pub fn summarise(rows: &[Row]) -> Stats {
+    let mut by_rate: BTreeMap<u64, Vec<&Row>> = BTreeMap::new();
+    for r in rows {
+        by_rate.entry(r.rate.to_bits()).or_default().push(r);
+    }
+    by_rate
+        .into_iter()
+        .map(|(rate, rs)| {
+            let stats = (0..METRICS.len())
+                .map(|m| {
+                    let xs: Vec<f64> = rs.iter().filter_map(|r| r.values[m]).collect();
+                    let n = xs.len();
+                    if n == 0 {
+                        return (0, f64::NAN, f64::NAN, f64::NAN, f64::NAN);
+                    }
+                    let mean = xs.iter().sum::<f64>() / n as f64;
+                    let sd = if n > 1 {
+                        (xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64)
+                            .sqrt()
+                    } else {
+                        0.0
+                    };
+                    let half = if n > 1 {
+                        t95(n - 1) * sd / (n as f64).sqrt()
+                    } else {
+                        0.0
+                    };
+                    (n, mean, sd, mean - half, mean + half)
+                })
+                .collect();
+            (rate, stats)
+        })
+        .collect()
+}
+
+/// Sort rows by (rate, seed), then write `sweep.csv`, `sweep_summary.csv`
+/// and `sweep.svg` into `dir`.
+pub fn finish(dir: &Path, rows: &mut [Row]) -> anyhow::Result<Stats> {
+    rows.sort_by(|a, b| {
+        a.rate
+            .total_cmp(&b.rate)
+            .then(a.seed.cmp(&b.seed))
+            .then(a.placement.cmp(&b.placement))
+    });
+    let mut csv = header();
+    csv.push('\n');
+    for r in rows.iter() {
+        csv.push_str(&r.text);
+        csv.push('\n');
+    }
+    crate::report::write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
+    let stats = summarise(rows);
+    let mut s = String::from("rate,runs");
+    for m in METRICS {
+        s.push_str(&format!(",{m}_mean,{m}_std,{m}_ci95_lo,{m}_ci95_hi"));
+    }
+    s.push('\n');
+    let f = |x: f64| {
+        if x.is_finite() {
+            format!("{x}")
+        } else {
+            String::new()
+        }
+    };
+    for (rate, st) in &stats {
+        let runs = rows.iter().filter(|r| r.rate.to_bits() == *rate).count();
+        s.push_str(&format!("{},{runs}", f64::from_bits(*rate)));
+        for &(_, mean, sd, lo, hi) in st {
+            s.push_str(&format!(",{},{},{},{}", f(mean), f(sd), f(lo), f(hi)));
+        }
+        s.push('\n');
+    }
+    crate::report::write_atomic(&dir.join("sweep_summary.csv"), s.as_bytes())?;
+    let series = |name: &str| -> Series {
+        let m = METRICS.iter().position(|x| *x == name).unwrap();
+        let mut se = Series::new(name, Vec::new());
+        for (rate, st) in &stats {
+            let (n, mean, _, lo, hi) = st[m];
+            if n > 0 {
+                let r = f64::from_bits(*rate);
+                se.points.push((r, mean));
+                se.band.push((r, lo, hi));
+            }
+        }
+        se
+    };
+    // a run without any closing pair has no TTC: plotted at the cap
+    let mut ttc = Series::new(format!("min_ttc (capped at {TTC_CAP} s)"), Vec::new());
+    let m = METRICS.iter().position(|x| *x == "min_ttc").unwrap();
+    let capped: Vec<Row> = rows
+        .iter()
+        .map(|r| {
+            let mut r = r.clone();
+            r.values[m] = Some(r.values[m].unwrap_or(TTC_CAP).min(TTC_CAP));
+            r
+        })
+        .collect();
+    for (rate, st) in summarise(&capped) {
+        let (_, mean, _, lo, hi) = st[m];
+        ttc.points.push((f64::from_bits(rate), mean));
+        ttc.band.push((f64::from_bits(rate), lo, hi));
+    }
+    plot::panels(
+        &dir.join("sweep.svg"),
+        "CAV penetration rate",
+        &[
+            (
+                "Speed standard deviation (95 % interval)",
+                "m/s",
+                vec![series("speed_std")],
+            ),
+            ("Minimum time to collision", "s", vec![ttc]),
+            ("Flow", "veh/h", vec![series("flow_veh_h")]),
+        ],
+    )?;
+    Ok(stats)
+}
+
+/// Read a sweep folder's manifest.
+pub fn read_manifest(dir: &Path) -> anyhow::Result<Manifest> {
+    let p = dir.join("sweep.json");
+    let text = std::fs::read_to_string(&p)
+        .with_context(|| format!("{}: not a sweep folder", p.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a sweep manifest", p.display()))
+}

@@ -1,0 +1,218 @@
+//! `cavsim sweep` / `cavsim merge`: equality with plain runs, resumption,
+//! sharding, and the CAV count rule.
+
+use cavsim::scenario::{Placement, Scenario};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn cavsim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cavsim"))
+}
+
+/// The shipped sweep scenario, shortened to keep the test quick.
+fn short_scenario(dir: &Path) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenarios/sweep_ring.toml"))
+        .unwrap()
+        .replace("duration = 600.0", "duration = 120.0")
+        .replace("warmup = 300.0", "warmup = 60.0");
+    let p = dir.join("sweep_short.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn sweep(sc: &Path, out: &Path, extra: &[&str]) -> String {
+    let o = cavsim()
+        .arg("sweep")
+        .arg(sc)
+        .args([
+            "--penetration",
+            "0,0.1,0.5",
+            "--seeds",
+            "3",
+            "--placement",
+            "random",
+            "--out",
+        ])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap()
+}
+
+#[test]
+fn one_go_shards_and_resume_give_identical_rows() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sc = short_scenario(tmp.path());
+    let one = tmp.path().join("one");
+    sweep(&sc, &one, &[]);
+    let rows = read(&one.join("sweep.csv"));
+    assert_eq!(rows.lines().count(), 1 + 9);
+
+    // two shards, merged
+    let (s0, s1, merged) = (
+        tmp.path().join("s0"),
+        tmp.path().join("s1"),
+        tmp.path().join("merged"),
+    );
+    sweep(&sc, &s0, &["--shard", "0/2"]);
+    sweep(&sc, &s1, &["--shard", "1/2"]);
+    assert_eq!(
+        read(&s0.join("sweep.csv")).lines().count() + read(&s1.join("sweep.csv")).lines().count(),
+        2 + 9
+    );
+    let o = cavsim()
+        .arg("merge")
+        .arg(&s0)
+        .arg(&s1)
+        .arg("--out")
+        .arg(&merged)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read(&merged.join("sweep.csv")), rows);
+    assert_eq!(
+        read(&merged.join("sweep_summary.csv")),
+        read(&one.join("sweep_summary.csv"))
+    );
+
+    // interrupted: four whole rows and half of the fifth survive, then resume
+    let res = tmp.path().join("resumed");
+    std::fs::create_dir_all(&res).unwrap();
+    std::fs::copy(one.join("sweep.json"), res.join("sweep.json")).unwrap();
+    let lines: Vec<&str> = rows.lines().collect();
+    let cut = format!(
+        "{}\n{}",
+        lines[..5].join("\n"),
+        &lines[5][..lines[5].len() / 2]
+    );
+    std::fs::write(res.join("sweep.csv"), cut).unwrap();
+    let msg = sweep(&sc, &res, &[]);
+    assert!(msg.contains("4 of 9 runs already present"), "{msg}");
+    assert_eq!(read(&res.join("sweep.csv")), rows);
+
+    // a shard of another sweep is refused
+    let other = tmp.path().join("other");
+    let o = cavsim()
+        .arg("sweep")
+        .arg(&sc)
+        .args([
+            "--penetration",
+            "0,0.2",
+            "--seeds",
+            "3",
+            "--placement",
+            "random",
+            "--out",
+        ])
+        .arg(&other)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let o = cavsim()
+        .arg("merge")
+        .arg(&one)
+        .arg(&other)
+        .arg("--out")
+        .arg(tmp.path().join("bad"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different sweeps"));
+}
+
+#[test]
+fn penetration_zero_equals_a_plain_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sc = short_scenario(tmp.path());
+    let out = tmp.path().join("sw");
+    sweep(&sc, &out, &[]);
+    let rows = read(&out.join("sweep.csv"));
+    for seed in [100u64, 101, 102] {
+        let run_dir = tmp.path().join(format!("run{seed}"));
+        let o = cavsim()
+            .arg("run")
+            .arg(&sc)
+            .arg("--seed")
+            .arg(seed.to_string())
+            .arg("--out")
+            .arg(&run_dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value =
+            serde_json::from_str(&read(&run_dir.join("summary.json"))).unwrap();
+        let row = rows
+            .lines()
+            .find(|l| l.starts_with(&format!("0,{seed},")))
+            .unwrap();
+        let fields: Vec<&str> = row.split(',').collect();
+        for (k, name) in cavsim::sweep::METRICS.iter().enumerate() {
+            let want = &s[*name];
+            let got = fields[3 + k];
+            if want.is_null() {
+                assert_eq!(got, "", "{name}");
+            } else {
+                let w = want.as_f64().unwrap();
+                assert_eq!(got.parse::<f64>().unwrap(), w, "seed {seed} {name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn cav_count_follows_the_rate_and_the_placement() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let base = Scenario::load(&root.join("scenarios/sweep_ring.toml")).unwrap();
+    for (rate, want) in [
+        (0.0, 0),
+        (0.05, 1),
+        (0.1, 2),
+        (0.25, 6),
+        (0.5, 11),
+        (0.99, 22),
+        (1.0, 22),
+    ] {
+        // nearest integer of rate * 22 (0.05 * 22 = 1.1 -> 1, 0.25 * 22 = 5.5 -> 6)
+        for placement in [Placement::Uniform, Placement::Random, Placement::Clustered] {
+            let sc = cavsim::sweep::scenario_for(&base, rate, placement).unwrap();
+            for seed in 0..5 {
+                let b = sc.build(seed).unwrap();
+                let idx = &b.cav_indices;
+                assert_eq!(idx.len(), want, "rate {rate}");
+                let kinds = b
+                    .sim
+                    .kind
+                    .iter()
+                    .filter(|k| **k == cavsim::sim::Kind::Cav)
+                    .count();
+                assert_eq!(kinds, want);
+                if want > 1 && want < 22 {
+                    let gaps: Vec<usize> = (0..want)
+                        .map(|k| (idx[(k + 1) % want] + 22 - idx[k]) % 22)
+                        .collect();
+                    match placement {
+                        // evenly spread: gaps differ by at most one
+                        Placement::Uniform => {
+                            assert!(
+                                gaps.iter().max().unwrap() - gaps.iter().min().unwrap() <= 1,
+                                "{idx:?}"
+                            )
+                        }
+                        // one block: all gaps 1 but the one closing the ring
+                        Placement::Clustered => {
+                            assert_eq!(gaps.iter().filter(|g| **g != 1).count(), 1, "{idx:?}")
+                        }
+                        Placement::Random => {}
+                    }
+                }
+            }
+        }
+    }
+}

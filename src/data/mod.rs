@@ -1,6 +1,17 @@
 //! Measured trajectories: readers, smoothing and leader-follower pairs.
 //! Everything here is in SI units (m, s, m/s); feet are converted at the reader.
 
+pub mod load;
+pub mod ngsim;
+pub mod pairfile;
+pub mod pairs;
+pub mod read;
+pub mod sema;
+
+pub use load::{load_pairs, LoadReport, PairOptions};
+pub use read::{BadKind, BadRows, Format, RowError};
+pub use sema::Sema;
+
 /// One leader-follower pair over consecutive frames, in SI units. This is
 /// what calibration consumes, whatever file it came from.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,0 +1,243 @@
+//! Shared pieces of the streaming readers: formats, malformed-row kinds and
+//! their counts, and the error that names file, line and column.
+
+use std::fmt;
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+
+/// Feet to metres (exact, international foot).
+pub const FT: f64 = 0.3048;
+
+/// NGSIM frame interval (s).
+pub const NGSIM_DT: f64 = 0.1;
+
+/// Input file formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
+pub enum Format {
+    /// Detect from the first line (header, separator).
+    #[default]
+    Auto,
+    /// The 18-column NGSIM format as CSV (with or without its header).
+    NgsimCsv,
+    /// The official whitespace-separated NGSIM `.txt` (no header).
+    NgsimTxt,
+    /// One row per leader-follower pair per frame (`i80_pairs_*.csv`).
+    Pairs,
+}
+
+impl Format {
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Auto => "auto",
+            Format::NgsimCsv => "ngsim-csv",
+            Format::NgsimTxt => "ngsim-txt",
+            Format::Pairs => "pairs",
+        }
+    }
+
+    pub fn is_ngsim(self) -> bool {
+        matches!(self, Format::NgsimCsv | Format::NgsimTxt)
+    }
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Buffered reader over a file, with a large buffer: reading is the hot loop.
+pub fn open(path: &Path) -> anyhow::Result<BufReader<std::fs::File>> {
+    let f = std::fs::File::open(path)
+        .map_err(|e| anyhow::anyhow!("cannot open {}: {e}", path.display()))?;
+    Ok(BufReader::with_capacity(1 << 20, f))
+}
+
+/// Guess the format from the first non-empty line.
+pub fn detect_format(path: &Path) -> anyhow::Result<Format> {
+    let mut r = open(path)?;
+    let mut line = String::new();
+    loop {
+        line.clear();
+        let n = r
+            .read_line(&mut line)
+            .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
+        if n == 0 {
+            anyhow::bail!("{}: the file is empty", path.display());
+        }
+        if !line.trim().is_empty() {
+            break;
+        }
+    }
+    Ok(detect_from_line(&line))
+}
+
+/// The format a first line suggests.
+pub fn detect_from_line(line: &str) -> Format {
+    let first = line.split([',', ' ', '\t']).next().unwrap_or("").trim();
+    if first.eq_ignore_ascii_case("pair_id") {
+        Format::Pairs
+    } else if line.contains(',') {
+        Format::NgsimCsv
+    } else {
+        Format::NgsimTxt
+    }
+}
+
+/// Resolve `Auto` by looking at the file.
+pub fn resolve_format(path: &Path, format: Format) -> anyhow::Result<Format> {
+    match format {
+        Format::Auto => detect_format(path),
+        f => Ok(f),
+    }
+}
+
+/// The kinds of malformed rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BadKind {
+    WrongColumnCount,
+    NotANumber,
+    OutOfOrder,
+    Duplicate,
+}
+
+impl BadKind {
+    pub const ALL: [BadKind; 4] = [
+        BadKind::WrongColumnCount,
+        BadKind::NotANumber,
+        BadKind::OutOfOrder,
+        BadKind::Duplicate,
+    ];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            BadKind::WrongColumnCount => "wrong column count",
+            BadKind::NotANumber => "not a number",
+            BadKind::OutOfOrder => "frame out of order",
+            BadKind::Duplicate => "duplicate frame",
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// A malformed row: where it is and what is wrong.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{}: line {line}, column {column} ({column_name}): {message}", path.display())]
+pub struct RowError {
+    pub path: PathBuf,
+    /// 1-based line number in the file.
+    pub line: usize,
+    /// 1-based column number.
+    pub column: usize,
+    pub column_name: String,
+    pub kind: BadKind,
+    pub message: String,
+}
+
+/// How many rows were skipped, by kind, with the first example of each.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct BadRows {
+    pub counts: [usize; 4],
+    pub first: [Option<String>; 4],
+}
+
+impl BadRows {
+    pub fn add(&mut self, e: &RowError) {
+        let i = e.kind.index();
+        self.counts[i] += 1;
+        if self.first[i].is_none() {
+            self.first[i] = Some(e.to_string());
+        }
+    }
+
+    pub fn count(&self, kind: BadKind) -> usize {
+        self.counts[kind.index()]
+    }
+
+    pub fn total(&self) -> usize {
+        self.counts.iter().sum()
+    }
+}
+
+impl fmt::Display for BadRows {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.total() == 0 {
+            return f.write_str("no malformed rows");
+        }
+        write!(f, "{} malformed rows skipped (", self.total())?;
+        let mut sep = "";
+        for k in BadKind::ALL {
+            if self.count(k) > 0 {
+                write!(f, "{sep}{}: {}", k.label(), self.count(k))?;
+                sep = ", ";
+            }
+        }
+        f.write_str(")")
+    }
+}
+
+/// Reads lines into a reused buffer, counting them; strips the line end.
+pub struct Lines<R> {
+    input: R,
+    pub buf: String,
+    pub line_no: usize,
+    path: PathBuf,
+}
+
+impl<R: BufRead> Lines<R> {
+    pub fn new(input: R, path: &Path) -> Self {
+        Lines {
+            input,
+            buf: String::with_capacity(256),
+            line_no: 0,
+            path: path.to_path_buf(),
+        }
+    }
+
+    /// Next line (without its end) with its 1-based number, or `None` at
+    /// the end of the file.
+    pub fn next_line(&mut self) -> anyhow::Result<Option<(usize, &str)>> {
+        self.buf.clear();
+        let n = self.input.read_line(&mut self.buf).map_err(|e| {
+            anyhow::anyhow!(
+                "cannot read {} after line {}: {e}",
+                self.path.display(),
+                self.line_no
+            )
+        })?;
+        if n == 0 {
+            return Ok(None);
+        }
+        self.line_no += 1;
+        Ok(Some((
+            self.line_no,
+            self.buf.trim_end_matches(['\n', '\r']),
+        )))
+    }
+}
+
+/// A reader over anything, for tests and benchmarks.
+pub fn buffered<R: Read>(r: R) -> BufReader<R> {
+    BufReader::with_capacity(1 << 20, r)
+}
+
+/// Parse a float field; `None` for non-numbers and non-finite values.
+#[inline]
+pub fn parse_f64(s: &str) -> Option<f64> {
+    let v: f64 = s.trim().parse().ok()?;
+    v.is_finite().then_some(v)
+}
+
+/// Parse an integer field, accepting `12.0` as written by some exports.
+#[inline]
+pub fn parse_i64(s: &str) -> Option<i64> {
+    let s = s.trim();
+    if let Ok(v) = s.parse::<i64>() {
+        return Some(v);
+    }
+    let v = parse_f64(s)?;
+    (v.fract() == 0.0 && v.abs() < 9.0e15).then_some(v as i64)
+}

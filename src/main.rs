@@ -23,6 +23,10 @@ enum Cmd {
     Check(cli::run::CheckArgs),
     /// Measure the engine's speed (vehicle-steps per second, one core).
     Bench(cli::bench::BenchArgs),
+    /// Smooth raw NGSIM trajectories (sEMA) and report the |a| > 3 m/s^2 shares.
+    Smooth(cli::smooth::SmoothArgs),
+    /// List leader-follower pairs of NGSIM trajectories or a pair file.
+    Pairs(cli::pairs::PairsArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +35,8 @@ fn main() -> ExitCode {
         Cmd::Run(a) => cli::run::execute(a),
         Cmd::Check(a) => cli::run::check(a),
         Cmd::Bench(a) => cli::bench::execute(a),
+        Cmd::Smooth(a) => cli::smooth::execute(a),
+        Cmd::Pairs(a) => cli::pairs::execute(a),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

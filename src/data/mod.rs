@@ -7,6 +7,8 @@ pub mod pairfile;
 pub mod pairs;
 pub mod read;
 pub mod sema;
+pub mod smooth;
+pub mod write;
 
 pub use load::{load_pairs, LoadReport, PairOptions};
 pub use read::{BadKind, BadRows, Format, RowError};

@@ -55,7 +55,7 @@ fn each_kind_names_line_and_column() {
     let dir = tempfile::tempdir().unwrap();
 
     let mut rows = base();
-    rows[2] = good(2, 10).rsplitn(2, ',').nth(1).unwrap().to_string(); // 17 columns
+    rows[2] = good(2, 10).rsplit_once(',').unwrap().0.to_string(); // 17 columns
     expect(
         &write(dir.path(), "short.csv", &rows),
         4,
@@ -156,7 +156,7 @@ fn pair_file_errors() {
     let cases: [(usize, String, usize, BadKind); 4] = [
         (
             3,
-            lines[2].rsplitn(2, ',').nth(1).unwrap().to_string(),
+            lines[2].rsplit_once(',').unwrap().0.to_string(),
             15,
             BadKind::WrongColumnCount,
         ),

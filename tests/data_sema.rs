@@ -34,8 +34,8 @@ fn constant_speed_is_unchanged_at_the_ends_too() {
     let dt = 0.1;
     let x: Vec<f64> = (0..200).map(|k| 37.0 + 13.5 * k as f64 * dt).collect();
     let s = Sema::default().smooth(&x, dt);
-    for k in 0..x.len() {
-        assert!((s.x[k] - x[k]).abs() < 1e-9, "x at {k}");
+    for (k, &xk) in x.iter().enumerate() {
+        assert!((s.x[k] - xk).abs() < 1e-9, "x at {k}");
         assert!((s.v[k] - 13.5).abs() < 1e-9, "v at {k}: {}", s.v[k]);
         assert!(s.a[k].abs() < 1e-7, "a at {k}: {}", s.a[k]);
     }

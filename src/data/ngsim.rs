@@ -59,7 +59,10 @@ pub struct NgsimRow {
 }
 
 /// Which columns are integers (parsed as such, written without decimals).
-const INT_COLS: [usize; 8] = [0, 1, 2, 3, 10, 13, 14, 15];
+const IS_INT: [bool; 18] = [
+    true, true, true, true, false, false, false, false, false, false, true, false, false, true,
+    true, true, false, false,
+];
 
 /// A streaming reader of NGSIM rows. Holds only the current line and the
 /// last frame of each vehicle seen (for the order checks).
@@ -72,7 +75,11 @@ pub struct NgsimReader<R> {
     pub bad: BadRows,
     /// Rows returned so far.
     pub rows: usize,
+    /// Last frame of every vehicle but the current one...
     last_frame: HashMap<i64, i64>,
+    /// ... which is kept here: files are sorted by vehicle, so this spares
+    /// a hash lookup per row.
+    current: Option<(i64, i64)>,
     started: bool,
 }
 
@@ -106,6 +113,7 @@ impl<R: BufRead> NgsimReader<R> {
             bad: BadRows::default(),
             rows: 0,
             last_frame: HashMap::new(),
+            current: None,
             started: false,
         }
     }
@@ -116,21 +124,21 @@ impl<R: BufRead> NgsimReader<R> {
         loop {
             let csv = self.csv;
             let first = !self.started;
-            let Some((line_no, line)) = self.lines.next_line()? else {
+            let Some((line_no, line)) = self.lines.next_bytes()? else {
                 return Ok(None);
             };
-            if line.trim().is_empty() {
+            if line.iter().all(u8::is_ascii_whitespace) {
                 continue;
             }
             self.started = true;
             // A CSV header: the first line whose first field is not a number.
             if first && csv {
-                let f0 = line.split(',').next().unwrap_or("").trim();
-                if super::read::parse_f64(f0).is_none() {
-                    let n = line.split(',').count();
+                let f0 = line.split(|&c| c == b',').next().unwrap_or(b"");
+                if super::read::parse_f64_bytes(f0).is_none() {
+                    let n = line.split(|&c| c == b',').count();
                     if n != COLUMNS.len() {
                         anyhow::bail!(
-                            "{}: line 1: the header has {n} columns, the NGSIM format has {} ({})",
+                            "{}: line {line_no}: the header has {n} columns, the NGSIM format has {} ({})",
                             self.path.display(),
                             COLUMNS.len(),
                             COLUMNS.join(",")
@@ -139,14 +147,10 @@ impl<R: BufRead> NgsimReader<R> {
                     continue;
                 }
             }
-            let parsed = parse_line(line, csv);
-            let res = match parsed {
-                Ok(row) => self.check_order(&row).map(|_| row),
-                Err((col, kind, msg)) => Err((col, kind, msg)),
-            };
+            let res = parse_line(line, csv).and_then(|row| self.check_order(&row).map(|_| row));
             match res {
                 Ok(row) => {
-                    self.last_frame.insert(row.vehicle, row.frame);
+                    self.set_last(row.vehicle, row.frame);
                     self.rows += 1;
                     return Ok(Some(row));
                 }
@@ -169,8 +173,26 @@ impl<R: BufRead> NgsimReader<R> {
         }
     }
 
-    fn check_order(&self, row: &NgsimRow) -> Result<(), (usize, BadKind, String)> {
-        if let Some(&last) = self.last_frame.get(&row.vehicle) {
+    fn last_of(&self, vehicle: i64) -> Option<i64> {
+        match self.current {
+            Some((v, f)) if v == vehicle => Some(f),
+            _ => self.last_frame.get(&vehicle).copied(),
+        }
+    }
+
+    fn set_last(&mut self, vehicle: i64, frame: i64) {
+        match self.current {
+            Some((v, _)) if v == vehicle => {}
+            Some((v, f)) => {
+                self.last_frame.insert(v, f);
+            }
+            None => {}
+        }
+        self.current = Some((vehicle, frame));
+    }
+
+    fn check_order(&self, row: &NgsimRow) -> Result<(), FieldError> {
+        if let Some(last) = self.last_of(row.vehicle) {
             if row.frame == last {
                 return Err((
                     2,
@@ -202,42 +224,44 @@ impl<R: BufRead> Iterator for NgsimReader<R> {
 
 type FieldError = (usize, BadKind, String);
 
-/// Split and parse one data line in one pass. Errors carry the 1-based
-/// column; a wrong column count wins over a bad number (a short row would
-/// otherwise show up as a bad number in a shifted column).
-fn parse_line(line: &str, csv: bool) -> Result<NgsimRow, FieldError> {
+/// Split and parse one data line in one pass over its bytes. Errors carry
+/// the 1-based column; a wrong column count wins over a bad number (a short
+/// row would otherwise show up as a bad number in a shifted column).
+fn parse_line(line: &[u8], csv: bool) -> Result<NgsimRow, FieldError> {
     let mut vals = [0.0f64; 18];
     let mut ints = [0i64; 18];
     let mut n = 0usize;
     let mut first_err: Option<FieldError> = None;
-    let mut handle = |field: &str| {
+    let mut handle = |field: &[u8]| {
         let i = n;
         n += 1;
         if i >= 18 || first_err.is_some() {
             return;
         }
-        let ok = if INT_COLS.contains(&i) {
-            super::read::parse_i64(field).map(|v| ints[i] = v).is_some()
+        let ok = if IS_INT[i] {
+            super::read::parse_i64_bytes(field)
+                .map(|v| ints[i] = v)
+                .is_some()
         } else {
-            super::read::parse_f64(field).map(|v| vals[i] = v).is_some()
+            super::read::parse_f64_bytes(field)
+                .map(|v| vals[i] = v)
+                .is_some()
         };
         if !ok {
-            let what = if INT_COLS.contains(&i) {
-                "an integer"
-            } else {
-                "a number"
-            };
+            let what = if IS_INT[i] { "an integer" } else { "a number" };
             first_err = Some((
                 i + 1,
                 BadKind::NotANumber,
-                format!("'{}' is not {what}", field.trim()),
+                format!("'{}' is not {what}", String::from_utf8_lossy(field).trim()),
             ));
         }
     };
     if csv {
-        line.split(',').for_each(&mut handle);
+        line.split(|&c| c == b',').for_each(&mut handle);
     } else {
-        line.split_ascii_whitespace().for_each(&mut handle);
+        line.split(u8::is_ascii_whitespace)
+            .filter(|f| !f.is_empty())
+            .for_each(&mut handle);
     }
     if n != 18 {
         let column = if n < 18 { n + 1 } else { 19 };

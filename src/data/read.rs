@@ -179,10 +179,10 @@ impl fmt::Display for BadRows {
     }
 }
 
-/// Reads lines into a reused buffer, counting them; strips the line end.
+/// Reads lines into a reused byte buffer, counting them; strips the line end.
 pub struct Lines<R> {
     input: R,
-    pub buf: String,
+    pub buf: Vec<u8>,
     pub line_no: usize,
     path: PathBuf,
 }
@@ -191,17 +191,17 @@ impl<R: BufRead> Lines<R> {
     pub fn new(input: R, path: &Path) -> Self {
         Lines {
             input,
-            buf: String::with_capacity(256),
+            buf: Vec::with_capacity(256),
             line_no: 0,
             path: path.to_path_buf(),
         }
     }
 
-    /// Next line (without its end) with its 1-based number, or `None` at
-    /// the end of the file.
-    pub fn next_line(&mut self) -> anyhow::Result<Option<(usize, &str)>> {
+    /// Next line's bytes (without its end) with its 1-based number, or
+    /// `None` at the end of the file.
+    pub fn next_bytes(&mut self) -> anyhow::Result<Option<(usize, &[u8])>> {
         self.buf.clear();
-        let n = self.input.read_line(&mut self.buf).map_err(|e| {
+        let n = self.input.read_until(b'\n', &mut self.buf).map_err(|e| {
             anyhow::anyhow!(
                 "cannot read {} after line {}: {e}",
                 self.path.display(),
@@ -212,10 +212,22 @@ impl<R: BufRead> Lines<R> {
             return Ok(None);
         }
         self.line_no += 1;
-        Ok(Some((
-            self.line_no,
-            self.buf.trim_end_matches(['\n', '\r']),
-        )))
+        let mut end = self.buf.len();
+        while end > 0 && matches!(self.buf[end - 1], b'\n' | b'\r') {
+            end -= 1;
+        }
+        Ok(Some((self.line_no, &self.buf[..end])))
+    }
+
+    /// Next line as text; invalid UTF-8 is an error naming the line.
+    pub fn next_line(&mut self) -> anyhow::Result<Option<(usize, &str)>> {
+        let path = self.path.clone();
+        match self.next_bytes()? {
+            None => Ok(None),
+            Some((n, b)) => std::str::from_utf8(b)
+                .map(|s| Some((n, s)))
+                .map_err(|e| anyhow::anyhow!("{}: line {n}: not UTF-8 text ({e})", path.display())),
+        }
     }
 }
 
@@ -240,4 +252,94 @@ pub fn parse_i64(s: &str) -> Option<i64> {
     }
     let v = parse_f64(s)?;
     (v.fract() == 0.0 && v.abs() < 9.0e15).then_some(v as i64)
+}
+
+/// Powers of ten exactly representable as f64.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+fn trim_bytes(s: &[u8]) -> &[u8] {
+    let mut a = 0;
+    let mut b = s.len();
+    while a < b && s[a].is_ascii_whitespace() {
+        a += 1;
+    }
+    while b > a && s[b - 1].is_ascii_whitespace() {
+        b -= 1;
+    }
+    &s[a..b]
+}
+
+/// Parse a float from bytes. Plain decimals (`-12.345`) take a fast path
+/// that gives the same, correctly rounded value as `str::parse` (an exact
+/// integer mantissa below 2^53 divided by an exact power of ten); anything
+/// else (exponents, long mantissas) falls back to `parse_f64`.
+#[inline]
+pub fn parse_f64_bytes(s: &[u8]) -> Option<f64> {
+    let s = trim_bytes(s);
+    let (neg, digits) = match s.first() {
+        Some(b'-') => (true, &s[1..]),
+        Some(b'+') => (false, &s[1..]),
+        _ => (false, s),
+    };
+    let mut m: u64 = 0;
+    let mut frac = 0usize;
+    let mut dot = false;
+    let mut any = false;
+    for &c in digits {
+        match c {
+            b'0'..=b'9' => {
+                m = match m
+                    .checked_mul(10)
+                    .and_then(|v| v.checked_add((c - b'0') as u64))
+                {
+                    Some(v) => v,
+                    None => return slow_f64(s),
+                };
+                any = true;
+                if dot {
+                    frac += 1;
+                }
+            }
+            b'.' if !dot => dot = true,
+            _ => return slow_f64(s),
+        }
+    }
+    if !any {
+        return None;
+    }
+    if m >= (1u64 << 53) || frac >= POW10.len() {
+        return slow_f64(s);
+    }
+    let v = if frac == 0 {
+        m as f64
+    } else {
+        m as f64 / POW10[frac]
+    };
+    Some(if neg { -v } else { v })
+}
+
+#[cold]
+fn slow_f64(s: &[u8]) -> Option<f64> {
+    parse_f64(std::str::from_utf8(s).ok()?)
+}
+
+/// Parse an integer from bytes, accepting `12.0` as `parse_i64` does.
+#[inline]
+pub fn parse_i64_bytes(s: &[u8]) -> Option<i64> {
+    let s = trim_bytes(s);
+    let (neg, digits) = match s.first() {
+        Some(b'-') => (true, &s[1..]),
+        Some(b'+') => (false, &s[1..]),
+        _ => (false, s),
+    };
+    if digits.is_empty() || digits.len() > 18 || !digits.iter().all(u8::is_ascii_digit) {
+        return parse_i64(std::str::from_utf8(s).ok()?);
+    }
+    let v = digits
+        .iter()
+        .fold(0i64, |acc, &c| acc * 10 + (c - b'0') as i64);
+    Some(if neg { -v } else { v })
 }

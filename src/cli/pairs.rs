@@ -8,11 +8,12 @@ macro_rules! emit {
     };
 }
 
-use super::smooth::{pick_vehicle, plot_vehicle, ReadArgs};
+use super::smooth::{pick_vehicle, ReadArgs};
 use crate::data::ngsim::read_trajectories;
 use crate::data::pairs::smooth_trajectory;
 use crate::data::read::NGSIM_DT;
 use crate::data::{load_pairs, PairOptions, PairTrace};
+use crate::report::plot::{self, Series};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -144,12 +145,48 @@ pub fn execute(args: &PairsArgs) -> anyhow::Result<()> {
             r.vehicle == f || r.vehicle == l
         })?;
         let range = (pair.first_frame, pair.first_frame + pair.len() as i64 - 1);
-        for id in [f, l] {
+        let mut speed = Vec::new();
+        let mut accel = Vec::new();
+        for (role, id) in [("follower", f), ("leader", l)] {
             let i = pick_vehicle(&rr.trajectories, Some(id), &args.input)?;
             let raw = &rr.trajectories[i];
             let sm = smooth_trajectory(raw, &sema, NGSIM_DT);
-            plot_vehicle(dir, raw, &sm, Some(range))?;
+            let pts = |t: &crate::data::ngsim::Trajectory, a: bool| -> Vec<(f64, f64)> {
+                t.rows
+                    .iter()
+                    .filter(|r| r.frame >= range.0 && r.frame <= range.1)
+                    .map(|r| (r.frame as f64 * NGSIM_DT, if a { r.a } else { r.v }))
+                    .collect()
+            };
+            speed.push(Series::new(
+                format!("{role} {id} raw (v_Vel)"),
+                pts(raw, false),
+            ));
+            speed.push(Series::new(
+                format!("{role} {id} smoothed"),
+                pts(&sm, false),
+            ));
+            accel.push(Series::new(
+                format!("{role} {id} raw (v_Acc)"),
+                pts(raw, true),
+            ));
+            accel.push(Series::new(format!("{role} {id} smoothed"), pts(&sm, true)));
         }
+        let stem = format!("pair_f{f}_l{l}");
+        plot::lines(
+            &dir.join(format!("{stem}_speed.svg")),
+            &format!("Pair {f} behind {l}: speed, raw against smoothed"),
+            "time (s)",
+            "speed (m/s)",
+            &speed,
+        )?;
+        plot::lines(
+            &dir.join(format!("{stem}_accel.svg")),
+            &format!("Pair {f} behind {l}: acceleration, raw against smoothed"),
+            "time (s)",
+            "acceleration (m/s^2)",
+            &accel,
+        )?;
         emit!(
             "plots of pair follower {f} / leader {l} (frames {}-{}) in {}",
             range.0,

@@ -27,6 +27,10 @@ enum Cmd {
     Sweep(cli::sweep::SweepArgs),
     /// Combine the folders of sweep shards into one sweep.
     Merge(cli::sweep::MergeArgs),
+    /// Smooth raw NGSIM trajectories (sEMA) and report the |a| > 3 m/s^2 shares.
+    Smooth(cli::smooth::SmoothArgs),
+    /// List leader-follower pairs of NGSIM trajectories or a pair file.
+    Pairs(cli::pairs::PairsArgs),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +46,8 @@ fn main() -> ExitCode {
         Cmd::Bench(a) => cli::bench::execute(a),
         Cmd::Sweep(a) => cli::sweep::execute(a),
         Cmd::Merge(a) => cli::sweep::merge(a),
+        Cmd::Smooth(a) => cli::smooth::execute(a),
+        Cmd::Pairs(a) => cli::pairs::execute(a),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

@@ -73,11 +73,9 @@ impl Fvdm {
 /// it (tested).
 #[inline(always)]
 pub(crate) fn fast_tanh(x: f64) -> f64 {
-    let ax = x.abs();
-    if ax > 19.0 {
-        return x.signum();
-    }
-    let e = (-2.0 * ax).exp();
+    // for |x| > 19, e < 1e-16 and the ratio rounds to exactly 1; e = 0 at
+    // infinity, so no special case is needed
+    let e = (-2.0 * x.abs()).exp();
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
@@ -110,6 +108,9 @@ mod tests {
 
     #[test]
     fn fast_tanh_matches_libm() {
+        assert_eq!(fast_tanh(f64::INFINITY), 1.0);
+        assert_eq!(fast_tanh(f64::NEG_INFINITY), -1.0);
+        assert_eq!(fast_tanh(-800.0), -1.0);
         let mut x = -25.0;
         while x < 25.0 {
             assert!((fast_tanh(x) - x.tanh()).abs() < 2e-15, "{x}");

@@ -264,7 +264,8 @@ impl Sim {
         );
         let (leader_len, model, law_const, delay) =
             (&leader_len[..n], &model[..n], &law_const[..n], &delay[..n]);
-        let (a_lo, a_hi, in_collision) = (&a_lo[..n], &a_hi[..n], &mut in_collision[..n]);
+        let (a_lo, a_hi) = (&a_lo[..n], &a_hi[..n]);
+        let in_collision = &mut in_collision[..n];
         let rule = *rule;
         let v_star = *v_star;
         let first = match topology {
@@ -280,48 +281,46 @@ impl Sim {
                 1
             }
         };
-        let mut check = |i: usize, hi: f64, t: f64| {
-            let hit = hi < leader_len[i];
-            if hit != in_collision[i] {
-                if hit {
-                    let leader = if i == 0 { n - 1 } else { i - 1 };
-                    collisions.push(Collision {
-                        t,
-                        follower: i,
-                        leader,
-                    });
-                }
-                in_collision[i] = hit;
-            }
+        let mut pass = Pass {
+            x,
+            v,
+            a,
+            h,
+            dv,
+            leader_len,
+            model,
+            law_const,
+            delay,
+            a_lo,
+            a_hi,
+            in_collision,
+            collisions,
+            v_star,
+            dt,
+            t_new,
         };
-        let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
-        for i in first..n {
-            let (hd, vd, dvd) = match hist {
-                Some(hist) => hist.delayed(i, delay[i]),
-                None => (h[i], v[i], dv[i]),
-            };
-            let acc = model[i].accel_with(hd, hd - leader_len[i], vd, dvd, v_star, law_const[i]);
-            let acc = bound(acc, a_lo[i], a_hi[i]);
-            let (xi, vi) = rule.apply(x[i], v[i], acc, dt);
-            a[i] = acc;
-            x[i] = xi;
-            v[i] = vi;
-            if i > 0 {
-                let hi = x[i - 1] - xi;
-                h[i] = hi;
-                let dvi = v[i - 1] - vi;
-                dv[i] = dvi;
-                check(i, hi, t_new);
-                if let Some(hist) = hist.as_mut() {
-                    hist.write(slot, i, hi, vi, dvi);
-                }
-            }
+        // monomorphised per delay presence and update rule, so the loop
+        // carries no per-vehicle branch on either
+        match (hist.as_mut(), rule) {
+            (Some(hs), UpdateRule::Ballistic) => pass.run::<true, true>(first, Some(hs)),
+            (Some(hs), UpdateRule::Euler) => pass.run::<true, false>(first, Some(hs)),
+            (None, UpdateRule::Ballistic) => pass.run::<false, true>(first, None),
+            (None, UpdateRule::Euler) => pass.run::<false, false>(first, None),
         }
+        let Pass {
+            x,
+            v,
+            h,
+            dv,
+            in_collision,
+            collisions,
+            ..
+        } = pass;
         match topology {
             Topology::Ring { length } => {
                 h[0] = x[n - 1] + *length - x[0];
                 dv[0] = v[n - 1] - v[0];
-                check(0, h[0], t_new);
+                check_collision(leader_len, in_collision, collisions, n, 0, h[0], t_new);
             }
             Topology::Straight { .. } => {
                 h[0] = f64::INFINITY;
@@ -329,6 +328,7 @@ impl Sim {
             }
         }
         if let Some(hist) = hist.as_mut() {
+            let slot = hist.next_slot();
             hist.write(slot, 0, h[0], v[0], dv[0]);
             hist.advance();
         }
@@ -337,14 +337,130 @@ impl Sim {
     }
 }
 
+/// The slices one step works on.
+struct Pass<'a> {
+    x: &'a mut [f64],
+    v: &'a mut [f64],
+    a: &'a mut [f64],
+    h: &'a mut [f64],
+    dv: &'a mut [f64],
+    leader_len: &'a [f64],
+    model: &'a [Model],
+    law_const: &'a [f64],
+    delay: &'a [Delay],
+    a_lo: &'a [f64],
+    a_hi: &'a [f64],
+    in_collision: &'a mut [bool],
+    collisions: &'a mut Vec<Collision>,
+    v_star: f64,
+    dt: f64,
+    t_new: f64,
+}
+
+impl Pass<'_> {
+    /// Law and update of vehicle `i` from its (delayed) inputs.
+    #[inline(always)]
+    fn advance<const DELAYED: bool, const BALLISTIC: bool>(
+        &mut self,
+        i: usize,
+        hist: Option<&History>,
+    ) {
+        let (hd, vd, dvd) = match hist {
+            Some(hs) if DELAYED => hs.delayed(i, self.delay[i]),
+            _ => (self.h[i], self.v[i], self.dv[i]),
+        };
+        let ll = self.leader_len[i];
+        let acc = self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star, self.law_const[i]);
+        let acc = bound(acc, self.a_lo[i], self.a_hi[i]);
+        let (xi, vi) = if BALLISTIC {
+            integrate::ballistic(self.x[i], self.v[i], acc, self.dt)
+        } else {
+            integrate::euler(self.x[i], self.v[i], acc, self.dt)
+        };
+        self.a[i] = acc;
+        self.x[i] = xi;
+        self.v[i] = vi;
+    }
+
+    /// Every vehicle from `first` on; vehicle `i >= 1` gets its new headway
+    /// right after its update, its leader `i - 1` being already updated.
+    #[inline(always)]
+    fn run<const DELAYED: bool, const BALLISTIC: bool>(
+        &mut self,
+        first: usize,
+        mut hist: Option<&mut History>,
+    ) {
+        let n = self.x.len();
+        let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
+        if first == 0 {
+            self.advance::<DELAYED, BALLISTIC>(0, hist.as_deref());
+        }
+        for i in 1..n {
+            self.advance::<DELAYED, BALLISTIC>(i, hist.as_deref());
+            let (xi, vi) = (self.x[i], self.v[i]);
+            let hi = self.x[i - 1] - xi;
+            let dvi = self.v[i - 1] - vi;
+            self.h[i] = hi;
+            self.dv[i] = dvi;
+            check_collision(
+                self.leader_len,
+                self.in_collision,
+                self.collisions,
+                n,
+                i,
+                hi,
+                self.t_new,
+            );
+            if DELAYED {
+                if let Some(hs) = hist.as_deref_mut() {
+                    hs.write(slot, i, hi, vi, dvi);
+                }
+            }
+        }
+    }
+}
+
+/// Record a collision when vehicle `i`'s headway first falls below its
+/// leader's length (one event per overlap, not per step).
+#[inline(always)]
+fn check_collision(
+    leader_len: &[f64],
+    in_collision: &mut [bool],
+    collisions: &mut Vec<Collision>,
+    n: usize,
+    i: usize,
+    h: f64,
+    t: f64,
+) {
+    let hit = h < leader_len[i];
+    if hit != in_collision[i] {
+        if hit {
+            let leader = if i == 0 { n - 1 } else { i - 1 };
+            collisions.push(Collision {
+                t,
+                follower: i,
+                leader,
+            });
+        }
+        in_collision[i] = hit;
+    }
+}
+
 /// Clamp to the vehicle's bounds; a non-finite law output (only possible from
 /// a degenerate parameter set) becomes the strongest braking, never NaN.
 #[inline(always)]
 fn bound(a: f64, lo: f64, hi: f64) -> f64 {
-    if a.is_nan() {
-        return if lo.is_finite() { lo } else { -9.0 };
+    if a >= lo && a <= hi {
+        a
+    } else if a < lo {
+        lo
+    } else if a > hi {
+        hi
+    } else if lo.is_finite() {
+        lo
+    } else {
+        -9.0
     }
-    a.max(lo).min(hi)
 }
 
 #[cfg(test)]

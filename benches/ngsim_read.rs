@@ -78,7 +78,7 @@ fn main() {
         bytes / 1e6,
         peak_mb()
     );
-    let report = |what: &str, rows: usize, secs: f64| {
+    let report = |what: &str, rows: usize, secs: f64, bytes: f64| {
         println!(
             "{what:<42} {rows:>9} rows  {:>6.3} s  {:>5.2} M rows/s  {:>6.1} MB/s  peak {:>7.1} MB",
             secs,
@@ -99,17 +99,43 @@ fn main() {
         std::hint::black_box(sum);
         n
     });
-    report("streaming reader (rows dropped)", rows, s);
+    report("streaming reader (rows dropped)", rows, s, bytes);
     let (rows, s) = best_of(3, || {
         let rr = read_trajectories(p, Format::Auto, false, &|r| r.vehicle % 100 == 0).unwrap();
         std::hint::black_box(rr.trajectories.len());
         rr.rows
     });
-    report("trajectories, 1 % of vehicles kept", rows, s);
+    report("trajectories, 1 % of vehicles kept", rows, s, bytes);
     let (rows, s) = best_of(3, || {
         let rr = read_trajectories(p, Format::Auto, false, &|_| true).unwrap();
         std::hint::black_box(rr.trajectories.len());
         rr.rows
     });
-    report("trajectories, all kept", rows, s);
+    report("trajectories, all kept", rows, s, bytes);
+
+    // The official whitespace layout (no header), made from the CSV.
+    if std::env::args().skip(1).all(|a| a.starts_with("--")) {
+        let txt = std::env::temp_dir().join("cavsim_ngsim_bench_1.2M.txt");
+        if !txt.exists() {
+            let text = std::fs::read_to_string(&path).unwrap();
+            let body: String = text
+                .lines()
+                .skip(1)
+                .map(|l| format!("{}\n", l.replace(',', "   ")))
+                .collect();
+            std::fs::write(&txt, body).unwrap();
+        }
+        let t: &Path = &txt;
+        let (rows, s) = best_of(3, || {
+            let mut r = NgsimReader::open(t, Format::Auto, false).unwrap();
+            let mut n = 0;
+            while let Some(row) = r.next_row().unwrap() {
+                n += 1;
+                std::hint::black_box(row.local_y);
+            }
+            n
+        });
+        let tb = std::fs::metadata(t).map(|m| m.len()).unwrap_or(0) as f64;
+        report("streaming reader, .txt layout", rows, s, tb);
+    }
 }

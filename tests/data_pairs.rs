@@ -132,3 +132,36 @@ fn us101_extract_pairs_by_preceding_and_lane() {
         }
     }
 }
+
+#[test]
+fn raw_headway_equals_the_files_space_headway() {
+    // Independent truth: the file's Space_Headway (ft, front to front) of
+    // the follower at each frame, read with the csv crate.
+    let path = "tests/data/ngsim/us101_0750_veh200plus.csv";
+    let mut rdr = csv::Reader::from_path(path).unwrap();
+    let mut sh = std::collections::HashMap::new();
+    for r in rdr.records() {
+        let r = r.unwrap();
+        let key: (i64, i64) = (r[0].parse().unwrap(), r[1].parse().unwrap());
+        sh.insert(key, r[16].parse::<f64>().unwrap());
+    }
+    let opts = PairOptions {
+        min_frames: 1,
+        smoothing: None,
+        ..PairOptions::default()
+    };
+    let (pairs, _) = load_pairs(Path::new(path), &opts).unwrap();
+    let mut n = 0;
+    for p in &pairs {
+        for k in 0..p.len() {
+            let s = sh[&(p.follower_id, p.first_frame + k as i64)];
+            assert!(
+                (p.headway(k) - s * FT).abs() < 0.006 * FT,
+                "{} {k}",
+                p.pair_id
+            );
+            n += 1;
+        }
+    }
+    assert!(n > 8000, "{n}");
+}

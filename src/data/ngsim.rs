@@ -354,17 +354,23 @@ pub fn read_trajectories(
     let mut reader = NgsimReader::open(path, format, skip_bad)?;
     let mut index: HashMap<i64, usize> = HashMap::new();
     let mut trajectories: Vec<Trajectory> = Vec::new();
+    let mut last: Option<(i64, usize)> = None;
     while let Some(row) = reader.next_row()? {
         if !keep(&row) {
             continue;
         }
-        let i = *index.entry(row.vehicle).or_insert_with(|| {
-            trajectories.push(Trajectory {
-                vehicle: row.vehicle,
-                rows: Vec::new(),
-            });
-            trajectories.len() - 1
-        });
+        // Rows come sorted by vehicle: look the index up only on a change.
+        let i = match last {
+            Some((v, i)) if v == row.vehicle => i,
+            _ => *index.entry(row.vehicle).or_insert_with(|| {
+                trajectories.push(Trajectory {
+                    vehicle: row.vehicle,
+                    rows: Vec::new(),
+                });
+                trajectories.len() - 1
+            }),
+        };
+        last = Some((row.vehicle, i));
         trajectories[i].rows.push(row);
     }
     Ok(ReadResult {

@@ -113,9 +113,11 @@ pub fn load_pairs(path: &Path, opts: &PairOptions) -> anyhow::Result<(Vec<PairTr
             let trajs = match &opts.smoothing {
                 Some(s) => {
                     report.smoothed = true;
+                    // One trajectory at a time, so that raw and smoothed
+                    // copies of the whole file never coexist.
                     rr.trajectories
-                        .iter()
-                        .map(|t| super::pairs::smooth_trajectory(t, s, NGSIM_DT))
+                        .into_iter()
+                        .map(|t| super::pairs::smooth_trajectory(&t, s, NGSIM_DT))
                         .collect()
                 }
                 None => rr.trajectories,

@@ -224,3 +224,16 @@ fn cli_fails_cleanly_without_output() {
     );
     assert!(out.exists());
 }
+
+#[test]
+fn byte_order_mark_is_ignored() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bom.csv");
+    std::fs::write(
+        &p,
+        format!("\u{feff}{HEADER}\n{}\n{}\n", good(1, 10), good(1, 11)),
+    )
+    .unwrap();
+    let rr = read_trajectories(&p, Format::Auto, false, &|_| true).unwrap();
+    assert_eq!((rr.format, rr.rows), (Format::NgsimCsv, 2));
+}

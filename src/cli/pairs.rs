@@ -39,7 +39,7 @@ pub struct PairsArgs {
     pub plots: Option<PathBuf>,
     /// With --plots: the follower of the example pair (default: the
     /// follower of the longest pair).
-    #[arg(long)]
+    #[arg(long, requires = "plots")]
     pub vehicle: Option<i64>,
     #[command(flatten)]
     pub read: ReadArgs,

@@ -60,7 +60,7 @@ pub struct SmoothArgs {
     pub plots: Option<PathBuf>,
     /// With --plots: the vehicle whose speed and acceleration are drawn
     /// raw against smoothed (default: the one with the most frames).
-    #[arg(long)]
+    #[arg(long, requires = "plots")]
     pub vehicle: Option<i64>,
     #[command(flatten)]
     pub read: ReadArgs,

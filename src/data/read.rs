@@ -74,6 +74,7 @@ pub fn detect_format(path: &Path) -> anyhow::Result<Format> {
 
 /// The format a first line suggests.
 pub fn detect_from_line(line: &str) -> Format {
+    let line = line.trim_start_matches('\u{feff}');
     let first = line.split([',', ' ', '\t']).next().unwrap_or("").trim();
     if first.eq_ignore_ascii_case("pair_id") {
         Format::Pairs
@@ -216,7 +217,13 @@ impl<R: BufRead> Lines<R> {
         while end > 0 && matches!(self.buf[end - 1], b'\n' | b'\r') {
             end -= 1;
         }
-        Ok(Some((self.line_no, &self.buf[..end])))
+        // A UTF-8 byte order mark (some spreadsheet exports) is not data.
+        let start = if self.line_no == 1 && self.buf.starts_with(b"\xEF\xBB\xBF") {
+            3.min(end)
+        } else {
+            0
+        };
+        Ok(Some((self.line_no, &self.buf[start..end])))
     }
 
     /// Next line as text; invalid UTF-8 is an error naming the line.

@@ -57,3 +57,13 @@ fn min_frames_filters() {
     assert_eq!(pairs.len(), 8);
     assert_eq!(report.pairs_kept, 8);
 }
+
+#[test]
+fn report_serializes() {
+    let (_, report) = load_pairs(Path::new(PAIRS), &PairOptions::default()).unwrap();
+    let v = serde_json::to_value(&report).unwrap();
+    assert_eq!(v["format"], "pairs");
+    assert_eq!(v["pairs_kept"], 5);
+    assert_eq!(v["bad"]["total"], 0);
+    assert_eq!(v["bad"]["duplicate"]["count"], 0);
+}

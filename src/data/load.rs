@@ -32,8 +32,8 @@ impl Default for PairOptions {
     }
 }
 
-/// What [`load_pairs`] read.
-#[derive(Debug, Clone, PartialEq)]
+/// What [`load_pairs`] read (serializable, to record with results).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LoadReport {
     pub path: PathBuf,
     /// The resolved format.

@@ -12,7 +12,8 @@ pub const FT: f64 = 0.3048;
 pub const NGSIM_DT: f64 = 0.1;
 
 /// Input file formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Format {
     /// Detect from the first line (header, separator).
     #[default]
@@ -94,7 +95,8 @@ pub fn resolve_format(path: &Path, format: Format) -> anyhow::Result<Format> {
 }
 
 /// The kinds of malformed rows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum BadKind {
     WrongColumnCount,
     NotANumber,
@@ -116,6 +118,16 @@ impl BadKind {
             BadKind::NotANumber => "not a number",
             BadKind::OutOfOrder => "frame out of order",
             BadKind::Duplicate => "duplicate frame",
+        }
+    }
+
+    /// Name in JSON output.
+    pub fn key(self) -> &'static str {
+        match self {
+            BadKind::WrongColumnCount => "wrong_column_count",
+            BadKind::NotANumber => "not_a_number",
+            BadKind::OutOfOrder => "out_of_order",
+            BadKind::Duplicate => "duplicate",
         }
     }
 
@@ -160,6 +172,22 @@ impl BadRows {
 
     pub fn total(&self) -> usize {
         self.counts.iter().sum()
+    }
+}
+
+/// As `{"total": n, "<kind>": {"count": n, "first": "message"}, ...}`.
+impl serde::Serialize for BadRows {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(5))?;
+        m.serialize_entry("total", &self.total())?;
+        for k in BadKind::ALL {
+            m.serialize_entry(
+                k.key(),
+                &serde_json::json!({"count": self.count(k), "first": self.first[k.index()]}),
+            )?;
+        }
+        m.end()
     }
 }
 

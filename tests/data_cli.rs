@@ -175,7 +175,7 @@ fn detection_and_override() {
     let (ok, _, se) = cavsim(&["pairs", US101, "--format", "ngsim-txt"]);
     assert!(!ok);
     assert!(
-        se.contains("line 1, column 2 (Frame_ID): expected 18 columns, found 1"),
+        se.contains("line 1: the header has 1 columns, the NGSIM format has 18"),
         "{se}"
     );
     let (ok, _, se) = cavsim(&["pairs", US101, "--format", "pairs"]);

@@ -93,6 +93,17 @@ fn txt_format_reads_like_csv() {
     let b = read_trajectories(&txt, Format::Auto, false, &|_| true).unwrap();
     assert_eq!(b.format, Format::NgsimTxt);
     assert_eq!(a.trajectories, b.trajectories);
+    // Some copies of the .txt files carry the header line too.
+    let with_header = dir.path().join("us101_header.txt");
+    let header = text.lines().next().unwrap().replace(',', " ");
+    std::fs::write(
+        &with_header,
+        format!("{header}\n{}", std::fs::read_to_string(&txt).unwrap()),
+    )
+    .unwrap();
+    let h = read_trajectories(&with_header, Format::Auto, false, &|_| true).unwrap();
+    assert_eq!(h.format, Format::NgsimTxt);
+    assert_eq!(h.trajectories, a.trajectories);
     // Smoothed .txt output is again a .txt file without header.
     let out = dir.path().join("out.txt");
     write_trajectories(&out, &b.trajectories, Format::NgsimTxt).unwrap();

@@ -131,11 +131,22 @@ impl<R: BufRead> NgsimReader<R> {
                 continue;
             }
             self.started = true;
-            // A CSV header: the first line whose first field is not a number.
-            if first && csv {
-                let f0 = line.split(|&c| c == b',').next().unwrap_or(b"");
+            // A header: a first line whose first field is not a number (the
+            // CSV has one; some copies of the .txt files do too).
+            if first {
+                let fields = || {
+                    line.split(move |&c| {
+                        if csv {
+                            c == b','
+                        } else {
+                            c.is_ascii_whitespace()
+                        }
+                    })
+                    .filter(move |f| csv || !f.is_empty())
+                };
+                let f0 = fields().next().unwrap_or(b"");
                 if super::read::parse_f64_bytes(f0).is_none() {
-                    let n = line.split(|&c| c == b',').count();
+                    let n = fields().count();
                     if n != COLUMNS.len() {
                         anyhow::bail!(
                             "{}: line {line_no}: the header has {n} columns, the NGSIM format has {} ({})",

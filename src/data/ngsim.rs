@@ -131,11 +131,22 @@ impl<R: BufRead> NgsimReader<R> {
                 continue;
             }
             self.started = true;
-            // A CSV header: the first line whose first field is not a number.
-            if first && csv {
-                let f0 = line.split(|&c| c == b',').next().unwrap_or(b"");
+            // A header: a first line whose first field is not a number (the
+            // CSV has one; some copies of the .txt files do too).
+            if first {
+                let fields = || {
+                    line.split(move |&c| {
+                        if csv {
+                            c == b','
+                        } else {
+                            c.is_ascii_whitespace()
+                        }
+                    })
+                    .filter(move |f| csv || !f.is_empty())
+                };
+                let f0 = fields().next().unwrap_or(b"");
                 if super::read::parse_f64_bytes(f0).is_none() {
-                    let n = line.split(|&c| c == b',').count();
+                    let n = fields().count();
                     if n != COLUMNS.len() {
                         anyhow::bail!(
                             "{}: line {line_no}: the header has {n} columns, the NGSIM format has {} ({})",
@@ -354,17 +365,23 @@ pub fn read_trajectories(
     let mut reader = NgsimReader::open(path, format, skip_bad)?;
     let mut index: HashMap<i64, usize> = HashMap::new();
     let mut trajectories: Vec<Trajectory> = Vec::new();
+    let mut last: Option<(i64, usize)> = None;
     while let Some(row) = reader.next_row()? {
         if !keep(&row) {
             continue;
         }
-        let i = *index.entry(row.vehicle).or_insert_with(|| {
-            trajectories.push(Trajectory {
-                vehicle: row.vehicle,
-                rows: Vec::new(),
-            });
-            trajectories.len() - 1
-        });
+        // Rows come sorted by vehicle: look the index up only on a change.
+        let i = match last {
+            Some((v, i)) if v == row.vehicle => i,
+            _ => *index.entry(row.vehicle).or_insert_with(|| {
+                trajectories.push(Trajectory {
+                    vehicle: row.vehicle,
+                    rows: Vec::new(),
+                });
+                trajectories.len() - 1
+            }),
+        };
+        last = Some((row.vehicle, i));
         trajectories[i].rows.push(row);
     }
     Ok(ReadResult {

@@ -12,7 +12,8 @@ pub const FT: f64 = 0.3048;
 pub const NGSIM_DT: f64 = 0.1;
 
 /// Input file formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Format {
     /// Detect from the first line (header, separator).
     #[default]
@@ -74,6 +75,7 @@ pub fn detect_format(path: &Path) -> anyhow::Result<Format> {
 
 /// The format a first line suggests.
 pub fn detect_from_line(line: &str) -> Format {
+    let line = line.trim_start_matches('\u{feff}');
     let first = line.split([',', ' ', '\t']).next().unwrap_or("").trim();
     if first.eq_ignore_ascii_case("pair_id") {
         Format::Pairs
@@ -93,7 +95,8 @@ pub fn resolve_format(path: &Path, format: Format) -> anyhow::Result<Format> {
 }
 
 /// The kinds of malformed rows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum BadKind {
     WrongColumnCount,
     NotANumber,
@@ -115,6 +118,16 @@ impl BadKind {
             BadKind::NotANumber => "not a number",
             BadKind::OutOfOrder => "frame out of order",
             BadKind::Duplicate => "duplicate frame",
+        }
+    }
+
+    /// Name in JSON output.
+    pub fn key(self) -> &'static str {
+        match self {
+            BadKind::WrongColumnCount => "wrong_column_count",
+            BadKind::NotANumber => "not_a_number",
+            BadKind::OutOfOrder => "out_of_order",
+            BadKind::Duplicate => "duplicate",
         }
     }
 
@@ -159,6 +172,22 @@ impl BadRows {
 
     pub fn total(&self) -> usize {
         self.counts.iter().sum()
+    }
+}
+
+/// As `{"total": n, "<kind>": {"count": n, "first": "message"}, ...}`.
+impl serde::Serialize for BadRows {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(5))?;
+        m.serialize_entry("total", &self.total())?;
+        for k in BadKind::ALL {
+            m.serialize_entry(
+                k.key(),
+                &serde_json::json!({"count": self.count(k), "first": self.first[k.index()]}),
+            )?;
+        }
+        m.end()
     }
 }
 
@@ -216,7 +245,13 @@ impl<R: BufRead> Lines<R> {
         while end > 0 && matches!(self.buf[end - 1], b'\n' | b'\r') {
             end -= 1;
         }
-        Ok(Some((self.line_no, &self.buf[..end])))
+        // A UTF-8 byte order mark (some spreadsheet exports) is not data.
+        let start = if self.line_no == 1 && self.buf.starts_with(b"\xEF\xBB\xBF") {
+            3.min(end)
+        } else {
+            0
+        };
+        Ok(Some((self.line_no, &self.buf[start..end])))
     }
 
     /// Next line as text; invalid UTF-8 is an error naming the line.

@@ -315,3 +315,157 @@ fn trajectories_csv_is_consistent_with_the_summary() {
     assert!(s["min_headway"].as_f64().unwrap() <= min_h + 1e-9);
     assert_eq!(kinds.into_iter().collect::<Vec<_>>(), vec!["cav", "hdv"]);
 }
+
+const BASE: &str = r#"
+seed = 5
+[road]
+type = "ring"
+length = 230.0
+[time]
+dt = 0.1
+duration = 20.0
+[vehicles]
+count = 22
+[humans]
+model = "fvdm"
+params = { alpha = 1.5, beta = 0.2, v0 = { dist = "normal", mean = 10.0, std = 0.5 }, m = 0.15, bf = 10.0, bc = 7.0 }
+[humans.behind_cav]
+count = 2
+params = { bc = 9.0 }
+tau = 0.8
+[cav]
+count = 3
+placement = "random"
+gains = { k1 = 0.0, k2 = 0.5, k3 = 0.1 }
+"#;
+
+#[test]
+fn humans_behind_a_cav_get_their_own_parameters() {
+    use cavsim::scenario::Scenario;
+    let sc = Scenario::parse(BASE, Path::new("inline.toml")).unwrap();
+    for seed in 0..10 {
+        let b = sc.build(seed).unwrap();
+        let n = b.sim.n;
+        let cav = |i: usize| b.sim.kind[i] == Kind::Cav;
+        for i in 0..n {
+            if cav(i) {
+                continue;
+            }
+            // distance (in vehicles) to the nearest CAV ahead
+            let ahead = (1..=n).find(|d| cav((i + n - d) % n)).unwrap();
+            let Model::Fvdm(p) = b.sim.model(i) else {
+                panic!()
+            };
+            if ahead <= 2 {
+                assert_eq!(p.bc, 9.0, "seed {seed} vehicle {i}");
+            } else {
+                assert_eq!(p.bc, 7.0, "seed {seed} vehicle {i}");
+            }
+        }
+        // the same seed draws the same road
+        let again = sc.build(seed).unwrap();
+        assert_eq!(again.cav_indices, b.cav_indices);
+        assert_eq!(again.sim.x, b.sim.x);
+    }
+}
+
+#[test]
+fn humans_drawn_from_an_inventory() {
+    use cavsim::calibrate::inventory::{fvdm_entry, Inventory, INVENTORY_FORMAT};
+    use cavsim::scenario::Scenario;
+    let tmp = tempfile::tempdir().unwrap();
+    let laws: Vec<(Fvdm, f64)> = (0..4)
+        .map(|k| {
+            (
+                Fvdm {
+                    alpha: 1.0 + 0.5 * k as f64,
+                    beta: 0.2,
+                    v0: 10.0,
+                    m: 0.15,
+                    bf: 10.0,
+                    bc: 7.0,
+                },
+                0.1 * k as f64,
+            )
+        })
+        .collect();
+    let inv = Inventory {
+        format: INVENTORY_FORMAT.into(),
+        seed: 0,
+        settings: serde_json::Value::Null,
+        entries: laws
+            .iter()
+            .enumerate()
+            .map(|(k, (l, tau))| fvdm_entry(&format!("p{k}"), *l, *tau, 12.0))
+            .collect(),
+    };
+    std::fs::write(
+        tmp.path().join("inv.json"),
+        serde_json::to_string(&inv).unwrap(),
+    )
+    .unwrap();
+    let text = BASE
+        .replace(
+            "model = \"fvdm\"\nparams = { alpha = 1.5, beta = 0.2, v0 = { dist = \"normal\", mean = 10.0, std = 0.5 }, m = 0.15, bf = 10.0, bc = 7.0 }",
+            "inventory = \"inv.json\"",
+        )
+        .replace("[humans.behind_cav]\ncount = 2\nparams = { bc = 9.0 }\ntau = 0.8\n", "");
+    let path = tmp.path().join("s.toml");
+    std::fs::write(&path, &text).unwrap();
+    let sc = Scenario::load(&path).unwrap();
+    let b = sc.build(1).unwrap();
+    let mut seen = std::collections::BTreeSet::new();
+    for i in 0..b.sim.n {
+        if let Model::Fvdm(p) = b.sim.model(i) {
+            let k = laws
+                .iter()
+                .position(|(l, _)| l == p)
+                .expect("every human is an inventory entry");
+            seen.insert(k);
+        }
+    }
+    assert!(seen.len() >= 3, "19 draws from 4 entries: {seen:?}");
+}
+
+#[test]
+fn leader_trace_from_csv_drives_the_head() {
+    use cavsim::scenario::Scenario;
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(
+        tmp.path().join("lead.csv"),
+        "t,v\n0,10\n10,10\n15,5\n40,5\n",
+    )
+    .unwrap();
+    let text = r#"
+[road]
+type = "straight"
+[time]
+dt = 0.1
+duration = 40.0
+[vehicles]
+count = 3
+[leader]
+profile = "trace"
+file = "lead.csv"
+[humans]
+model = "idm"
+params = { v0 = 15.0, T = 1.2, a = 1.0, b = 1.5, s0 = 2.0 }
+"#;
+    let path = tmp.path().join("s.toml");
+    std::fs::write(&path, text).unwrap();
+    let sc = Scenario::load(&path).unwrap();
+    let mut b = sc.build(0).unwrap();
+    let mut dist = 0.0;
+    for _ in 0..400 {
+        let x0 = b.sim.x[0];
+        b.sim.step();
+        dist += b.sim.x[0] - x0;
+    }
+    // exact integral of the trace: 10*10 + (10+5)/2*5 + 5*25
+    assert!((dist - 262.5).abs() < 1e-9, "{dist}");
+    assert!((b.sim.v[0] - 5.0).abs() < 1e-12);
+    // a broken trace is a clear error with file and line
+    std::fs::write(tmp.path().join("lead.csv"), "t,v\n0,10\n1,x\n").unwrap();
+    let e = Scenario::load(&path).unwrap_err().to_string();
+    assert!(e.contains("lead.csv:3: column `v` is not a number"), "{e}");
+}

@@ -47,6 +47,9 @@ pub struct InventoryEntry {
     pub f_abs: f64,
     #[serde(default)]
     pub generations: usize,
+    /// Objective evaluations the optimiser used.
+    #[serde(default)]
+    pub evaluations: usize,
     /// Mean measured headway (front to front, m) and speed (m/s) of the pair.
     pub mean_headway: f64,
     #[serde(default)]
@@ -59,6 +62,14 @@ pub struct InventoryEntry {
     /// Validation error on the held-out part of the pair, when run with `--validate`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub f_mix_validation: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_rel_validation: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_abs_validation: Option<f64>,
+    /// Frames calibrated on (the first ones) when validating; the rest are
+    /// the validation part.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration_frames: Option<usize>,
 }
 
 fn default_len() -> f64 {
@@ -117,10 +128,14 @@ pub fn fvdm_entry(id: &str, p: Fvdm, tau: f64, mean_headway: f64) -> InventoryEn
         f_rel: 0.0,
         f_abs: 0.0,
         generations: 0,
+        evaluations: 0,
         mean_headway,
         mean_speed: p.ov(mean_headway),
         leader_length: 4.5,
         gains: InventoryEntry::gains_for(&model, mean_headway, 4.5),
         f_mix_validation: None,
+        f_rel_validation: None,
+        f_abs_validation: None,
+        calibration_frames: None,
     }
 }

@@ -1,3 +1,182 @@
-//! Calibration of human drivers against measured trajectories.
+//! Calibration of human drivers against measured trajectories: one model per
+//! leader-follower pair, fitted by a genetic algorithm to the measured
+//! headways, collected into a model inventory (`inventory.json`).
 
 pub mod inventory;
+pub mod objective;
+pub mod optim;
+pub mod space;
+
+use crate::data::PairTrace;
+use crate::sim::UpdateRule;
+use inventory::{Inventory, InventoryEntry, INVENTORY_FORMAT};
+use objective::{Errors, Objective, Workspace};
+use optim::{GaSettings, OptResult, Optimizer};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+use space::ParamSpace;
+
+/// Everything that determines a calibration run's result.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Settings {
+    pub space: ParamSpace,
+    pub ga: GaSettings,
+    pub optimizer: Optimizer,
+    pub rule: UpdateRule,
+    pub seed: u64,
+    /// Calibrate on this leading fraction of each pair and report the error
+    /// on the rest (`None`: calibrate on the whole pair).
+    pub validate: Option<f64>,
+}
+
+impl Settings {
+    pub fn new(space: ParamSpace, seed: u64) -> Settings {
+        Settings {
+            space,
+            ga: GaSettings::default(),
+            optimizer: Optimizer::Ga,
+            rule: UpdateRule::Ballistic,
+            seed,
+            validate: None,
+        }
+    }
+}
+
+/// One calibrated pair.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairOutcome {
+    pub entry: InventoryEntry,
+    /// Best and mean error per generation.
+    pub history: Vec<(f64, f64)>,
+}
+
+/// The random stream of pair `index` of a run: it depends on the run's seed
+/// and the pair's position in the input only, never on which thread runs it.
+pub fn pair_rng(seed: u64, index: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(index as u64);
+    rng
+}
+
+/// Frames calibrated on when validating with fraction `f`.
+pub fn split(n: usize, f: f64) -> usize {
+    ((n as f64 * f).round() as usize).clamp(0, n)
+}
+
+/// Run the configured optimiser on one objective.
+pub fn optimise(obj: &Objective, s: &Settings, rng: &mut ChaCha8Rng) -> OptResult {
+    let sp = &s.space;
+    let mut ws = Workspace::new(sp.max_tau(), obj.dt);
+    let f = |u: &[f64]| {
+        let (law, tau) = sp.decode(u);
+        obj.f_mix(&law, tau, &mut ws)
+    };
+    match s.optimizer {
+        Optimizer::Ga => optim::ga(sp.dim(), f, &s.ga, rng),
+        Optimizer::De => optim::de(sp.dim(), f, &s.ga, rng),
+    }
+}
+
+/// Calibrate pair number `index` of the input.
+pub fn calibrate_pair(pair: &PairTrace, index: usize, s: &Settings) -> anyhow::Result<PairOutcome> {
+    let n = pair.len();
+    let n_cal = match s.validate {
+        Some(f) => split(n, f),
+        None => n,
+    };
+    if n_cal < 10 || (s.validate.is_some() && n - n_cal < 10) {
+        anyhow::bail!(
+            "pair {}: {n} frames are too few to calibrate{}",
+            pair.pair_id,
+            if s.validate.is_some() { " and validate (need 10 in each part)" } else { " (need 10)" }
+        );
+    }
+    let obj = Objective::new(pair, 0, n_cal, s.rule);
+    let mut rng = pair_rng(s.seed, index);
+    let r = optimise(&obj, s, &mut rng);
+    let (law, tau) = s.space.decode(&r.best);
+    let mut ws = Workspace::new(tau, pair.dt);
+    let fit = obj.evaluate(&law, tau, &mut ws);
+    let val: Option<Errors> = s.validate.map(|_| {
+        Objective::new(pair, n_cal, n, s.rule).evaluate(&law, tau, &mut ws)
+    });
+    let mean_headway = (0..n).map(|k| pair.headway(k)).sum::<f64>() / n as f64;
+    let mean_speed = pair.v_follower.iter().sum::<f64>() / n as f64;
+    let entry = InventoryEntry {
+        pair_id: pair.pair_id.clone(),
+        follower_id: pair.follower_id,
+        leader_id: pair.leader_id,
+        first_frame: pair.first_frame,
+        frames: n,
+        params: law,
+        tau,
+        f_mix: fit.f_mix,
+        f_rel: fit.f_rel,
+        f_abs: fit.f_abs,
+        generations: r.generations,
+        evaluations: r.evaluations,
+        mean_headway,
+        mean_speed,
+        leader_length: pair.leader_length,
+        gains: InventoryEntry::gains_for(&law, mean_headway, pair.leader_length),
+        f_mix_validation: val.map(|e| e.f_mix),
+        f_rel_validation: val.map(|e| e.f_rel),
+        f_abs_validation: val.map(|e| e.f_abs),
+        calibration_frames: s.validate.map(|_| n_cal),
+    };
+    Ok(PairOutcome {
+        entry,
+        history: r.history,
+    })
+}
+
+/// Calibrate `pairs` (with their indices in the input) in parallel on the
+/// current rayon pool; `done` is called once per finished pair, from any
+/// thread. Results come back in input order.
+pub fn calibrate_all(
+    pairs: &[(usize, &PairTrace)],
+    s: &Settings,
+    done: &(dyn Fn() + Sync),
+) -> Vec<anyhow::Result<PairOutcome>> {
+    pairs
+        .par_iter()
+        .map(|(i, p)| {
+            let r = calibrate_pair(p, *i, s);
+            done();
+            r
+        })
+        .collect()
+}
+
+/// The inventory of a run; `extra` is merged into the recorded settings
+/// (input file, loader options, ...).
+pub fn inventory(entries: Vec<InventoryEntry>, s: &Settings, extra: serde_json::Value) -> Inventory {
+    let mut settings = serde_json::to_value(s).unwrap_or_default();
+    if let (Some(obj), serde_json::Value::Object(more)) = (settings.as_object_mut(), extra) {
+        obj.extend(more);
+    }
+    Inventory {
+        format: INVENTORY_FORMAT.to_string(),
+        seed: s.seed,
+        settings,
+        entries,
+    }
+}
+
+/// The `q`-quantile (0..1) of `xs` by linear interpolation; NaN if empty.
+pub fn quantile(xs: &[f64], q: f64) -> f64 {
+    let mut v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let r = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
+    let (i, w) = (r.floor() as usize, r - r.floor());
+    if i + 1 < v.len() {
+        v[i] + w * (v[i + 1] - v[i])
+    } else {
+        v[i]
+    }
+}

@@ -1,0 +1,254 @@
+//! The calibration objective: simulate one follower behind its measured
+//! leader with the engine's own law, delay line and update rule, and score
+//! the simulated headways against the measured ones (model-notes, "Mixed
+//! error"). Built once per pair; an evaluation allocates nothing.
+
+use crate::data::PairTrace;
+use crate::model::Model;
+use crate::sim::{Delay, History, UpdateRule};
+use serde::{Deserialize, Serialize};
+
+/// Error of a collided run: larger than any error a non-colliding follower
+/// reaches on real data (`F_mix` grows like `|s_sim - s_data| / s`, so 1,000
+/// means a headway a thousand times off), finite, and graded by how early
+/// the collision came so that the search still has a slope to follow.
+pub const COLLISION_PENALTY: f64 = 1.0e3;
+
+/// The three headway error measures of Kesting and Treiber (2008).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Errors {
+    pub f_mix: f64,
+    pub f_rel: f64,
+    pub f_abs: f64,
+    /// The simulated follower came closer than the leader's length.
+    pub collided: bool,
+}
+
+impl Errors {
+    fn penalty(k: usize, n: usize) -> Errors {
+        let f = COLLISION_PENALTY * (2.0 - k as f64 / n as f64);
+        Errors {
+            f_mix: f,
+            f_rel: f,
+            f_abs: f,
+            collided: true,
+        }
+    }
+}
+
+/// Reaction-delay scratch space for evaluations: one `History` for a single
+/// vehicle, reused by every evaluation of a worker.
+pub struct Workspace {
+    hist: History,
+    max_delay: Delay,
+}
+
+impl Workspace {
+    pub fn new(max_tau: f64, dt: f64) -> Workspace {
+        let max_delay = Delay::new(max_tau.max(0.0), dt);
+        Workspace {
+            hist: History::new(1, max_delay),
+            max_delay,
+        }
+    }
+
+    fn ensure(&mut self, d: Delay, dt: f64) {
+        if d.steps > self.max_delay.steps {
+            // only when a caller exceeds the declared maximum delay
+            *self = Workspace::new((d.steps + 1) as f64 * dt, dt);
+        }
+    }
+}
+
+/// One pair's measured data over frames `[start, end)`, prepared for fast
+/// evaluation.
+#[derive(Debug, Clone)]
+pub struct Objective {
+    pub dt: f64,
+    pub leader_length: f64,
+    pub rule: UpdateRule,
+    /// Bounds on the follower's acceleration after the law (m/s^2),
+    /// as `VehicleSpec::accel_min/max`; infinite = none.
+    pub accel_min: f64,
+    pub accel_max: f64,
+    x0: f64,
+    v0: f64,
+    x_lead: Vec<f64>,
+    v_lead: Vec<f64>,
+    s_data: Vec<f64>,
+    inv_abs: Vec<f64>,
+    inv_sq: Vec<f64>,
+    mean_abs: f64,
+    mean_s: f64,
+}
+
+impl Objective {
+    /// Frames `[start, end)` of `pair`; the follower starts from its measured
+    /// position and speed at `start`.
+    pub fn new(pair: &PairTrace, start: usize, end: usize, rule: UpdateRule) -> Objective {
+        assert!(start + 2 <= end && end <= pair.len(), "segment too short");
+        let s_data: Vec<f64> = (start..end).map(|k| pair.headway(k)).collect();
+        Objective::from_parts(
+            pair.dt,
+            pair.leader_length,
+            rule,
+            pair.x_follower[start],
+            pair.v_follower[start],
+            pair.x_leader[start..end].to_vec(),
+            pair.v_leader[start..end].to_vec(),
+            s_data,
+        )
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_parts(
+        dt: f64,
+        leader_length: f64,
+        rule: UpdateRule,
+        x0: f64,
+        v0: f64,
+        x_lead: Vec<f64>,
+        v_lead: Vec<f64>,
+        s_data: Vec<f64>,
+    ) -> Objective {
+        let n = s_data.len() as f64;
+        let inv_abs = s_data.iter().map(|s| 1.0 / s.abs().max(1e-6)).collect();
+        let inv_sq = s_data.iter().map(|s| 1.0 / (s * s).max(1e-12)).collect();
+        let mean_abs = s_data.iter().map(|s| s.abs()).sum::<f64>() / n;
+        let mean_s = s_data.iter().sum::<f64>() / n;
+        Objective {
+            dt,
+            leader_length,
+            rule,
+            accel_min: f64::NEG_INFINITY,
+            accel_max: f64::INFINITY,
+            x0,
+            v0,
+            x_lead,
+            v_lead,
+            s_data,
+            inv_abs,
+            inv_sq,
+            mean_abs,
+            mean_s,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.s_data.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.s_data.is_empty()
+    }
+
+    /// Measured headways of the segment.
+    pub fn s_data(&self) -> &[f64] {
+        &self.s_data
+    }
+
+    /// Simulate the follower with `law` and reaction delay `tau`, calling
+    /// `each(k, s_sim)` for every frame `k >= 1`; returns the frame of the
+    /// first collision, if any (the run stops there).
+    #[inline(always)]
+    fn run<F: FnMut(usize, f64)>(
+        &self,
+        law: &Model,
+        tau: f64,
+        ws: &mut Workspace,
+        mut each: F,
+    ) -> Option<usize> {
+        let n = self.len();
+        let dt = self.dt;
+        let ll = self.leader_length;
+        let d = Delay::new(tau.max(0.0), dt);
+        ws.ensure(d, dt);
+        let delayed = d.steps > 0 || d.frac > 0.0;
+        let (mut x, mut v) = (self.x0, self.v0);
+        if delayed {
+            ws.hist
+                .fill(&[self.x_lead[0] - x], &[v], &[self.v_lead[0] - v]);
+        }
+        let (lo, hi) = (self.accel_min, self.accel_max);
+        let nan_brake = if lo.is_finite() { lo } else { -9.0 };
+        for k in 0..n - 1 {
+            let h = self.x_lead[k] - x;
+            let dv = self.v_lead[k] - v;
+            // the same order as `Sim::step`: store this step, then read tau back
+            let (hp, vp, dvp) = if delayed {
+                ws.hist.push(&[h], &[v], &[dv]);
+                ws.hist.delayed(0, d)
+            } else {
+                (h, v, dv)
+            };
+            let a = law.accel(hp, hp - ll, vp, dvp, 0.0);
+            let a = if a.is_nan() { nan_brake } else { a.max(lo).min(hi) };
+            let (x1, v1) = self.rule.apply(x, v, a, dt);
+            x = x1;
+            v = v1;
+            let s = self.x_lead[k + 1] - x;
+            // `!(s >= ll)` also catches a non-finite state
+            if !(s >= ll) {
+                return Some(k + 1);
+            }
+            each(k + 1, s);
+        }
+        None
+    }
+
+    /// The three error measures of the simulated follower.
+    pub fn evaluate(&self, law: &Model, tau: f64, ws: &mut Workspace) -> Errors {
+        let (mut mix, mut rel, mut sq) = (0.0, 0.0, 0.0);
+        let hit = self.run(law, tau, ws, |k, s| {
+            let e = s - self.s_data[k];
+            let e2 = e * e;
+            mix += e2 * self.inv_abs[k];
+            rel += e2 * self.inv_sq[k];
+            sq += e2;
+        });
+        if let Some(k) = hit {
+            return Errors::penalty(k, self.len());
+        }
+        let n = self.len() as f64;
+        let out = Errors {
+            f_mix: (mix / n / self.mean_abs).sqrt(),
+            f_rel: (rel / n).sqrt(),
+            f_abs: (sq / n).sqrt() / self.mean_s,
+            collided: false,
+        };
+        if out.f_mix.is_finite() && out.f_rel.is_finite() && out.f_abs.is_finite() {
+            out
+        } else {
+            Errors::penalty(0, self.len())
+        }
+    }
+
+    /// Only `F_mix`, the GA's fitness.
+    #[inline]
+    pub fn f_mix(&self, law: &Model, tau: f64, ws: &mut Workspace) -> f64 {
+        let mut mix = 0.0;
+        let hit = self.run(law, tau, ws, |k, s| {
+            let e = s - self.s_data[k];
+            mix += e * e * self.inv_abs[k];
+        });
+        if let Some(k) = hit {
+            return Errors::penalty(k, self.len()).f_mix;
+        }
+        let f = (mix / self.len() as f64 / self.mean_abs).sqrt();
+        if f.is_finite() {
+            f
+        } else {
+            Errors::penalty(0, self.len()).f_mix
+        }
+    }
+
+    /// Simulated headways of every frame (the first is the measured one);
+    /// frames after a collision are NaN. For plots and tests.
+    pub fn simulate(&self, law: &Model, tau: f64) -> Vec<f64> {
+        let mut ws = Workspace::new(tau, self.dt);
+        let mut out = vec![f64::NAN; self.len()];
+        out[0] = self.x_lead[0] - self.x0;
+        self.run(law, tau, &mut ws, |k, s| out[k] = s);
+        out
+    }
+}

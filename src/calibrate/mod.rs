@@ -69,9 +69,12 @@ pub fn split(n: usize, f: f64) -> usize {
 pub fn optimise(obj: &Objective, s: &Settings, rng: &mut ChaCha8Rng) -> OptResult {
     let sp = &s.space;
     let mut ws = Workspace::new(sp.max_tau(), obj.dt);
-    let f = |u: &[f64]| {
-        let (law, tau) = sp.decode(u);
-        obj.f_mix(&law, tau, &mut ws)
+    let dim = sp.dim();
+    let f = |u: &[f64], out: &mut [f64]| {
+        for (o, g) in out.iter_mut().zip(u.chunks_exact(dim)) {
+            let (law, tau) = sp.decode(g);
+            *o = obj.f_mix(&law, tau, &mut ws);
+        }
     };
     match s.optimizer {
         Optimizer::Ga => optim::ga(sp.dim(), f, &s.ga, rng),

@@ -1,7 +1,8 @@
 //! Minimisers over the unit cube `[0, 1]^dim`: the paper's genetic algorithm
-//! and, for comparison, differential evolution. Both take the objective as a
-//! closure over a gene slice, allocate only once per run, and draw every
-//! random number from the generator they are given.
+//! and, for comparison, differential evolution. Both hand the objective a
+//! whole generation at a time (`f(genes of k individuals, k errors out)`, so
+//! that it can evaluate them together), allocate only once per run, and draw
+//! every random number from the generator they are given.
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -101,13 +102,11 @@ fn argmin(fit: &[f64]) -> usize {
     b
 }
 
-fn init(pop: &mut [f64], fit: &mut [f64], dim: usize, f: &mut impl FnMut(&[f64]) -> f64, rng: &mut ChaCha8Rng) {
-    for (i, ind) in pop.chunks_exact_mut(dim).enumerate() {
-        for g in ind.iter_mut() {
-            *g = rng.random::<f64>();
-        }
-        fit[i] = f(ind);
+fn init(pop: &mut [f64], fit: &mut [f64], f: &mut impl FnMut(&[f64], &mut [f64]), rng: &mut ChaCha8Rng) {
+    for g in pop.iter_mut() {
+        *g = rng.random::<f64>();
     }
+    f(pop, fit);
 }
 
 /// The genetic algorithm: tournament selection on the error, BLX-alpha
@@ -115,7 +114,7 @@ fn init(pop: &mut [f64], fit: &mut [f64], dim: usize, f: &mut impl FnMut(&[f64])
 /// of the range, so that one operator both explores and refines), elitism.
 pub fn ga(
     dim: usize,
-    mut f: impl FnMut(&[f64]) -> f64,
+    mut f: impl FnMut(&[f64], &mut [f64]),
     s: &GaSettings,
     rng: &mut ChaCha8Rng,
 ) -> OptResult {
@@ -132,7 +131,7 @@ pub fn ga(
     let mut next_fit = vec![0.0; np];
     let mut order: Vec<usize> = (0..np).collect();
     let mut history = Vec::with_capacity(s.max_generations + 1);
-    init(&mut pop, &mut fit, dim, &mut f, rng);
+    init(&mut pop, &mut fit, &mut f, rng);
     let mut evaluations = np;
     let b = argmin(&fit);
     let mut best_f = fit[b];
@@ -175,9 +174,9 @@ pub fn ga(
                 }
                 next[j * dim + g] = reflect(x);
             }
-            next_fit[j] = f(&next[j * dim..(j + 1) * dim]);
-            evaluations += 1;
         }
+        f(&next[elite * dim..], &mut next_fit[elite..]);
+        evaluations += np - elite;
         std::mem::swap(&mut pop, &mut next);
         std::mem::swap(&mut fit, &mut next_fit);
         generations += 1;
@@ -204,16 +203,17 @@ pub fn ga(
 /// same population, generation limit and stall rule as the GA.
 pub fn de(
     dim: usize,
-    mut f: impl FnMut(&[f64]) -> f64,
+    mut f: impl FnMut(&[f64], &mut [f64]),
     s: &GaSettings,
     rng: &mut ChaCha8Rng,
 ) -> OptResult {
     let np = s.population.max(4);
     let mut pop = vec![0.0; np * dim];
     let mut fit = vec![0.0; np];
-    let mut trial = vec![0.0; dim];
+    let mut trial = vec![0.0; np * dim];
+    let mut trial_fit = vec![0.0; np];
     let mut history = Vec::with_capacity(s.max_generations + 1);
-    init(&mut pop, &mut fit, dim, &mut f, rng);
+    init(&mut pop, &mut fit, &mut f, rng);
     let mut evaluations = np;
     let mut best_f = fit[argmin(&fit)];
     record(&fit, best_f, &mut history);
@@ -232,18 +232,21 @@ pub fn de(
             }
             let jr = rng.random_range(0..dim);
             for g in 0..dim {
-                trial[g] = if g == jr || rng.random::<f64>() < s.de_cr {
+                trial[i * dim + g] = if g == jr || rng.random::<f64>() < s.de_cr {
                     let v = pop[r[0] * dim + g] + s.de_f * (pop[r[1] * dim + g] - pop[r[2] * dim + g]);
                     reflect(v)
                 } else {
                     pop[i * dim + g]
                 };
             }
-            let ft = f(&trial);
-            evaluations += 1;
-            if ft <= fit[i] {
-                pop[i * dim..(i + 1) * dim].copy_from_slice(&trial);
-                fit[i] = ft;
+        }
+        // synchronous replacement: the whole generation's trials are scored together
+        f(&trial, &mut trial_fit);
+        evaluations += np;
+        for i in 0..np {
+            if trial_fit[i] <= fit[i] {
+                pop[i * dim..(i + 1) * dim].copy_from_slice(&trial[i * dim..(i + 1) * dim]);
+                fit[i] = trial_fit[i];
             }
         }
         generations += 1;
@@ -284,8 +287,13 @@ mod tests {
         };
         let s = GaSettings::default();
         for opt in [Optimizer::Ga, Optimizer::De] {
-            let run = |dim, f: &dyn Fn(&[f64]) -> f64| {
+            let run = |dim: usize, f: &dyn Fn(&[f64]) -> f64| {
                 let mut rng = ChaCha8Rng::seed_from_u64(7);
+                let f = |u: &[f64], out: &mut [f64]| {
+                    for (o, ind) in out.iter_mut().zip(u.chunks_exact(dim)) {
+                        *o = f(ind);
+                    }
+                };
                 match opt {
                     Optimizer::Ga => ga(dim, f, &s, &mut rng),
                     Optimizer::De => de(dim, f, &s, &mut rng),

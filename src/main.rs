@@ -25,6 +25,8 @@ enum Cmd {
     Bench(cli::bench::BenchArgs),
     /// Smooth raw NGSIM trajectories (sEMA) and report the |a| > 3 m/s^2 shares.
     Smooth(cli::smooth::SmoothArgs),
+    /// Calibrate one human-driver model per leader-follower pair (GA) into an inventory.
+    Calibrate(cli::calibrate::CalibrateArgs),
     /// List leader-follower pairs of NGSIM trajectories or a pair file.
     Pairs(cli::pairs::PairsArgs),
 }
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
         Cmd::Bench(a) => cli::bench::execute(a),
         Cmd::Smooth(a) => cli::smooth::execute(a),
         Cmd::Pairs(a) => cli::pairs::execute(a),
+        Cmd::Calibrate(a) => cli::calibrate::execute(a),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

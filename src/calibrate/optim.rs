@@ -17,6 +17,15 @@ pub enum Optimizer {
     De,
 }
 
+impl Optimizer {
+    pub fn name(self) -> &'static str {
+        match self {
+            Optimizer::Ga => "ga",
+            Optimizer::De => "de",
+        }
+    }
+}
+
 /// Settings shared by both optimisers; GA-only ones are ignored by DE.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GaSettings {

@@ -1,6 +1,7 @@
 //! The command implementations behind `main.rs`, one file per command.
 
 pub mod bench;
+pub mod calibrate;
 pub mod pairs;
 pub mod progress;
 pub mod run;

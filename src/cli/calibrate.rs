@@ -1,0 +1,358 @@
+//! `cavsim calibrate`: fit one human-driver model per leader-follower pair
+//! and write the model inventory.
+
+use crate::calibrate::objective::Objective;
+use crate::calibrate::optim::Optimizer;
+use crate::calibrate::space::{Bound, ModelKind, ParamSpace, Tau};
+use crate::calibrate::{self, PairOutcome, Settings};
+use crate::cli::progress::Progress;
+use crate::data::{load_pairs, Format, PairOptions, Sema};
+use crate::report::plot::{self, Series};
+use crate::sim::UpdateRule;
+use anyhow::{bail, Context};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+#[derive(clap::Args, Debug)]
+pub struct CalibrateArgs {
+    /// NGSIM trajectories (raw, smoothed first) or a pair file.
+    pub input: PathBuf,
+    /// Model to fit.
+    #[arg(long, value_enum, default_value_t = ModelKind::Fvdm)]
+    pub model: ModelKind,
+    /// Use only pairs with at least this many frames (600 = 60 s, as the paper).
+    #[arg(long, default_value_t = 600)]
+    pub min_frames: usize,
+    /// Seed of the run (each pair's random stream derives from it and the
+    /// pair's position in the input).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Inventory file to write.
+    #[arg(long, default_value = "inventory.json")]
+    pub out: PathBuf,
+    /// Folder for plots (GA progress and headways of one pair, F_mix distribution).
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
+    /// Pair plotted with --plots (default: the first).
+    #[arg(long)]
+    pub pair: Option<String>,
+    /// Calibrate on the first part of each pair and report the error on the rest.
+    #[arg(long)]
+    pub validate: bool,
+    /// Fraction of each pair calibrated on with --validate.
+    #[arg(long, default_value_t = 0.7)]
+    pub validate_fraction: f64,
+    /// Fix the reaction delay (s) instead of calibrating it (0: no delay).
+    #[arg(long)]
+    pub tau: Option<f64>,
+    /// Upper bound of a calibrated reaction delay (s).
+    #[arg(long, default_value_t = 2.0)]
+    pub tau_max: f64,
+    /// Bounds file (TOML or .json): tables [fvdm], [ovm], [idm] of `name = [lo, hi]`.
+    #[arg(long)]
+    pub bounds: Option<PathBuf>,
+    /// One bound, NAME=LO,HI (repeatable; applied after --bounds).
+    #[arg(long = "bound", value_name = "NAME=LO,HI")]
+    pub bound: Vec<String>,
+    /// Optimiser.
+    #[arg(long, value_enum, default_value_t = Optimizer::Ga)]
+    pub optimizer: Optimizer,
+    /// Update rule of the simulated follower.
+    #[arg(long, value_enum, default_value_t = Rule::Ballistic)]
+    pub update: Rule,
+    /// Population size.
+    #[arg(long, default_value_t = 50)]
+    pub population: usize,
+    /// Maximum generations.
+    #[arg(long, default_value_t = 1000)]
+    pub generations: usize,
+    /// Stop after this many generations without a better best.
+    #[arg(long, default_value_t = 100)]
+    pub stall: usize,
+    /// Calibrate only the first N pairs.
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Worker threads (default: all cores). Does not change the result.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Input format (default: detected).
+    #[arg(long, value_enum, default_value_t = Format::Auto)]
+    pub format: Format,
+    /// Do not smooth raw NGSIM input.
+    #[arg(long)]
+    pub no_smooth: bool,
+    /// Skip malformed input rows instead of failing.
+    #[arg(long)]
+    pub skip_bad: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Rule {
+    Ballistic,
+    Euler,
+}
+
+fn parse_bound(s: &str) -> anyhow::Result<(String, Bound)> {
+    let err = || anyhow::anyhow!("--bound {s}: expected NAME=LO,HI, e.g. --bound alpha=1,10");
+    let (name, range) = s.split_once('=').ok_or_else(err)?;
+    let (lo, hi) = range.split_once(',').ok_or_else(err)?;
+    let lo: f64 = lo.trim().parse().map_err(|_| err())?;
+    let hi: f64 = hi.trim().parse().map_err(|_| err())?;
+    Ok((name.trim().to_string(), Bound { lo, hi, log: false }))
+}
+
+/// The run's settings from the command line (bounds file and flags checked).
+pub fn settings(args: &CalibrateArgs) -> anyhow::Result<Settings> {
+    if let Some(t) = args.tau {
+        if !(t.is_finite() && t >= 0.0) {
+            bail!("--tau: must be a delay >= 0 s, found {t}");
+        }
+    }
+    let mut space = ParamSpace::new(args.model, args.tau);
+    if args.tau.is_none() {
+        space.set_bound(
+            "tau",
+            Bound {
+                lo: 0.0,
+                hi: args.tau_max,
+                log: false,
+            },
+            "--tau-max",
+        )?;
+    }
+    if let Some(p) = &args.bounds {
+        space.apply_file(p)?;
+    }
+    for b in &args.bound {
+        let (name, mut bound) = parse_bound(b)?;
+        if let Some((_, old)) = space.bounds.iter().find(|(n, _)| *n == name) {
+            bound.log = old.log;
+        }
+        space.set_bound(&name, bound, "--bound")?;
+    }
+    if args.population < 4 {
+        bail!("--population: need at least 4, found {}", args.population);
+    }
+    if args.validate && !(args.validate_fraction > 0.0 && args.validate_fraction < 1.0) {
+        bail!(
+            "--validate-fraction: must be in (0, 1), found {}",
+            args.validate_fraction
+        );
+    }
+    let mut s = Settings::new(space, args.seed);
+    s.ga.population = args.population;
+    s.ga.max_generations = args.generations;
+    s.ga.stall_generations = args.stall;
+    s.optimizer = args.optimizer;
+    s.rule = match args.update {
+        Rule::Ballistic => UpdateRule::Ballistic,
+        Rule::Euler => UpdateRule::Euler,
+    };
+    s.validate = args.validate.then_some(args.validate_fraction);
+    Ok(s)
+}
+
+pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
+    let settings = settings(args)?;
+    let opts = PairOptions {
+        format: args.format,
+        min_frames: args.min_frames,
+        smoothing: if args.no_smooth {
+            None
+        } else {
+            Some(Sema::default())
+        },
+        skip_bad: args.skip_bad,
+    };
+    let (mut pairs, report) = load_pairs(&args.input, &opts)?;
+    if let Some(n) = args.limit {
+        pairs.truncate(n);
+    }
+    if pairs.is_empty() {
+        bail!(
+            "{}: no leader-follower pair with at least {} frames ({report})",
+            args.input.display(),
+            args.min_frames
+        );
+    }
+    let plotted = match &args.pair {
+        Some(id) => pairs
+            .iter()
+            .position(|p| &p.pair_id == id)
+            .with_context(|| format!("--pair {id}: no such pair in {}", args.input.display()))?,
+        None => 0,
+    };
+    let start = Instant::now();
+    let run = || {
+        let progress = Mutex::new(Progress::new(pairs.len() as u64, "calibrating"));
+        let indexed: Vec<(usize, &crate::data::PairTrace)> = pairs.iter().enumerate().collect();
+        let out = calibrate::calibrate_all(&indexed, &settings, &|| {
+            if let Ok(mut p) = progress.lock() {
+                p.inc(1);
+            }
+        });
+        if let Ok(p) = progress.into_inner() {
+            p.finish();
+        }
+        out
+    };
+    let results = match args.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .context("cannot start worker threads")?
+            .install(run),
+        None => run(),
+    };
+    let outcomes: Vec<PairOutcome> = results.into_iter().collect::<anyhow::Result<_>>()?;
+    let elapsed = start.elapsed().as_secs_f64();
+    let extra = serde_json::json!({
+        "input": args.input.display().to_string(),
+        "input_format": report.format.name(),
+        "min_frames": args.min_frames,
+        "smoothing": if report.smoothed { serde_json::to_value(opts.smoothing).unwrap_or_default() } else { serde_json::Value::Null },
+        "pairs_in_input": report.pairs_found,
+        "headway": "front to front, s = x_leader_data - x_follower_sim",
+    });
+    let inv = calibrate::inventory(
+        outcomes.iter().map(|o| o.entry.clone()).collect(),
+        &settings,
+        extra,
+    );
+    crate::report::write_json(&args.out, &inv)?;
+    if let Some(dir) = &args.plots {
+        plots(dir, &pairs[plotted], &outcomes[plotted], &outcomes, &settings)?;
+    }
+    println!("{}", summary(&outcomes, &settings, elapsed, &args.out));
+    Ok(())
+}
+
+/// The run's one-line summary.
+pub fn summary(out: &[PairOutcome], s: &Settings, secs: f64, path: &Path) -> String {
+    let f: Vec<f64> = out.iter().map(|o| o.entry.f_mix).collect();
+    let tau = match s.space.tau {
+        Tau::Free { lo, hi } => format!("tau in [{lo}, {hi}] s"),
+        Tau::Fixed { value } => format!("tau = {value} s"),
+    };
+    let mut line = format!(
+        "calibrated {} pairs ({}, {tau}, {}, seed {}) in {secs:.1} s: F_mix median {:.4}, 90th percentile {:.4}",
+        out.len(),
+        s.space.model.name(),
+        s.optimizer.name(),
+        s.seed,
+        calibrate::quantile(&f, 0.5),
+        calibrate::quantile(&f, 0.9)
+    );
+    if s.validate.is_some() {
+        let v: Vec<f64> = out
+            .iter()
+            .filter_map(|o| o.entry.f_mix_validation)
+            .collect();
+        line += &format!(
+            "; validation median {:.4}, 90th percentile {:.4}",
+            calibrate::quantile(&v, 0.5),
+            calibrate::quantile(&v, 0.9)
+        );
+    }
+    let collided = out.iter().filter(|o| o.entry.f_mix >= 1e3).count();
+    if collided > 0 {
+        line += &format!("; {collided} pairs without a collision-free fit");
+    }
+    line + &format!(" -> {}", path.display())
+}
+
+fn safe(id: &str) -> String {
+    id.chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .collect()
+}
+
+fn plots(
+    dir: &Path,
+    pair: &crate::data::PairTrace,
+    one: &PairOutcome,
+    all: &[PairOutcome],
+    s: &Settings,
+) -> anyhow::Result<()> {
+    let id = safe(&pair.pair_id);
+    let e = &one.entry;
+    let gen = |f: fn(&(f64, f64)) -> f64| -> Vec<(f64, f64)> {
+        one.history
+            .iter()
+            .enumerate()
+            .map(|(g, h)| (g as f64, f(h)))
+            .filter(|p| p.1.is_finite())
+            .collect()
+    };
+    plot::lines_scaled(
+        &dir.join(format!("ga_{id}.svg")),
+        &format!(
+            "{} search, pair {} ({})",
+            s.optimizer.name().to_uppercase(),
+            pair.pair_id,
+            e.params.name()
+        ),
+        "generation",
+        "F_mix",
+        &[
+            Series::new("best", gen(|h| h.0)),
+            Series::new("population mean (collision-free individuals)", gen(|h| h.1)),
+        ],
+        true,
+    )?;
+    let n = pair.len();
+    let n_cal = e.calibration_frames.unwrap_or(n);
+    let t = |k: usize| pair.t[k] - pair.t[0];
+    let measured: Vec<(f64, f64)> = (0..n).map(|k| (t(k), pair.headway(k))).collect();
+    let seg = |a: usize, b: usize| -> Vec<(f64, f64)> {
+        Objective::new(pair, a, b, s.rule)
+            .simulate(&e.params, e.tau)
+            .into_iter()
+            .enumerate()
+            .map(|(k, h)| (t(a + k), h))
+            .filter(|p| p.1.is_finite())
+            .collect()
+    };
+    let mut series = vec![
+        Series::new("measured", measured),
+        Series::new(format!("simulated (F_mix {:.3})", e.f_mix), seg(0, n_cal)),
+    ];
+    if n_cal < n {
+        series.push(Series::new(
+            format!(
+                "validation, from the measured state (F_mix {:.3})",
+                e.f_mix_validation.unwrap_or(f64::NAN)
+            ),
+            seg(n_cal, n),
+        ));
+    }
+    plot::lines(
+        &dir.join(format!("headway_{id}.svg")),
+        &format!("Headway, pair {} ({}, tau {:.2} s)", pair.pair_id, e.params.name(), e.tau),
+        "time (s)",
+        "headway, front to front (m)",
+        &series,
+    )?;
+    let f: Vec<f64> = all.iter().map(|o| o.entry.f_mix).filter(|f| *f < 1e3).collect();
+    let v: Vec<f64> = all
+        .iter()
+        .filter_map(|o| o.entry.f_mix_validation)
+        .filter(|f| *f < 1e3)
+        .collect();
+    let hi = f.iter().chain(&v).fold(0.0f64, |a, b| a.max(*b)).max(1e-3) * 1.05;
+    let mut samples: Vec<(&str, &[f64])> = vec![("calibration", &f)];
+    if !v.is_empty() {
+        samples.push(("validation", &v));
+    }
+    plot::histogram(
+        &dir.join("f_mix.svg"),
+        &format!("F_mix over {} pairs ({})", all.len(), s.space.model.name()),
+        "F_mix",
+        &samples,
+        (0.0, hi),
+        30,
+        false,
+    )?;
+    Ok(())
+}

@@ -90,14 +90,32 @@ fn fvdm_with_delay_is_recovered_from_noisy_data() {
             "pair {i}: F_mix {:.5} (truth {:.5}), tau {:.3}, {got:?}, {} generations",
             e.f_mix, truth.f_mix, e.tau, e.generations
         );
-        assert!(e.f_mix <= 1.05 * truth.f_mix, "{} vs {}", e.f_mix, truth.f_mix);
+        assert!(
+            e.f_mix <= 1.05 * truth.f_mix,
+            "{} vs {}",
+            e.f_mix,
+            truth.f_mix
+        );
         // cannot fit the noise itself
-        assert!(e.f_mix >= 0.8 * truth.f_mix, "{} vs {}", e.f_mix, truth.f_mix);
+        assert!(
+            e.f_mix >= 0.8 * truth.f_mix,
+            "{} vs {}",
+            e.f_mix,
+            truth.f_mix
+        );
         // identifiable: the delay, the two sensitivities, and the optimal
         // velocity over the headways the follower actually drove at
         assert!((e.tau - TAU).abs() < 0.1, "tau {}", e.tau);
-        assert!((got.alpha / TRUTH.alpha - 1.0).abs() < 0.25, "alpha {}", got.alpha);
-        assert!((got.beta / TRUTH.beta - 1.0).abs() < 0.25, "beta {}", got.beta);
+        assert!(
+            (got.alpha / TRUTH.alpha - 1.0).abs() < 0.25,
+            "alpha {}",
+            got.alpha
+        );
+        assert!(
+            (got.beta / TRUTH.beta - 1.0).abs() < 0.25,
+            "beta {}",
+            got.beta
+        );
         let mut hs: Vec<f64> = (0..pair.len()).map(|k| pair.headway(k)).collect();
         hs.sort_by(f64::total_cmp);
         for q in [0.1, 0.5, 0.9] {

@@ -93,7 +93,11 @@ pub fn calibrate_pair(pair: &PairTrace, index: usize, s: &Settings) -> anyhow::R
         anyhow::bail!(
             "pair {}: {n} frames are too few to calibrate{}",
             pair.pair_id,
-            if s.validate.is_some() { " and validate (need 10 in each part)" } else { " (need 10)" }
+            if s.validate.is_some() {
+                " and validate (need 10 in each part)"
+            } else {
+                " (need 10)"
+            }
         );
     }
     let obj = Objective::new(pair, 0, n_cal, s.rule);
@@ -102,9 +106,9 @@ pub fn calibrate_pair(pair: &PairTrace, index: usize, s: &Settings) -> anyhow::R
     let (law, tau) = s.space.decode(&r.best);
     let mut ws = Workspace::new(tau, pair.dt);
     let fit = obj.evaluate(&law, tau, &mut ws);
-    let val: Option<Errors> = s.validate.map(|_| {
-        Objective::new(pair, n_cal, n, s.rule).evaluate(&law, tau, &mut ws)
-    });
+    let val: Option<Errors> = s
+        .validate
+        .map(|_| Objective::new(pair, n_cal, n, s.rule).evaluate(&law, tau, &mut ws));
     let mean_headway = (0..n).map(|k| pair.headway(k)).sum::<f64>() / n as f64;
     let mean_speed = pair.v_follower.iter().sum::<f64>() / n as f64;
     let entry = InventoryEntry {
@@ -155,7 +159,11 @@ pub fn calibrate_all(
 
 /// The inventory of a run; `extra` is merged into the recorded settings
 /// (input file, loader options, ...).
-pub fn inventory(entries: Vec<InventoryEntry>, s: &Settings, extra: serde_json::Value) -> Inventory {
+pub fn inventory(
+    entries: Vec<InventoryEntry>,
+    s: &Settings,
+    extra: serde_json::Value,
+) -> Inventory {
     let mut settings = serde_json::to_value(s).unwrap_or_default();
     if let (Some(obj), serde_json::Value::Object(more)) = (settings.as_object_mut(), extra) {
         obj.extend(more);

@@ -182,13 +182,17 @@ impl Objective {
                 (h, v, dv)
             };
             let a = law.accel(hp, hp - ll, vp, dvp, 0.0);
-            let a = if a.is_nan() { nan_brake } else { a.max(lo).min(hi) };
+            let a = if a.is_nan() {
+                nan_brake
+            } else {
+                a.max(lo).min(hi)
+            };
             let (x1, v1) = self.rule.apply(x, v, a, dt);
             x = x1;
             v = v1;
             let s = self.x_lead[k + 1] - x;
-            // `!(s >= ll)` also catches a non-finite state
-            if !(s >= ll) {
+            // a NaN headway fails the comparison too: treated as a collision
+            if s < ll || s.is_nan() {
                 return Some(k + 1);
             }
             each(k + 1, s);

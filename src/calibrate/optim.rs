@@ -111,7 +111,12 @@ fn argmin(fit: &[f64]) -> usize {
     b
 }
 
-fn init(pop: &mut [f64], fit: &mut [f64], f: &mut impl FnMut(&[f64], &mut [f64]), rng: &mut ChaCha8Rng) {
+fn init(
+    pop: &mut [f64],
+    fit: &mut [f64],
+    f: &mut impl FnMut(&[f64], &mut [f64]),
+    rng: &mut ChaCha8Rng,
+) {
     for g in pop.iter_mut() {
         *g = rng.random::<f64>();
     }
@@ -242,7 +247,8 @@ pub fn de(
             let jr = rng.random_range(0..dim);
             for g in 0..dim {
                 trial[i * dim + g] = if g == jr || rng.random::<f64>() < s.de_cr {
-                    let v = pop[r[0] * dim + g] + s.de_f * (pop[r[1] * dim + g] - pop[r[2] * dim + g]);
+                    let v =
+                        pop[r[0] * dim + g] + s.de_f * (pop[r[1] * dim + g] - pop[r[2] * dim + g]);
                     reflect(v)
                 } else {
                     pop[i * dim + g]
@@ -288,7 +294,12 @@ mod tests {
     #[test]
     fn optimisers_find_known_minima() {
         let target = [0.3, 0.71, 0.05, 0.9, 0.5];
-        let sphere = |u: &[f64]| u.iter().zip(&target).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+        let sphere = |u: &[f64]| {
+            u.iter()
+                .zip(&target)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+        };
         // Rosenbrock on [-2, 2]^2 mapped from the cube; minimum at (1, 1)
         let rosen = |u: &[f64]| {
             let (x, y) = (4.0 * u[0] - 2.0, 4.0 * u[1] - 2.0);

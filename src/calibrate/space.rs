@@ -103,7 +103,11 @@ impl Bound {
 
     fn check(&self, what: &str) -> anyhow::Result<()> {
         if !(self.lo.is_finite() && self.hi.is_finite() && self.lo <= self.hi) {
-            bail!("{what}: need finite lo <= hi, found [{}, {}]", self.lo, self.hi);
+            bail!(
+                "{what}: need finite lo <= hi, found [{}, {}]",
+                self.lo,
+                self.hi
+            );
         }
         if self.log && self.lo <= 0.0 {
             bail!("{what}: a log-scale bound needs lo > 0, found {}", self.lo);
@@ -343,12 +347,28 @@ mod tests {
     fn bad_bounds_are_rejected_with_the_key() {
         let mut sp = ParamSpace::new(ModelKind::Ovm, None);
         let e = sp
-            .set_bound("beta", Bound { lo: 0.0, hi: 1.0, log: false }, "f.toml [ovm]")
+            .set_bound(
+                "beta",
+                Bound {
+                    lo: 0.0,
+                    hi: 1.0,
+                    log: false,
+                },
+                "f.toml [ovm]",
+            )
             .unwrap_err()
             .to_string();
         assert!(e.contains("f.toml [ovm]: key `beta`"), "{e}");
         let e = sp
-            .set_bound("alpha", Bound { lo: 2.0, hi: 1.0, log: false }, "flag")
+            .set_bound(
+                "alpha",
+                Bound {
+                    lo: 2.0,
+                    hi: 1.0,
+                    log: false,
+                },
+                "flag",
+            )
             .unwrap_err()
             .to_string();
         assert!(e.contains("key `alpha`") && e.contains("lo <= hi"), "{e}");

@@ -16,8 +16,10 @@ use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
 pub struct CalibrateArgs {
-    /// NGSIM trajectories (raw, smoothed first) or a pair file.
-    pub input: PathBuf,
+    /// NGSIM trajectories (raw, smoothed first) or pair files; the pairs of
+    /// several files are calibrated together, in the order given.
+    #[arg(required = true)]
+    pub input: Vec<PathBuf>,
     /// Model to fit.
     #[arg(long, value_enum, default_value_t = ModelKind::Fvdm)]
     pub model: ModelKind,
@@ -165,22 +167,34 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
         },
         skip_bad: args.skip_bad,
     };
-    let (mut pairs, report) = load_pairs(&args.input, &opts)?;
+    let mut pairs = Vec::new();
+    let mut reports = Vec::new();
+    for path in &args.input {
+        let (p, report) = load_pairs(path, &opts)?;
+        if p.is_empty() {
+            bail!(
+                "{}: no leader-follower pair with at least {} frames ({report})",
+                path.display(),
+                args.min_frames
+            );
+        }
+        pairs.extend(p);
+        reports.push(report);
+    }
     if let Some(n) = args.limit {
-        pairs.truncate(n);
+        pairs.truncate(n.max(1));
     }
-    if pairs.is_empty() {
-        bail!(
-            "{}: no leader-follower pair with at least {} frames ({report})",
-            args.input.display(),
-            args.min_frames
-        );
-    }
+    let inputs = args
+        .input
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
     let plotted = match &args.pair {
         Some(id) => pairs
             .iter()
             .position(|p| &p.pair_id == id)
-            .with_context(|| format!("--pair {id}: no such pair in {}", args.input.display()))?,
+            .with_context(|| format!("--pair {id}: no such pair in {inputs}"))?,
         None => 0,
     };
     let start = Instant::now();
@@ -207,12 +221,14 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
     };
     let outcomes: Vec<PairOutcome> = results.into_iter().collect::<anyhow::Result<_>>()?;
     let elapsed = start.elapsed().as_secs_f64();
+    let smoothed = reports.iter().any(|r| r.smoothed);
     let extra = serde_json::json!({
-        "input": args.input.display().to_string(),
-        "input_format": report.format.name(),
+        "input": args.input.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "input_format": reports.iter().map(|r| r.format.name()).collect::<Vec<_>>(),
         "min_frames": args.min_frames,
-        "smoothing": if report.smoothed { serde_json::to_value(opts.smoothing).unwrap_or_default() } else { serde_json::Value::Null },
-        "pairs_in_input": report.pairs_found,
+        "limit": args.limit,
+        "smoothing": if smoothed { serde_json::to_value(opts.smoothing).unwrap_or_default() } else { serde_json::Value::Null },
+        "pairs_in_input": reports.iter().map(|r| r.pairs_found).collect::<Vec<_>>(),
         "headway": "front to front, s = x_leader_data - x_follower_sim",
     });
     let inv = calibrate::inventory(
@@ -222,7 +238,13 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
     );
     crate::report::write_json(&args.out, &inv)?;
     if let Some(dir) = &args.plots {
-        plots(dir, &pairs[plotted], &outcomes[plotted], &outcomes, &settings)?;
+        plots(
+            dir,
+            &pairs[plotted],
+            &outcomes[plotted],
+            &outcomes,
+            &settings,
+        )?;
     }
     println!("{}", summary(&outcomes, &settings, elapsed, &args.out));
     Ok(())
@@ -264,7 +286,13 @@ pub fn summary(out: &[PairOutcome], s: &Settings, secs: f64, path: &Path) -> Str
 
 fn safe(id: &str) -> String {
     id.chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect()
 }
 
@@ -329,12 +357,21 @@ fn plots(
     }
     plot::lines(
         &dir.join(format!("headway_{id}.svg")),
-        &format!("Headway, pair {} ({}, tau {:.2} s)", pair.pair_id, e.params.name(), e.tau),
+        &format!(
+            "Headway, pair {} ({}, tau {:.2} s)",
+            pair.pair_id,
+            e.params.name(),
+            e.tau
+        ),
         "time (s)",
         "headway, front to front (m)",
         &series,
     )?;
-    let f: Vec<f64> = all.iter().map(|o| o.entry.f_mix).filter(|f| *f < 1e3).collect();
+    let f: Vec<f64> = all
+        .iter()
+        .map(|o| o.entry.f_mix)
+        .filter(|f| *f < 1e3)
+        .collect();
     let v: Vec<f64> = all
         .iter()
         .filter_map(|o| o.entry.f_mix_validation)

@@ -7,7 +7,9 @@ use std::path::PathBuf;
 const FT: f64 = 0.3048;
 
 pub fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/calibrate").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/calibrate")
+        .join(name)
 }
 
 /// A minimal reader of the I-80 pair CSV (feet), for test inputs only.
@@ -15,7 +17,13 @@ pub fn read_pairs(name: &str) -> Vec<PairTrace> {
     let mut rd = csv::Reader::from_path(data(name)).unwrap();
     let hdr = rd.headers().unwrap().clone();
     let col = |n: &str| hdr.iter().position(|h| h == n).unwrap();
-    let (id, fo, le, la, t) = (col("pair_id"), col("follower_id"), col("leader_id"), col("lane_id"), col("t"));
+    let (id, fo, le, la, t) = (
+        col("pair_id"),
+        col("follower_id"),
+        col("leader_id"),
+        col("lane_id"),
+        col("t"),
+    );
     let c = [
         col("x_follower"),
         col("v_follower"),

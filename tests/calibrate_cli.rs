@@ -1,0 +1,192 @@
+//! `cavsim calibrate` end to end: reproducibility across thread counts,
+//! the inventory the scenarios read, and clear errors on bad input.
+
+mod common;
+
+use cavsim::calibrate::inventory::Inventory;
+use std::path::Path;
+use std::process::Command;
+
+fn cavsim(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_cavsim"))
+        .args(args)
+        .output()
+        .expect("cannot run cavsim")
+}
+
+fn extract() -> String {
+    common::data("i80_pairs_extract.csv").display().to_string()
+}
+
+/// A short GA (few generations) on the four pairs of the extract.
+fn calibrate(out: &Path, extra: &[&str]) -> std::process::Output {
+    let input = extract();
+    let out = out.display().to_string();
+    let mut args = vec![
+        "calibrate",
+        input.as_str(),
+        "--generations",
+        "15",
+        "--out",
+        out.as_str(),
+    ];
+    args.extend_from_slice(extra);
+    cavsim(&args)
+}
+
+#[test]
+fn same_seed_gives_the_same_inventory_whatever_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let p1 = dir.path().join("one.json");
+    let p2 = dir.path().join("two.json");
+    let p3 = dir.path().join("three.json");
+    let p4 = dir.path().join("other_seed.json");
+    for (p, threads, seed) in [
+        (&p1, "1", "5"),
+        (&p2, "2", "5"),
+        (&p3, "3", "5"),
+        (&p4, "2", "6"),
+    ] {
+        let o = calibrate(p, &["--threads", threads, "--seed", seed, "--validate"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap();
+    assert_eq!(read(&p1), read(&p2));
+    assert_eq!(read(&p1), read(&p3));
+    // the seed does matter, and is recorded
+    assert_ne!(read(&p1), read(&p4));
+    let inv = Inventory::read(&p1).unwrap();
+    assert_eq!(inv.seed, 5);
+    assert_eq!(inv.entries.len(), 4);
+    let e = &inv.entries[0];
+    assert_eq!(e.pair_id, "0500pm-0515pm_f755_l751_00001");
+    assert_eq!((e.follower_id, e.leader_id, e.frames), (755, 751, 750));
+    assert!(e.f_mix > 0.0 && e.f_mix < 1.0, "{}", e.f_mix);
+    assert!(e.f_mix_validation.is_some());
+    assert_eq!(e.calibration_frames, Some(525));
+}
+
+#[test]
+fn inventory_fields_are_consistent_and_plots_are_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("inv.json");
+    let plots = dir.path().join("plots");
+    let pair = "0515pm-0530pm_f903_l898_00005";
+    let o = calibrate(
+        &out,
+        &[
+            "--model",
+            "ovm",
+            "--tau",
+            "0.3",
+            "--plots",
+            plots.to_str().unwrap(),
+            "--pair",
+            pair,
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let line = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        line.starts_with("calibrated 4 pairs (ovm, tau = 0.3 s, ga, seed 1)"),
+        "{line}"
+    );
+    assert!(
+        line.contains("F_mix median") && line.contains("90th percentile"),
+        "{line}"
+    );
+    let inv = Inventory::read(&out).unwrap();
+    let pairs = common::read_pairs("i80_pairs_extract.csv");
+    for (e, p) in inv.entries.iter().zip(&pairs) {
+        assert_eq!(e.params.name(), "ovm");
+        assert_eq!(e.tau, 0.3);
+        let hm = (0..p.len()).map(|k| p.headway(k)).sum::<f64>() / p.len() as f64;
+        assert!((e.mean_headway - hm).abs() < 1e-6);
+        // gains at the mean headway: k1 = alpha V'(h), k2 = alpha, k3 = beta = 0
+        let cavsim::model::Model::Fvdm(f) = e.params else {
+            panic!()
+        };
+        assert!((e.gains.k1 - f.alpha * f.ov_deriv(hm)).abs() < 1e-9);
+        assert_eq!((e.gains.k2, e.gains.k3), (f.alpha, 0.0));
+        assert!(e.generations <= 15 && e.evaluations <= 50 + 48 * 15);
+    }
+    let id = pair;
+    for f in [
+        format!("ga_{id}.svg"),
+        format!("headway_{id}.svg"),
+        "f_mix.svg".into(),
+    ] {
+        let text = std::fs::read_to_string(plots.join(&f)).unwrap();
+        assert!(text.starts_with("<svg"), "{f}");
+    }
+}
+
+#[test]
+fn bad_input_gives_clear_errors_and_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("inv.json");
+    let fails = |o: std::process::Output, needle: &str| {
+        assert!(!o.status.success());
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(needle), "expected `{needle}` in: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+    };
+    fails(
+        cavsim(&[
+            "calibrate",
+            "/nonexistent/pairs.csv",
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        "/nonexistent/pairs.csv",
+    );
+    fails(
+        calibrate(&out, &["--pair", "no-such-pair"]),
+        "--pair no-such-pair",
+    );
+    fails(calibrate(&out, &["--bound", "gamma=1,2"]), "key `gamma`");
+    fails(calibrate(&out, &["--bound", "alpha=3"]), "NAME=LO,HI");
+    fails(calibrate(&out, &["--tau=-1"]), "--tau");
+    let bounds = dir.path().join("bounds.toml");
+    std::fs::write(&bounds, "[fvdm]\nalpha = [1, 10]\n[idm]\nbeta = [0, 1]\n").unwrap();
+    fails(
+        calibrate(&out, &["--bounds", bounds.to_str().unwrap()]),
+        "bounds.toml [idm]: key `beta`",
+    );
+    fails(
+        calibrate(&out, &["--min-frames", "5000"]),
+        "no leader-follower pair with at least 5000 frames",
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn bounds_file_restricts_the_search() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("inv.json");
+    let bounds = dir.path().join("bounds.json");
+    std::fs::write(
+        &bounds,
+        r#"{"fvdm": {"alpha": [2, 2.5], "tau": [0.2, 0.4], "m": {"lo": 0.01, "hi": 0.2, "log": true}}}"#,
+    )
+    .unwrap();
+    let o = calibrate(
+        &out,
+        &[
+            "--bounds",
+            bounds.to_str().unwrap(),
+            "--bound",
+            "beta=1,1.5",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for e in Inventory::read(&out).unwrap().entries {
+        let cavsim::model::Model::Fvdm(f) = e.params else {
+            panic!()
+        };
+        assert!((2.0..=2.5).contains(&f.alpha), "{}", f.alpha);
+        assert!((1.0..=1.5).contains(&f.beta), "{}", f.beta);
+        assert!((0.01..=0.2 + 1e-12).contains(&f.m), "{}", f.m);
+        assert!((0.2..=0.4).contains(&e.tau), "{}", e.tau);
+    }
+}

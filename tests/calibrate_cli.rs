@@ -110,6 +110,17 @@ fn inventory_fields_are_consistent_and_plots_are_written() {
         assert_eq!((e.gains.k2, e.gains.k3), (f.alpha, 0.0));
         assert!(e.generations <= 15 && e.evaluations <= 50 + 48 * 15);
     }
+    // a scenario draws its humans from the inventory
+    let scenario = dir.path().join("ring.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"ring\"\nseed = 1\n[road]\ntype = \"ring\"\nlength = 230.0\n\
+         [time]\ndt = 0.1\nduration = 10.0\n[vehicles]\ncount = 10\nlength = 4.5\n\
+         [humans]\ninventory = \"inv.json\"\n",
+    )
+    .unwrap();
+    let o = cavsim(&["check", scenario.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let id = pair;
     for f in [
         format!("ga_{id}.svg"),

@@ -23,6 +23,10 @@ enum Cmd {
     Check(cli::run::CheckArgs),
     /// Measure the engine's speed (vehicle-steps per second, one core).
     Bench(cli::bench::BenchArgs),
+    /// Critical frequencies, the CAV condition and n* for one human sequence.
+    Stability(cli::stability::StabilityArgs),
+    /// Search the CAV gains that stabilise the most humans; write design.json.
+    Design(cli::design::DesignArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +35,8 @@ fn main() -> ExitCode {
         Cmd::Run(a) => cli::run::execute(a),
         Cmd::Check(a) => cli::run::check(a),
         Cmd::Bench(a) => cli::bench::execute(a),
+        Cmd::Stability(a) => cli::stability::execute(a),
+        Cmd::Design(a) => cli::design::execute(a),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,5 +1,7 @@
 //! The command implementations behind `main.rs`, one file per command.
 
 pub mod bench;
+pub mod design;
 pub mod progress;
 pub mod run;
+pub mod stability;

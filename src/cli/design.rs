@@ -1,0 +1,278 @@
+//! `cavsim design`: search the CAV gains that maximise `n*_stable` and
+//! `n*_s/e`, write `design.json` and the plots.
+
+use super::stability::{check_eta, GainArgs};
+use crate::report::plot::{heatmap, lines, lines_scaled, Series};
+use crate::report::write_json;
+use crate::stability::design::{self, Problem, Settings};
+use crate::stability::platoon::{counts_at, Band};
+use crate::stability::tf::hdv_t;
+use crate::stability::Human;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct DesignArgs {
+    #[command(flatten)]
+    pub humans_from: GainArgs,
+    /// `eta = Delta / beta_d`: headway margin over the head's disturbance
+    /// amplitude (position, m / m).
+    #[arg(long, default_value_t = 2.0)]
+    pub eta: f64,
+    /// Output file (read by a scenario's `[cav] design = "..."`).
+    #[arg(long, default_value = "design.json")]
+    pub out: PathBuf,
+    /// Folder for the heatmaps and |T(jw)| curves.
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
+    /// Upper ends of the k1, k2, k3 axes (each from 0).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![2.0, 4.0, 4.0])]
+    pub k_max: Vec<f64>,
+    /// Grid points per gain axis.
+    #[arg(long, default_value_t = 50)]
+    pub grid: usize,
+    /// Frequencies in the band.
+    #[arg(long, default_value_t = 400)]
+    pub freqs: usize,
+    #[arg(long, value_enum, default_value_t = Band::Union)]
+    pub band: Band,
+    /// Humans behind the CAV per drawn sequence.
+    #[arg(long, default_value_t = 100)]
+    pub humans: usize,
+    /// Sequences the objective is evaluated on (robust objective when > 1).
+    #[arg(long, default_value_t = 1)]
+    pub draws: usize,
+    /// Percentile of the per-draw scores that is maximised.
+    #[arg(long, default_value_t = 10.0)]
+    pub percentile: f64,
+    /// Fresh sequences for the reported distribution of n* at the optimum.
+    #[arg(long, default_value_t = 200)]
+    pub report_draws: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// CAV time headway lambda2 (s).
+    #[arg(long, default_value_t = 0.0)]
+    pub lambda2: f64,
+    /// Skip the local refinement after the grid.
+    #[arg(long)]
+    pub no_refine: bool,
+}
+
+impl DesignArgs {
+    fn settings(&self) -> anyhow::Result<Settings> {
+        check_eta(self.eta)?;
+        for (name, n) in [
+            ("--grid", self.grid),
+            ("--freqs", self.freqs),
+            ("--humans", self.humans),
+            ("--draws", self.draws),
+            ("--report-draws", self.report_draws),
+        ] {
+            let min = if name == "--grid" { 2 } else { 1 };
+            if n < min {
+                anyhow::bail!("{name}: must be at least {min}, found {n}");
+            }
+        }
+        if self.k_max.len() != 3 {
+            anyhow::bail!("--k-max: expected three values, found {}", self.k_max.len());
+        }
+        if self.k_max.iter().any(|k| !(*k > 0.0 && k.is_finite())) {
+            anyhow::bail!(
+                "--k-max: every upper end must be positive, found {:?}",
+                self.k_max
+            );
+        }
+        if !(0.0..=100.0).contains(&self.percentile) {
+            anyhow::bail!(
+                "--percentile: must be in [0, 100], found {}",
+                self.percentile
+            );
+        }
+        if !(self.lambda2 >= 0.0 && self.lambda2.is_finite()) {
+            anyhow::bail!("--lambda2: must be >= 0, found {}", self.lambda2);
+        }
+        Ok(Settings {
+            k_max: [self.k_max[0], self.k_max[1], self.k_max[2]],
+            grid: self.grid,
+            freqs: self.freqs,
+            band: self.band,
+            humans: self.humans,
+            draws: self.draws,
+            percentile: self.percentile,
+            seed: self.seed,
+            eta: self.eta,
+            lambda2: self.lambda2,
+            refine: !self.no_refine,
+        })
+    }
+}
+
+pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
+    let settings = args.settings()?;
+    let pool = args.humans_from.pool()?;
+    let (rep, problem, scores) = design::run(
+        &pool,
+        settings,
+        args.report_draws,
+        &args.humans_from.inventory.display().to_string(),
+        args.humans_from.source()?,
+    );
+    if let Some(dir) = &args.plots {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| anyhow::anyhow!("{}: cannot create plot folder: {e}", dir.display()))?;
+        plots(
+            dir,
+            &pool,
+            &problem,
+            &scores,
+            [rep.gains.k1, rep.gains.k2, rep.gains.k3],
+        )?;
+    }
+    write_json(&args.out, &rep)?;
+    let g = &rep.gains;
+    println!(
+        "best gains k1 {:.4}, k2 {:.4}, k3 {:.4} (Eq. 33 = {:.4}): n*_stable {}, n*_s/e {} of {} humans (eta {}, {} draw(s), p{})",
+        g.k1, g.k2, g.k3, rep.eq33, rep.n_stable, rep.n_se, rep.settings.humans, rep.eta, rep.settings.draws, rep.settings.percentile
+    );
+    let z = &rep.k1_zero;
+    println!(
+        "best with k1 = 0: k2 {:.4}, k3 {:.4}, k2/k3 = {:.3} (eta {}), n*_stable {}, n*_s/e {}",
+        z.gains.k2, z.gains.k3, z.k2_over_k3, rep.eta, z.score.n_stable, z.score.n_se
+    );
+    let d = &rep.distribution;
+    println!(
+        "over {} fresh draws: n*_stable min {} p10 {} median {} max {}; n*_s/e min {} p10 {} median {} max {}",
+        d.draws, d.n_stable.min, d.n_stable.p10, d.n_stable.median, d.n_stable.max, d.n_se.min, d.n_se.p10, d.n_se.median, d.n_se.max
+    );
+    println!("search {:.2} s; wrote {}", rep.seconds, args.out.display());
+    Ok(())
+}
+
+/// Figure 8 (heatmaps over each pair of gains, the third at its optimum)
+/// and the |T(jw)| curves.
+fn plots(
+    dir: &Path,
+    pool: &[Human],
+    p: &Problem,
+    _scores: &[design::Score],
+    best: [f64; 3],
+) -> anyhow::Result<()> {
+    let names = ["k1", "k2", "k3"];
+    for (a, b) in [(0usize, 1usize), (0, 2), (1, 2)] {
+        let (xs, ys) = (p.axis(a), p.axis(b));
+        let cells: Vec<Vec<design::Score>> = ys
+            .iter()
+            .map(|&y| {
+                xs.iter()
+                    .map(|&x| {
+                        let mut k = best;
+                        k[a] = x;
+                        k[b] = y;
+                        p.score(k)
+                    })
+                    .collect()
+            })
+            .collect();
+        let third = 3 - a - b;
+        for (what, f) in [
+            (
+                "n_stable",
+                (|s: &design::Score| s.n_stable) as fn(&design::Score) -> f64,
+            ),
+            ("n_se", |s: &design::Score| s.n_se),
+        ] {
+            let z: Vec<Vec<f64>> = cells
+                .iter()
+                .map(|row| {
+                    row.iter()
+                        .map(|s| if s.feasible { f(s) } else { -1.0 })
+                        .collect()
+                })
+                .collect();
+            heatmap(
+                &dir.join(format!("heatmap_{what}_{}_{}.svg", names[a], names[b])),
+                &format!(
+                    "{what} at {} = {:.3}; -1 = Eq. 33 violated",
+                    names[third], best[third]
+                ),
+                names[a],
+                names[b],
+                &xs,
+                &ys,
+                &z,
+            )?;
+        }
+    }
+    // |T(jw)| of the CAV, the first few distinct humans of the first draw
+    // and the platoon product up to n*_stable and one more
+    let cav = p.cav(best);
+    let top = p.grid.top.max(0.1);
+    let ws: Vec<f64> = (1..=600).map(|i| 1.5 * top * i as f64 / 600.0).collect();
+    let mut series = vec![
+        Series::new("|T_A|", ws.iter().map(|&w| (w, cav.t(w).norm())).collect()),
+        Series::new(
+            "|1 - T_A|",
+            ws.iter().map(|&w| (w, (1.0 - cav.t(w)).norm())).collect(),
+        ),
+    ];
+    let seq = &p.sequences[0];
+    let mut shown: Vec<usize> = Vec::new();
+    for &e in seq {
+        if !shown.contains(&e) && shown.len() < 4 {
+            shown.push(e);
+            let h = &pool[e];
+            series.push(Series::new(
+                format!("|T| {} (tau {})", h.pair_id, h.tau),
+                ws.iter()
+                    .map(|&w| (w, hdv_t(h.gains, h.tau, w).norm()))
+                    .collect(),
+            ));
+        }
+    }
+    let m = p.tables[0].measures(&cav, p.settings.eta);
+    for n in [m.n_stable, (m.n_stable + 1).min(seq.len())] {
+        series.push(Series::new(
+            format!("|T_A prod T_i|, {n} humans"),
+            ws.iter()
+                .map(|&w| {
+                    let prod = seq[..n].iter().fold(cav.t(w), |acc, &e| {
+                        acc * hdv_t(pool[e].gains, pool[e].tau, w)
+                    });
+                    (w, prod.norm())
+                })
+                .collect(),
+        ));
+    }
+    lines_scaled(
+        &dir.join("transfer.svg"),
+        "frequency responses at the designed gains",
+        "w (rad/s)",
+        "|T(jw)|",
+        &series,
+        true,
+    )?;
+    // n_stable(w), n_s/e(w) of the first draw
+    let humans: Vec<&Human> = seq.iter().map(|&e| &pool[e]).collect();
+    let pts: Vec<(f64, (usize, usize))> = p
+        .grid
+        .points
+        .iter()
+        .map(|&w| (w, counts_at(&humans, &cav, p.settings.eta, w)))
+        .collect();
+    lines(
+        &dir.join("counts.svg"),
+        "counts per frequency at the designed gains (first draw)",
+        "w (rad/s)",
+        "humans",
+        &[
+            Series::new(
+                "n_stable(w)",
+                pts.iter().map(|(w, c)| (*w, c.0 as f64)).collect(),
+            ),
+            Series::new(
+                "n_s/e(w)",
+                pts.iter().map(|(w, c)| (*w, c.1 as f64)).collect(),
+            ),
+        ],
+    )?;
+    Ok(())
+}

@@ -1,0 +1,218 @@
+//! `cavsim stability`: critical frequencies of the inventory's humans, the
+//! CAV condition (Eq. 33) and `n*_stable`, `n*_s/e` of one drawn sequence.
+
+use crate::calibrate::inventory::Inventory;
+use crate::stability::humans::{draw_many, humans_from_inventory};
+use crate::stability::platoon::{Band, FreqGrid, PlatoonTable, PoolTable};
+use crate::stability::{delay_margin, w0_exact, w0_no_delay, CavGains, GainSource, Human};
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+
+/// Where the humans' gains come from, shared by `stability` and `design`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct GainArgs {
+    /// Inventory file (`inventory.json`, from `cavsim calibrate`).
+    #[arg(long)]
+    pub inventory: PathBuf,
+    /// Recompute every human's gains at this common equilibrium headway (m)
+    /// instead of using the inventory's gains (taken at each mean headway).
+    #[arg(long, conflicts_with = "speed")]
+    pub headway: Option<f64>,
+    /// Recompute every human's gains at its own equilibrium headway for this
+    /// common speed (m/s): a uniform flow at `v*`.
+    #[arg(long)]
+    pub speed: Option<f64>,
+}
+
+impl GainArgs {
+    pub fn source(&self) -> anyhow::Result<GainSource> {
+        Ok(match (self.headway, self.speed) {
+            (Some(h), _) => {
+                if !(h > 0.0 && h.is_finite()) {
+                    anyhow::bail!("--headway: must be a positive number of metres, found {h}");
+                }
+                GainSource::Headway { headway: h }
+            }
+            (None, Some(v)) => {
+                if !(v >= 0.0 && v.is_finite()) {
+                    anyhow::bail!("--speed: must be >= 0 m/s, found {v}");
+                }
+                GainSource::Speed { speed: v }
+            }
+            (None, None) => GainSource::Inventory,
+        })
+    }
+
+    /// The inventory's humans with their gains.
+    pub fn pool(&self) -> anyhow::Result<Vec<Human>> {
+        let inv = Inventory::read(&self.inventory)?;
+        humans_from_inventory(&inv, self.source()?)
+            .with_context(|| format!("{}", self.inventory.display()))
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub struct StabilityArgs {
+    #[command(flatten)]
+    pub humans_from: GainArgs,
+    /// CAV gains `k1,k2,k3`.
+    #[arg(long, value_delimiter = ',', conflicts_with = "design")]
+    pub gains: Option<Vec<f64>>,
+    /// Take the CAV gains from a `design.json` of `cavsim design`.
+    #[arg(long)]
+    pub design: Option<PathBuf>,
+    /// CAV time headway `lambda2` (s) of its target `h*(v) = lambda2 v + lambda3`.
+    #[arg(long, default_value_t = 0.0)]
+    pub lambda2: f64,
+    /// `eta = Delta / beta_d` of the headway bounds (Eq. 39-40).
+    #[arg(long, default_value_t = 2.0)]
+    pub eta: f64,
+    /// Humans behind the CAV.
+    #[arg(long, default_value_t = 100)]
+    pub humans: usize,
+    /// Seed of the drawn sequence.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Frequencies in the band.
+    #[arg(long, default_value_t = 400)]
+    pub freqs: usize,
+    #[arg(long, value_enum, default_value_t = Band::Union)]
+    pub band: Band,
+}
+
+/// `gains` of a `design.json`.
+pub fn read_design_gains(path: &Path) -> anyhow::Result<[f64; 3]> {
+    #[derive(serde::Deserialize)]
+    struct D {
+        gains: crate::model::Gains,
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow::anyhow!("{}: cannot read design: {e}", path.display()))?;
+    let d: D = serde_json::from_str(&text).map_err(|e| {
+        anyhow::anyhow!(
+            "{}:{}:{}: no usable `gains` object: {e}",
+            path.display(),
+            e.line(),
+            e.column()
+        )
+    })?;
+    Ok([d.gains.k1, d.gains.k2, d.gains.k3])
+}
+
+pub fn check_eta(eta: f64) -> anyhow::Result<()> {
+    if !(eta > 0.0 && eta.is_finite()) {
+        anyhow::bail!("--eta: must be a positive number, found {eta}");
+    }
+    Ok(())
+}
+
+pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
+    check_eta(args.eta)?;
+    if args.humans == 0 {
+        anyhow::bail!("--humans: must be at least 1");
+    }
+    if args.freqs == 0 {
+        anyhow::bail!("--freqs: must be at least 1");
+    }
+    let pool = args.humans_from.pool()?;
+    let gains = match (&args.gains, &args.design) {
+        (Some(g), _) if g.len() != 3 => {
+            anyhow::bail!("--gains: expected three values k1,k2,k3, found {}", g.len())
+        }
+        (Some(g), _) => Some([g[0], g[1], g[2]]),
+        (None, Some(p)) => Some(read_design_gains(p)?),
+        (None, None) => None,
+    };
+    if let Some(g) = gains {
+        if g.iter().any(|x| !x.is_finite()) {
+            anyhow::bail!("--gains: every gain must be a finite number, found {g:?}");
+        }
+    }
+    let seq = draw_many(&pool, args.humans, 1, args.seed).remove(0);
+    println!(
+        "inventory {}: {} drivers; gains: {}",
+        args.humans_from.inventory.display(),
+        pool.len(),
+        match args.humans_from.source()? {
+            GainSource::Inventory => "from the inventory (each at its mean headway)".to_string(),
+            GainSource::Headway { headway } => format!("recomputed at headway {headway} m"),
+            GainSource::Speed { speed } => format!("recomputed at equilibrium for {speed} m/s"),
+        }
+    );
+    println!(
+        "{:>12} {:>6} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9} {:>7}",
+        "driver", "tau", "headway", "k1", "k2", "k3", "w0 Eq.29", "w0 exact", "tau max", "in seq"
+    );
+    let mut used: Vec<usize> = seq.clone();
+    used.sort_unstable();
+    used.dedup();
+    for &e in &used {
+        let h = &pool[e];
+        let margin = delay_margin(h.gains);
+        println!(
+            "{:>12} {:>6.3} {:>8.2} {:>8.4} {:>8.4} {:>8.4} {:>10.4} {:>10.4} {:>9.3} {:>7}{}",
+            h.pair_id,
+            h.tau,
+            h.headway,
+            h.gains.k1,
+            h.gains.k2,
+            h.gains.k3,
+            w0_no_delay(h.gains),
+            w0_exact(h.gains, h.tau),
+            margin,
+            seq.iter().filter(|&&s| s == e).count(),
+            if h.tau >= margin {
+                "  LOCALLY UNSTABLE: tau beyond the delay margin"
+            } else {
+                ""
+            }
+        );
+    }
+    let seq_humans: Vec<Human> = used.iter().map(|&e| pool[e].clone()).collect();
+    let eq30 = FreqGrid::band_top(&seq_humans, Band::Eq30);
+    let union = FreqGrid::band_top(&seq_humans, Band::Union);
+    println!(
+        "w0_H (Eq. 30, min over the sequence) = {eq30:.4} rad/s; union band top = {union:.4} rad/s"
+    );
+    let Some(g) = gains else {
+        println!("(no --gains or --design: CAV measures skipped)");
+        return Ok(());
+    };
+    let cav = CavGains::new(g[0], g[1], g[2], args.lambda2);
+    let e33 = cav.condition();
+    if e33 >= 0.0 {
+        println!(
+            "CAV gains {g:?}, lambda2 {}: Eq. 33 = {e33:.4} >= 0, |T_A| <= 1 at every w",
+            args.lambda2
+        );
+    } else {
+        println!(
+            "CAV gains {g:?}, lambda2 {}: Eq. 33 = {e33:.4} < 0: VIOLATED, |T_A| > 1 for w < {:.4} rad/s",
+            args.lambda2,
+            (-e33).sqrt()
+        );
+    }
+    let grid = FreqGrid::new(FreqGrid::band_top(&pool, args.band), args.freqs);
+    let table = PlatoonTable::new(&PoolTable::new(&pool, grid), &seq);
+    let m = table.measures(&cav, args.eta);
+    let sat = |n: usize| {
+        if n == args.humans {
+            " (every drawn human: at least this)"
+        } else {
+            ""
+        }
+    };
+    println!(
+        "sequence of {} humans (seed {}): n*_stable = {}{} (worst w {:.4} rad/s), n*_s/e = {}{} (eta {}, worst w {:.4} rad/s)",
+        args.humans,
+        args.seed,
+        m.n_stable,
+        sat(m.n_stable),
+        m.w_stable,
+        m.n_se,
+        sat(m.n_se),
+        args.eta,
+        m.w_se
+    );
+    Ok(())
+}

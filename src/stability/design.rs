@@ -1,0 +1,452 @@
+//! The CAV gain search (model-notes "Controller design", Eq. 41-44):
+//! maximise `n*_stable` and `n*_s/e` over `k1, k2, k3 >= 0` subject to
+//! Eq. 33, on a grid and then by a local compass search.
+//!
+//! The two objectives are combined into one score, `min(n*_stable, n*_s/e)`
+//! in their fractional form: the number of humans that are both stabilised
+//! and kept within the headway bounds. Over several drawn sequences the
+//! score of a gain triple is a percentile of the per-draw scores (the
+//! robust objective; the paper uses one sequence).
+
+use super::humans::{draw_many, Human};
+use super::platoon::{Band, FreqGrid, Measures, PlatoonTable, PoolTable};
+use super::tf::CavGains;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// Upper ends of the grid axes; each axis runs from 0.
+    pub k_max: [f64; 3],
+    /// Points per axis.
+    pub grid: usize,
+    /// Frequencies of the grid over the band.
+    pub freqs: usize,
+    pub band: Band,
+    /// Humans behind the CAV in each drawn sequence.
+    pub humans: usize,
+    /// Sequences the objective is evaluated on.
+    pub draws: usize,
+    /// Percentile (0-100) of the per-draw scores that is maximised; with
+    /// one draw every percentile is that draw's score.
+    pub percentile: f64,
+    pub seed: u64,
+    pub eta: f64,
+    /// CAV time headway `lambda2` (s), fixed during the search.
+    pub lambda2: f64,
+    /// Run the compass search after the grid.
+    pub refine: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Settings {
+        Settings {
+            k_max: [2.0, 4.0, 4.0],
+            grid: 50,
+            freqs: 400,
+            band: Band::Union,
+            humans: 100,
+            draws: 1,
+            percentile: 10.0,
+            seed: 1,
+            eta: 2.0,
+            lambda2: 0.0,
+            refine: true,
+        }
+    }
+}
+
+/// A triple's aggregate over the draws.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Score {
+    /// The maximised value (percentile of `min(frac stable, frac s/e)`).
+    pub score: f64,
+    /// The same percentile of `n*_stable` and of `n*_s/e` separately.
+    pub n_stable: f64,
+    pub n_se: f64,
+    pub feasible: bool,
+}
+
+impl Score {
+    const INFEASIBLE: Score = Score {
+        score: f64::NEG_INFINITY,
+        n_stable: -1.0,
+        n_se: -1.0,
+        feasible: false,
+    };
+}
+
+/// Everything the search needs, prepared once: the frequency grid, the
+/// pool's log-magnitudes and each drawn sequence's running maxima.
+pub struct Problem {
+    pub settings: Settings,
+    pub grid: FreqGrid,
+    pub sequences: Vec<Vec<usize>>,
+    pub tables: Vec<PlatoonTable>,
+}
+
+impl Problem {
+    pub fn new(pool: &[Human], settings: Settings) -> Problem {
+        let sequences = draw_many(pool, settings.humans, settings.draws, settings.seed);
+        Problem::with_sequences(pool, settings, sequences)
+    }
+
+    pub fn with_sequences(
+        pool: &[Human],
+        settings: Settings,
+        sequences: Vec<Vec<usize>>,
+    ) -> Problem {
+        let grid = FreqGrid::new(FreqGrid::band_top(pool, settings.band), settings.freqs);
+        let pool_table = PoolTable::new(pool, grid.clone());
+        let tables = sequences
+            .iter()
+            .map(|s| PlatoonTable::new(&pool_table, s))
+            .collect();
+        Problem {
+            settings,
+            grid,
+            sequences,
+            tables,
+        }
+    }
+
+    pub fn cav(&self, k: [f64; 3]) -> CavGains {
+        CavGains::new(k[0], k[1], k[2], self.settings.lambda2)
+    }
+
+    /// Per-draw measures of one triple.
+    pub fn measures(&self, k: [f64; 3]) -> Vec<Measures> {
+        let cav = self.cav(k);
+        self.tables
+            .iter()
+            .map(|t| t.measures(&cav, self.settings.eta))
+            .collect()
+    }
+
+    /// The objective of one triple; infeasible (Eq. 33 or a negative gain)
+    /// scores minus infinity.
+    pub fn score(&self, k: [f64; 3]) -> Score {
+        if k.iter().any(|&x| !(x >= 0.0)) || self.cav(k).condition() < 0.0 {
+            return Score::INFEASIBLE;
+        }
+        let m = self.measures(k);
+        let p = self.settings.percentile;
+        let pick = |f: &dyn Fn(&Measures) -> f64| percentile(m.iter().map(f).collect(), p);
+        Score {
+            score: pick(&|x| x.n_stable_frac.min(x.n_se_frac)),
+            n_stable: pick(&|x| x.n_stable as f64),
+            n_se: pick(&|x| x.n_se as f64),
+            feasible: true,
+        }
+    }
+
+    pub fn axis(&self, d: usize) -> Vec<f64> {
+        let g = self.settings.grid;
+        (0..g)
+            .map(|i| self.settings.k_max[d] * i as f64 / (g.max(2) - 1) as f64)
+            .collect()
+    }
+
+    /// Scores of every grid triple, `[(i1 * G + i2) * G + i3]`, in parallel.
+    pub fn grid_scores(&self) -> Vec<Score> {
+        let g = self.settings.grid;
+        let axes = [self.axis(0), self.axis(1), self.axis(2)];
+        (0..g * g * g)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|idx| {
+                let (i1, i2, i3) = (idx / (g * g), (idx / g) % g, idx % g);
+                self.score([axes[0][i1], axes[1][i2], axes[2][i3]])
+            })
+            .collect()
+    }
+
+    /// Compass search from `k0` with initial steps of one grid cell,
+    /// halving until a thousandth of a cell; moves only on a strictly
+    /// better score, within `[0, k_max]`.
+    /// Only the axes marked in `free` move.
+    pub fn refine(&self, k0: [f64; 3], free: [bool; 3]) -> ([f64; 3], Score, usize) {
+        let g = (self.settings.grid.max(2) - 1) as f64;
+        let mut step: [f64; 3] = std::array::from_fn(|d| {
+            if free[d] {
+                self.settings.k_max[d] / g
+            } else {
+                0.0
+            }
+        });
+        let min_step: [f64; 3] = std::array::from_fn(|d| step[d] * 1e-3);
+        let mut k = k0;
+        let mut best = self.score(k);
+        let mut evals = 1;
+        while (0..3).any(|d| step[d] > min_step[d]) && evals < 5000 {
+            let cands: Vec<[f64; 3]> = (0..3)
+                .filter(|&d| free[d])
+                .flat_map(|d| {
+                    [-1.0, 1.0].map(|sgn| {
+                        let mut c = k;
+                        c[d] = (c[d] + sgn * step[d]).clamp(0.0, self.settings.k_max[d]);
+                        c
+                    })
+                })
+                .filter(|c| *c != k)
+                .collect();
+            evals += cands.len();
+            let top = cands
+                .par_iter()
+                .map(|c| (*c, self.score(*c)))
+                .max_by(|a, b| better(&a.1, &a.0, &b.1, &b.0));
+            match top {
+                Some((c, s)) if better(&s, &c, &best, &k).is_gt() => {
+                    k = c;
+                    best = s;
+                }
+                _ => step.iter_mut().for_each(|s| *s *= 0.5),
+            }
+        }
+        (k, best, evals)
+    }
+}
+
+/// Ordering of candidates: higher score, then the smaller gains (less
+/// control effort for the same count).
+pub fn better(a: &Score, ka: &[f64; 3], b: &Score, kb: &[f64; 3]) -> std::cmp::Ordering {
+    let na: f64 = ka.iter().map(|x| x * x).sum();
+    let nb: f64 = kb.iter().map(|x| x * x).sum();
+    a.score.total_cmp(&b.score).then(nb.total_cmp(&na))
+}
+
+/// The `p`-th percentile (0-100) by linear interpolation between order
+/// statistics.
+pub fn percentile(mut xs: Vec<f64>, p: f64) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    xs.sort_by(f64::total_cmp);
+    let r = (p / 100.0).clamp(0.0, 1.0) * (xs.len() - 1) as f64;
+    let (lo, hi) = (r.floor() as usize, r.ceil() as usize);
+    xs[lo] + (xs[hi] - xs[lo]) * (r - lo as f64)
+}
+
+/// Result of [`search`].
+#[derive(Debug, Clone, Serialize)]
+pub struct Outcome {
+    pub grid_best: [f64; 3],
+    pub grid_score: Score,
+    pub best: [f64; 3],
+    pub score: Score,
+    pub refine_evaluations: usize,
+    /// Best triple with `k1 = 0` on the grid (the paper's reported optimum
+    /// lies on that plane), refined within it.
+    pub best_k1_zero: [f64; 3],
+    pub score_k1_zero: Score,
+    pub feasible_triples: usize,
+}
+
+/// Grid search, then (optionally) refinement.
+pub fn search(p: &Problem) -> (Outcome, Vec<Score>) {
+    let scores = p.grid_scores();
+    let g = p.settings.grid;
+    let axes = [p.axis(0), p.axis(1), p.axis(2)];
+    let at = |idx: usize| {
+        [
+            axes[0][idx / (g * g)],
+            axes[1][(idx / g) % g],
+            axes[2][idx % g],
+        ]
+    };
+    let argbest = |range: std::ops::Range<usize>| {
+        range
+            .max_by(|&a, &b| better(&scores[a], &at(a), &scores[b], &at(b)))
+            .unwrap()
+    };
+    let gi = argbest(0..g * g * g);
+    let zi = argbest(0..g * g); // i1 = 0 is the first G*G block
+    let (best, score, evals) = if p.settings.refine {
+        p.refine(at(gi), [true; 3])
+    } else {
+        (at(gi), scores[gi], 0)
+    };
+    let (best_k1_zero, score_k1_zero) = if p.settings.refine {
+        let (k, s, _) = p.refine(at(zi), [false, true, true]);
+        (k, s)
+    } else {
+        (at(zi), scores[zi])
+    };
+    let out = Outcome {
+        grid_best: at(gi),
+        grid_score: scores[gi],
+        best,
+        score,
+        refine_evaluations: evals,
+        best_k1_zero,
+        score_k1_zero,
+        feasible_triples: scores.iter().filter(|s| s.feasible).count(),
+    };
+    (out, scores)
+}
+
+/// Summary statistics of a sample of counts.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Distribution {
+    pub min: f64,
+    pub p10: f64,
+    pub p25: f64,
+    pub median: f64,
+    pub mean: f64,
+    pub p90: f64,
+    pub max: f64,
+}
+
+impl Distribution {
+    pub fn of(xs: &[f64]) -> Distribution {
+        let p = |q| percentile(xs.to_vec(), q);
+        Distribution {
+            min: p(0.0),
+            p10: p(10.0),
+            p25: p(25.0),
+            median: p(50.0),
+            mean: xs.iter().sum::<f64>() / xs.len().max(1) as f64,
+            p90: p(90.0),
+            max: p(100.0),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct GainsOut {
+    pub k1: f64,
+    pub k2: f64,
+    pub k3: f64,
+}
+
+impl From<[f64; 3]> for GainsOut {
+    fn from(k: [f64; 3]) -> GainsOut {
+        GainsOut {
+            k1: k[0],
+            k2: k[1],
+            k3: k[2],
+        }
+    }
+}
+
+/// The `design.json` written by `cavsim design`. A scenario's
+/// `[cav] design = "..."` reads its top-level `gains`.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignReport {
+    pub format: &'static str,
+    pub gains: GainsOut,
+    pub lambda2: f64,
+    pub eta: f64,
+    /// The objective's percentile of `n*_stable` and `n*_s/e` at `gains`.
+    pub n_stable: f64,
+    pub n_se: f64,
+    pub score: f64,
+    /// Eq. 33 at `gains` (>= 0).
+    pub eq33: f64,
+    pub seed: u64,
+    pub settings: Settings,
+    pub inventory: String,
+    pub gain_source: super::GainSource,
+    pub band: BandReport,
+    pub grid_best: GainsOut,
+    pub grid_score: Score,
+    pub refine_evaluations: usize,
+    pub feasible_triples: usize,
+    pub k1_zero: K1Zero,
+    pub distribution: DistributionReport,
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BandReport {
+    /// Eq. 30 over the inventory (exact critical frequencies).
+    pub w0_h_eq30: f64,
+    /// The largest exact critical frequency of the inventory.
+    pub w0_union: f64,
+    /// Top of the frequency grid used.
+    pub grid_top: f64,
+}
+
+/// The paper's reported optimum, `k1 = 0` and `k2 ~ eta k3`, checked.
+#[derive(Debug, Clone, Serialize)]
+pub struct K1Zero {
+    pub gains: GainsOut,
+    pub score: Score,
+    /// `k2 / k3` at the best `k1 = 0` triple, to compare with `eta`.
+    pub k2_over_k3: f64,
+    /// `k2 / k3` at the overall best.
+    pub best_k2_over_k3: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct DistributionReport {
+    /// Fresh sequences (seed `seed + 1`) evaluated at the designed gains.
+    pub draws: usize,
+    pub seed: u64,
+    pub n_stable: Distribution,
+    pub n_se: Distribution,
+}
+
+/// The whole design: search, the `k1 = 0` check and the distribution over
+/// `report_draws` fresh sequences.
+pub fn run(
+    pool: &[Human],
+    settings: Settings,
+    report_draws: usize,
+    inventory: &str,
+    gain_source: super::GainSource,
+) -> (DesignReport, Problem, Vec<Score>) {
+    let t0 = std::time::Instant::now();
+    let p = Problem::new(pool, settings.clone());
+    let (o, scores) = search(&p);
+    let report_seed = settings.seed.wrapping_add(1);
+    let fresh = draw_many(pool, settings.humans, report_draws, report_seed);
+    let q = Problem::with_sequences(pool, settings.clone(), fresh);
+    let ms = q.measures(o.best);
+    let ns: Vec<f64> = ms.iter().map(|m| m.n_stable as f64).collect();
+    let ne: Vec<f64> = ms.iter().map(|m| m.n_se as f64).collect();
+    let ratio = |k: [f64; 3]| {
+        if k[2] > 0.0 {
+            k[1] / k[2]
+        } else {
+            f64::INFINITY
+        }
+    };
+    let rep = DesignReport {
+        format: "cavsim-design/1",
+        gains: o.best.into(),
+        lambda2: settings.lambda2,
+        eta: settings.eta,
+        n_stable: o.score.n_stable,
+        n_se: o.score.n_se,
+        score: o.score.score,
+        eq33: p.cav(o.best).condition(),
+        seed: settings.seed,
+        inventory: inventory.to_string(),
+        gain_source,
+        band: BandReport {
+            w0_h_eq30: FreqGrid::band_top(pool, Band::Eq30),
+            w0_union: FreqGrid::band_top(pool, Band::Union),
+            grid_top: p.grid.top,
+        },
+        grid_best: o.grid_best.into(),
+        grid_score: o.grid_score,
+        refine_evaluations: o.refine_evaluations,
+        feasible_triples: o.feasible_triples,
+        k1_zero: K1Zero {
+            gains: o.best_k1_zero.into(),
+            score: o.score_k1_zero,
+            k2_over_k3: ratio(o.best_k1_zero),
+            best_k2_over_k3: ratio(o.best),
+        },
+        distribution: DistributionReport {
+            draws: report_draws,
+            seed: report_seed,
+            n_stable: Distribution::of(&ns),
+            n_se: Distribution::of(&ne),
+        },
+        seconds: t0.elapsed().as_secs_f64(),
+        settings,
+    };
+    (rep, p, scores)
+}

@@ -1,0 +1,238 @@
+//! Platoon measures (model-notes "Platoon measures", Eq. 35-40).
+//!
+//! For a CAV followed by humans `1..N` in a fixed order, let
+//! `H_n(w) = sum_{i<=n} ln|T_i(jw)|` (`H_0 = 0`). At one frequency:
+//!
+//! - `n_stable(w)` is the number of humans `n` such that every prefix
+//!   `m <= n` keeps `ln|T_A| + H_m <= 0`: counting stops at the first human
+//!   whose amplitude exceeds the head's (Eq. 36-37 read as "the first `n`
+//!   whose next vehicle breaks the bound"). Humans further back that fall
+//!   under the bound again (when some humans damp at `w`) are not counted:
+//!   the CAV protects an unbroken group right behind it.
+//! - `n_s/e(w)` likewise with `ln|1 - T_A| + H_m <= ln(eta)`.
+//!
+//! With `R_n = max_{m<=n} H_m`, both are "the largest `n` with `R_n <= c`"
+//! for a threshold `c` that depends on the CAV only, a binary search in
+//! the non-decreasing `R`. `n* = min over the grid of n(w)`. When a
+//! sequence never breaks the bound the count is `N`, the sequence length
+//! (a lower bound on the true number).
+
+use super::humans::Human;
+use super::tf::{hdv_log_abs, CavGains};
+use super::w0_exact;
+use serde::{Deserialize, Serialize};
+
+/// Which band of frequencies the minimum runs over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Band {
+    /// `(0, max_i w0_i]`: every frequency at which some human amplifies.
+    /// Above it every factor is `<= 1` and nothing can break a bound, so this
+    /// is "every `w > 0`".
+    Union,
+    /// `(0, min_i w0_i]` (Eq. 30): only where every human amplifies.
+    Eq30,
+}
+
+/// The frequencies of the analysis: `w_k = top (k / M)^2`, `k = 1..M`,
+/// denser at low frequency where the counts converge to their `w -> 0`
+/// limit (every factor tends to 1 there and the ratio of their `w^2`
+/// coefficients decides).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FreqGrid {
+    pub top: f64,
+    pub points: Vec<f64>,
+}
+
+impl FreqGrid {
+    pub fn new(top: f64, m: usize) -> FreqGrid {
+        let points = if top > 0.0 {
+            (1..=m)
+                .map(|k| top * (k as f64 / m as f64).powi(2))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        FreqGrid { top, points }
+    }
+
+    /// The band edge of `pool` for `band` (exact critical frequencies).
+    pub fn band_top(pool: &[Human], band: Band) -> f64 {
+        let w0 = pool.iter().map(|h| w0_exact(h.gains, h.tau));
+        match band {
+            Band::Union => w0.fold(0.0, f64::max),
+            Band::Eq30 => w0.fold(f64::INFINITY, f64::min),
+        }
+    }
+}
+
+/// `ln|T_i(jw_k)|` of every human of a pool at every grid frequency,
+/// computed once and shared by all sequences drawn from the pool.
+pub struct PoolTable {
+    pub grid: FreqGrid,
+    /// `[k * pool_len + e]`
+    log_t: Vec<f64>,
+    pool_len: usize,
+}
+
+impl PoolTable {
+    pub fn new(pool: &[Human], grid: FreqGrid) -> PoolTable {
+        let e = pool.len();
+        let mut log_t = Vec::with_capacity(grid.points.len() * e);
+        for &w in &grid.points {
+            for h in pool {
+                log_t.push(hdv_log_abs(h.gains, h.tau, w));
+            }
+        }
+        PoolTable {
+            grid,
+            log_t,
+            pool_len: e,
+        }
+    }
+
+    pub fn log_t(&self, k: usize, entry: usize) -> f64 {
+        self.log_t[k * self.pool_len + entry]
+    }
+}
+
+/// The running maxima `R_n(w_k)` of one ordered sequence, in the log
+/// domain (for fractional counts) and as `exp(2 R)` (so that the inner loop
+/// compares squared moduli without a logarithm).
+pub struct PlatoonTable {
+    pub n: usize,
+    pub w: Vec<f64>,
+    /// `[k * (n + 1) + m]`, `m = 0..=n`.
+    r_log: Vec<f64>,
+    r_sq: Vec<f64>,
+}
+
+/// The counts of one CAV in front of one sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Measures {
+    pub n_stable: usize,
+    pub n_se: usize,
+    /// Continuous versions: `n + (c - R_n) / (R_{n+1} - R_n)` at the worst
+    /// frequency (used to rank gains with equal integer counts and for the
+    /// local refinement); `N` when saturated.
+    pub n_stable_frac: f64,
+    pub n_se_frac: f64,
+    /// Frequencies (rad/s) where the minima are attained (0 if saturated).
+    pub w_stable: f64,
+    pub w_se: f64,
+}
+
+impl PlatoonTable {
+    pub fn new(table: &PoolTable, seq: &[usize]) -> PlatoonTable {
+        let n = seq.len();
+        let m = table.grid.points.len();
+        let mut r_log = Vec::with_capacity(m * (n + 1));
+        for k in 0..m {
+            let (mut h, mut r) = (0.0, 0.0f64);
+            r_log.push(0.0);
+            for &e in seq {
+                h += table.log_t(k, e);
+                r = r.max(h);
+                r_log.push(r);
+            }
+        }
+        let r_sq = r_log.iter().map(|r| (2.0 * r).exp()).collect();
+        PlatoonTable {
+            n,
+            w: table.grid.points.clone(),
+            r_log,
+            r_sq,
+        }
+    }
+
+    /// The count at frequency index `k` for the squared-modulus test
+    /// `exp(2 R_m) * num <= den * scale`, and its fractional value.
+    #[inline]
+    fn count(&self, k: usize, num: f64, den: f64, log_scale: f64, upto: usize) -> (usize, f64) {
+        let row = &self.r_sq[k * (self.n + 1)..(k + 1) * (self.n + 1)];
+        let scale = (2.0 * log_scale).exp();
+        let lim = upto.min(self.n);
+        // members 1..=lim that pass, by bisection on the monotone row
+        let cnt = row[1..=lim].partition_point(|&p| p * num <= den * scale);
+        if cnt == self.n {
+            return (cnt, self.n as f64);
+        }
+        let c = log_scale + 0.5 * (den.ln() - num.ln());
+        let rl = &self.r_log[k * (self.n + 1)..(k + 1) * (self.n + 1)];
+        let (lo, hi) = (rl[cnt], rl[cnt + 1]);
+        let frac = if cnt == 0 && c < lo {
+            c // the CAV alone breaks the bound: how far, in log units
+        } else if hi > lo {
+            cnt as f64 + ((c - lo) / (hi - lo)).clamp(0.0, 1.0)
+        } else {
+            cnt as f64
+        };
+        (cnt, frac)
+    }
+
+    /// `n*_stable` and `n*_s/e` of `cav` (any gains, Eq. 33 or not).
+    pub fn measures(&self, cav: &CavGains, eta: f64) -> Measures {
+        let n = self.n;
+        let log_eta = eta.ln();
+        let mut out = Measures {
+            n_stable: n,
+            n_se: n,
+            n_stable_frac: n as f64,
+            n_se_frac: n as f64,
+            w_stable: 0.0,
+            w_se: 0.0,
+        };
+        let eta2 = eta * eta;
+        let stride = n + 1;
+        for (k, &w) in self.w.iter().enumerate() {
+            let (a, b, d) = cav.mag2_parts(w);
+            let row = &self.r_sq[k * stride..(k + 1) * stride];
+            // fast path: this frequency leaves both minima unchanged when
+            // the member after the current minimum already passes
+            let s_more = out.n_stable < n && row[out.n_stable + 1] * a <= d;
+            let s_full = out.n_stable == n && row[n] * a <= d;
+            if !(s_more || s_full) {
+                let (c, f) = self.count(k, a, d, 0.0, out.n_stable);
+                if c < out.n_stable || (c == out.n_stable && f < out.n_stable_frac) {
+                    out.n_stable = c;
+                    out.n_stable_frac = f;
+                    out.w_stable = w;
+                }
+            }
+            let e_more = out.n_se < n && row[out.n_se + 1] * b <= d * eta2;
+            let e_full = out.n_se == n && row[n] * b <= d * eta2;
+            if !(e_more || e_full) {
+                let (c, f) = self.count(k, b, d, log_eta, out.n_se);
+                if c < out.n_se || (c == out.n_se && f < out.n_se_frac) {
+                    out.n_se = c;
+                    out.n_se_frac = f;
+                    out.w_se = w;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// `n_stable(w)` and `n_s/e(w)` at one frequency, directly from the
+/// definition in `O(N)` logarithms: the reference the fast path is tested
+/// against, and what the time-domain comparison predicts.
+pub fn counts_at(humans: &[&Human], cav: &CavGains, eta: f64, w: f64) -> (usize, usize) {
+    let first_break = |start: f64, bound: f64| {
+        if start > bound {
+            return 0;
+        }
+        let mut s = start;
+        for (i, h) in humans.iter().enumerate() {
+            s += hdv_log_abs(h.gains, h.tau, w);
+            if s > bound {
+                return i;
+            }
+        }
+        humans.len()
+    };
+    (
+        first_break(cav.log_abs(w), 0.0),
+        first_break(cav.log_abs_one_minus(w), eta.ln()),
+    )
+}

@@ -357,3 +357,61 @@ fn cav_headway_behind_humans_respects_eq40() {
         }
     }
 }
+
+#[test]
+fn delay_margin_separates_decaying_from_growing_followers() {
+    // one human behind a steady head, headway displaced by 0.1 m: the
+    // closed-form delay margin must split decay from growth
+    let pool = pool();
+    let h = &pool[0];
+    let margin = cavsim::stability::delay_margin(h.gains);
+    let run = |tau: f64| {
+        let mut hh = h.clone();
+        hh.tau = tau;
+        let mut sim = Sim::new(
+            Topology::Straight {
+                leader: LeaderProfile::Constant { speed: V_BASE },
+            },
+            vec![
+                VehicleSpec {
+                    kind: Kind::Hdv,
+                    model: hh.model,
+                    tau: 0.0,
+                    length: 4.5,
+                    accel_min: f64::NEG_INFINITY,
+                    accel_max: f64::INFINITY,
+                    x0: 0.0,
+                    v0: V_BASE,
+                },
+                VehicleSpec {
+                    kind: Kind::Hdv,
+                    model: hh.model,
+                    tau,
+                    length: 4.5,
+                    accel_min: f64::NEG_INFINITY,
+                    accel_max: f64::INFINITY,
+                    x0: -hh.headway - 0.1,
+                    v0: V_BASE,
+                },
+            ],
+            0.001,
+            UpdateRule::Ballistic,
+            VStarSource::Fixed { value: V_BASE },
+        );
+        let dev = |s: &Sim| (s.h[1] - hh.headway).abs();
+        let mut early: f64 = 0.0;
+        let mut late: f64 = 0.0;
+        for k in 0..120_000 {
+            sim.step();
+            if (10_000..30_000).contains(&k) {
+                early = early.max(dev(&sim));
+            }
+            if k >= 100_000 {
+                late = late.max(dev(&sim));
+            }
+        }
+        late / early
+    };
+    assert!(run(0.9 * margin) < 0.5, "below the margin the follower settles");
+    assert!(run(1.1 * margin) > 2.0, "beyond it the oscillation grows");
+}

@@ -38,7 +38,8 @@ fn design_writes_a_file_a_scenario_can_read() {
         plots.to_str().unwrap(),
     ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     for k in ["k1", "k2", "k3"] {
         assert!(j["gains"][k].as_f64().unwrap() >= 0.0);
     }
@@ -46,7 +47,12 @@ fn design_writes_a_file_a_scenario_can_read() {
     assert_eq!(j["settings"]["grid"], 8);
     assert!(j["eq33"].as_f64().unwrap() >= 0.0);
     assert!(j["n_stable"].as_f64().is_some() && j["eta"].as_f64() == Some(2.0));
-    for f in ["heatmap_n_stable_k1_k2.svg", "heatmap_n_se_k2_k3.svg", "transfer.svg", "counts.svg"] {
+    for f in [
+        "heatmap_n_stable_k1_k2.svg",
+        "heatmap_n_se_k2_k3.svg",
+        "transfer.svg",
+        "counts.svg",
+    ] {
         assert!(plots.join(f).exists(), "{f}");
     }
     // a scenario's [cav] design reads the gains
@@ -89,7 +95,15 @@ design = "design.json"
 
 #[test]
 fn stability_prints_both_critical_frequencies_and_the_counts() {
-    let r = cavsim(&["stability", "--inventory", INV, "--gains", "0,1.5,1", "--humans", "30"]);
+    let r = cavsim(&[
+        "stability",
+        "--inventory",
+        INV,
+        "--gains",
+        "0,1.5,1",
+        "--humans",
+        "30",
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let s = String::from_utf8_lossy(&r.stdout);
     assert!(s.contains("w0 Eq.29") && s.contains("w0 exact"));
@@ -118,7 +132,16 @@ fn bad_input_fails_cleanly() {
     assert!(e.contains("--eta"), "{e}");
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, r#"{"format": "cavsim-inventory/1", "entries": [{"pair_id": "a", "params": {"model": "fvdm", "alpha": 1.0}, "mean_headway": 10.0, "gains": {"k1": 1, "k2": 1, "k3": 0}}]}"#).unwrap();
-    let e = err(&["design", "--inventory", bad.to_str().unwrap(), "--out", outs]);
-    assert!(e.contains("bad.json:1:") && e.contains("missing field"), "{e}");
+    let e = err(&[
+        "design",
+        "--inventory",
+        bad.to_str().unwrap(),
+        "--out",
+        outs,
+    ]);
+    assert!(
+        e.contains("bad.json:1:") && e.contains("missing field"),
+        "{e}"
+    );
     assert!(!Path::new(outs).exists(), "no output on error");
 }

@@ -4,12 +4,12 @@
 
 use cavsim::calibrate::inventory::{Inventory, InventoryEntry};
 use cavsim::model::Gains;
+use cavsim::model::{Fvdm, Model};
 use cavsim::stability::design::{percentile, search, Problem, Settings};
 use cavsim::stability::humans::{draw_many, humans_from_inventory};
 use cavsim::stability::platoon::{counts_at, Band, PoolTable};
 use cavsim::stability::tf::hdv_log_abs;
 use cavsim::stability::{w0_exact, CavGains, FreqGrid, GainSource, Human, PlatoonTable};
-use cavsim::model::{Fvdm, Model};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
@@ -51,21 +51,35 @@ fn inventory_gains_are_the_linearisation_of_its_parameters() {
     // recomputing at the mean headway reproduces the stored gains
     let a = humans_from_inventory(&inv, GainSource::Inventory).unwrap();
     for (h, e) in a.iter().zip(&inv.entries) {
-        let b = humans_from_inventory(&inv, GainSource::Headway { headway: e.mean_headway }).unwrap();
+        let b = humans_from_inventory(
+            &inv,
+            GainSource::Headway {
+                headway: e.mean_headway,
+            },
+        )
+        .unwrap();
         assert!((b[h.entry].gains.k1 - h.gains.k1).abs() < 1e-12);
     }
     // documented property of the file: every driver is string unstable
     // (with its delay) and locally stable
     for h in &a {
         assert!(w0_exact(h.gains, h.tau) > 0.0, "{}", h.pair_id);
-        assert!(h.tau < 0.9 * cavsim::stability::delay_margin(h.gains), "{}", h.pair_id);
+        assert!(
+            h.tau < 0.9 * cavsim::stability::delay_margin(h.gains),
+            "{}",
+            h.pair_id
+        );
     }
 }
 
 #[test]
 fn identical_humans_follow_the_closed_form() {
     // n identical humans: n_stable(w) = floor(-ln|T_A| / ln|T|) where |T| > 1
-    let g = Gains { k1: 1.18, k2: 1.0, k3: 0.3 };
+    let g = Gains {
+        k1: 1.18,
+        k2: 1.0,
+        k3: 0.3,
+    };
     let tau = 0.4;
     let h = human(g, tau);
     let humans: Vec<&Human> = (0..60).map(|_| &h).collect();
@@ -101,15 +115,26 @@ fn identical_humans_follow_the_closed_form() {
 fn counting_stops_at_the_first_break() {
     // human A amplifies at w, human B damps: prefix products go above the
     // bound at A's position and come back under it after the Bs
-    let a = Gains { k1: 1.69, k2: 1.2, k3: 0.1 };
-    let b = Gains { k1: 0.3, k2: 1.5, k3: 0.5 };
+    let a = Gains {
+        k1: 1.69,
+        k2: 1.2,
+        k3: 0.1,
+    };
+    let b = Gains {
+        k1: 0.3,
+        k2: 1.5,
+        k3: 0.5,
+    };
     let (ha, hb) = (human(a, 0.4), human(b, 0.2));
     let w = 1.6;
     let (la, lb) = (hdv_log_abs(a, 0.4, w), hdv_log_abs(b, 0.2, w));
     assert!(la > 0.5 && lb < -0.1, "{la} {lb}");
     let cav = CavGains::new(0.0, 1.5, 1.0, 0.0);
     let c = -cav.log_abs(w);
-    assert!(la < c && 2.0 * la > c, "one A passes, two do not: la {la} lb {lb} c {c}");
+    assert!(
+        la < c && 2.0 * la > c,
+        "one A passes, two do not: la {la} lb {lb} c {c}"
+    );
     // A, A, B, B, B, B, ...: sums la, 2la (> c, break), then falling under c
     let mut seq: Vec<&Human> = vec![&ha, &ha];
     seq.extend(std::iter::repeat_n(&hb, 10));
@@ -117,8 +142,14 @@ fn counting_stops_at_the_first_break() {
     assert_eq!(counts_at(&seq, &cav, 10.0, w).0, 1);
     // the table agrees at this frequency
     let pool = vec![ha.clone(), hb.clone()];
-    let grid = FreqGrid { top: w, points: vec![w] };
-    let idx: Vec<usize> = std::iter::once(0).chain(std::iter::once(0)).chain(std::iter::repeat_n(1, 10)).collect();
+    let grid = FreqGrid {
+        top: w,
+        points: vec![w],
+    };
+    let idx: Vec<usize> = std::iter::once(0)
+        .chain(std::iter::once(0))
+        .chain(std::iter::repeat_n(1, 10))
+        .collect();
     let t = PlatoonTable::new(&PoolTable::new(&pool, grid), &idx);
     assert_eq!(t.measures(&cav, 10.0).n_stable, 1);
 }
@@ -134,14 +165,21 @@ fn fast_table_equals_the_direct_definition() {
         let seq = draw_many(&pool, 30, 1, trial).remove(0);
         let t = PlatoonTable::new(&pt, &seq);
         let humans: Vec<&Human> = seq.iter().map(|&e| &pool[e]).collect();
-        let cav = CavGains::new(rng.random_range(0.0..1.5), rng.random_range(0.0..3.0), rng.random_range(0.0..3.0), 0.0);
+        let cav = CavGains::new(
+            rng.random_range(0.0..1.5),
+            rng.random_range(0.0..3.0),
+            rng.random_range(0.0..3.0),
+            0.0,
+        );
         let eta = rng.random_range(0.5..4.0);
         let m = t.measures(&cav, eta);
         let direct = grid
             .points
             .iter()
             .map(|&w| counts_at(&humans, &cav, eta, w))
-            .fold((usize::MAX, usize::MAX), |a, b| (a.0.min(b.0), a.1.min(b.1)));
+            .fold((usize::MAX, usize::MAX), |a, b| {
+                (a.0.min(b.0), a.1.min(b.1))
+            });
         assert_eq!((m.n_stable, m.n_se), direct, "trial {trial}, {cav:?}");
         assert!(m.n_stable_frac >= m.n_stable as f64 - 1e-9 || m.n_stable == 0);
         assert!(m.n_stable_frac < m.n_stable as f64 + 1.0);
@@ -155,7 +193,9 @@ fn refining_the_frequency_grid_does_not_change_n_star() {
     let top = FreqGrid::band_top(&pool, Band::Union);
     let tables = |m: usize| {
         let pt = PoolTable::new(&pool, FreqGrid::new(top, m));
-        seqs.iter().map(|s| PlatoonTable::new(&pt, s)).collect::<Vec<_>>()
+        seqs.iter()
+            .map(|s| PlatoonTable::new(&pt, s))
+            .collect::<Vec<_>>()
     };
     let (coarse, fine) = (tables(400), tables(6400));
     let mut checked = 0;
@@ -191,7 +231,10 @@ fn search_finds_the_grid_maximum_and_refinement_only_improves() {
     };
     let p = Problem::new(&pool, s);
     let (o, scores) = search(&p);
-    let best_grid = scores.iter().map(|s| s.score).fold(f64::NEG_INFINITY, f64::max);
+    let best_grid = scores
+        .iter()
+        .map(|s| s.score)
+        .fold(f64::NEG_INFINITY, f64::max);
     assert_eq!(o.grid_score.score, best_grid);
     assert!(o.score.score >= o.grid_score.score);
     assert!(p.cav(o.best).condition() >= 0.0);
@@ -210,7 +253,12 @@ fn search_finds_the_grid_maximum_and_refinement_only_improves() {
 fn infeasible_gains_are_never_chosen() {
     // k1 large with small damping violates Eq. 33 and would amplify most
     let pool = pool();
-    let s = Settings { grid: 8, freqs: 100, humans: 20, ..Settings::default() };
+    let s = Settings {
+        grid: 8,
+        freqs: 100,
+        humans: 20,
+        ..Settings::default()
+    };
     let p = Problem::new(&pool, s);
     let sc = p.score([2.0, 0.0, 0.0]);
     assert!(!sc.feasible && sc.score == f64::NEG_INFINITY);

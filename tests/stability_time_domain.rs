@@ -204,7 +204,13 @@ fn predicted_ratio(cav: &CavGains, humans: &[&Human], upto: usize, w: f64) -> f6
 
 /// The same with every delay lengthened by `extra`: the ballistic step
 /// holds each acceleration for one step, a delay of half a step.
-fn predicted_ratio_delayed(cav: &CavGains, humans: &[&Human], upto: usize, w: f64, extra: f64) -> f64 {
+fn predicted_ratio_delayed(
+    cav: &CavGains,
+    humans: &[&Human],
+    upto: usize,
+    w: f64,
+    extra: f64,
+) -> f64 {
     let g = cavsim::model::Gains {
         k1: cav.k1,
         k2: cav.k2 + cav.k1 * cav.lambda2,
@@ -212,7 +218,9 @@ fn predicted_ratio_delayed(cav: &CavGains, humans: &[&Human], upto: usize, w: f6
     };
     humans[..upto]
         .iter()
-        .fold(hdv_t(g, extra, w), |acc, h| acc * hdv_t(h.gains, h.tau + extra, w))
+        .fold(hdv_t(g, extra, w), |acc, h| {
+            acc * hdv_t(h.gains, h.tau + extra, w)
+        })
         .norm()
 }
 
@@ -246,7 +254,10 @@ fn check_stable_count(cav: CavGains, seq_len: usize, seed: u64) {
     }
     // what remains is the step's half-step delay: accounting for it leaves
     // an order-dt^2 residual
-    assert!(worst_half_step < 0.1 * worst.max(1e-3), "{worst_half_step} vs {worst}");
+    assert!(
+        worst_half_step < 0.1 * worst.max(1e-3),
+        "{worst_half_step} vs {worst}"
+    );
     // humans behind the CAV (vehicles 2..) counted until the first whose
     // amplitude exceeds the head's
     let n_meas = m.speed_amp[2..].iter().take_while(|&&a| a <= head).count();
@@ -328,9 +339,9 @@ fn cav_headway_behind_humans_respects_eq40() {
         order.push(Veh::Cav(cav));
         let m = measure(platoon(&order, w, amp), w, 120, 40);
         let last = order.len();
-        let through: Complex64 = humans[..n]
-            .iter()
-            .fold(Complex64::new(1.0, 0.0), |acc, h| acc * hdv_t(h.gains, h.tau, w));
+        let through: Complex64 = humans[..n].iter().fold(Complex64::new(1.0, 0.0), |acc, h| {
+            acc * hdv_t(h.gains, h.tau, w)
+        });
         let pred = (1.0 - cav.t(w)).norm() * through.norm() * beta_d;
         let meas = m.headway_amp[last];
         eprintln!(
@@ -345,7 +356,9 @@ fn cav_headway_behind_humans_respects_eq40() {
             let h = humans[i - 1];
             let up: Complex64 = humans[..i - 1]
                 .iter()
-                .fold(Complex64::new(1.0, 0.0), |acc, g| acc * hdv_t(g.gains, g.tau, w));
+                .fold(Complex64::new(1.0, 0.0), |acc, g| {
+                    acc * hdv_t(g.gains, g.tau, w)
+                });
             let p = (up * (1.0 - hdv_t(h.gains, h.tau, w))).norm() * beta_d;
             let q = m.headway_amp[i];
             eprintln!(
@@ -412,6 +425,9 @@ fn delay_margin_separates_decaying_from_growing_followers() {
         }
         late / early
     };
-    assert!(run(0.9 * margin) < 0.5, "below the margin the follower settles");
+    assert!(
+        run(0.9 * margin) < 0.5,
+        "below the margin the follower settles"
+    );
     assert!(run(1.1 * margin) > 2.0, "beyond it the oscillation grows");
 }

@@ -126,7 +126,7 @@ impl Problem {
     /// The objective of one triple; infeasible (Eq. 33 or a negative gain)
     /// scores minus infinity.
     pub fn score(&self, k: [f64; 3]) -> Score {
-        if k.iter().any(|&x| !(x >= 0.0)) || self.cav(k).condition() < 0.0 {
+        if k.iter().any(|&x| x.is_nan() || x < 0.0) || self.cav(k).condition() < 0.0 {
             return Score::INFEASIBLE;
         }
         let m = self.measures(k);

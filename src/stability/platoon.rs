@@ -12,8 +12,9 @@
 //! - `n_s/e(w)` likewise with `ln|1 - T_A| + H_m <= ln(eta)`.
 //!
 //! With `R_n = max_{m<=n} H_m`, both are "the largest `n` with `R_n <= c`"
-//! for a threshold `c` that depends on the CAV only, a binary search in
-//! the non-decreasing `R`. `n* = min over the grid of n(w)`. When a
+//! for a threshold `c` that depends on the CAV only; `R` is non-decreasing
+//! in `n`, so one comparison per frequency says whether the count is below
+//! the running minimum, and stepping down from it finds the new one. `n* = min over the grid of n(w)`. When a
 //! sequence never breaks the bound the count is `N`, the sequence length
 //! (a lower bound on the true number).
 
@@ -102,7 +103,9 @@ impl PoolTable {
 pub struct PlatoonTable {
     pub n: usize,
     pub w: Vec<f64>,
-    /// `[k * (n + 1) + m]`, `m = 0..=n`.
+    /// `[m * W + k]` for count `m = 0..=n` and frequency `k < W`: count-major,
+    /// so that the inner loop's test of one count over all frequencies
+    /// reads contiguous memory (many sequences stay cache friendly).
     r_log: Vec<f64>,
     r_sq: Vec<f64>,
 }
@@ -126,14 +129,13 @@ impl PlatoonTable {
     pub fn new(table: &PoolTable, seq: &[usize]) -> PlatoonTable {
         let n = seq.len();
         let m = table.grid.points.len();
-        let mut r_log = Vec::with_capacity(m * (n + 1));
+        let mut r_log = vec![0.0; m * (n + 1)];
         for k in 0..m {
             let (mut h, mut r) = (0.0, 0.0f64);
-            r_log.push(0.0);
-            for &e in seq {
+            for (j, &e) in seq.iter().enumerate() {
                 h += table.log_t(k, e);
                 r = r.max(h);
-                r_log.push(r);
+                r_log[(j + 1) * m + k] = r;
             }
         }
         let r_sq = r_log.iter().map(|r| (2.0 * r).exp()).collect();
@@ -146,20 +148,30 @@ impl PlatoonTable {
     }
 
     /// The count at frequency index `k` for the squared-modulus test
-    /// `exp(2 R_m) * num <= den * scale`, and its fractional value.
+    /// `exp(2 R_m) * num <= den * scale_sq` (`scale_sq = exp(2 log_scale)`),
+    /// known to be at most `upto`, and its fractional value. The count is
+    /// found by stepping down from `upto`: the running minimum only falls,
+    /// so over a whole frequency loop these steps total at most `N`.
     #[inline]
-    fn count(&self, k: usize, num: f64, den: f64, log_scale: f64, upto: usize) -> (usize, f64) {
-        let row = &self.r_sq[k * (self.n + 1)..(k + 1) * (self.n + 1)];
-        let scale = (2.0 * log_scale).exp();
-        let lim = upto.min(self.n);
-        // members 1..=lim that pass, by bisection on the monotone row
-        let cnt = row[1..=lim].partition_point(|&p| p * num <= den * scale);
+    fn count(
+        &self,
+        k: usize,
+        num: f64,
+        den: f64,
+        scale_sq: f64,
+        log_scale: f64,
+        upto: usize,
+    ) -> (usize, f64) {
+        let wn = self.w.len();
+        let mut cnt = upto.min(self.n);
+        while cnt > 0 && self.r_sq[cnt * wn + k] * num > den * scale_sq {
+            cnt -= 1;
+        }
         if cnt == self.n {
             return (cnt, self.n as f64);
         }
-        let c = log_scale + 0.5 * (den.ln() - num.ln());
-        let rl = &self.r_log[k * (self.n + 1)..(k + 1) * (self.n + 1)];
-        let (lo, hi) = (rl[cnt], rl[cnt + 1]);
+        let c = log_scale + 0.5 * fast_ln(den / num);
+        let (lo, hi) = (self.r_log[cnt * wn + k], self.r_log[(cnt + 1) * wn + k]);
         let frac = if cnt == 0 && c < lo {
             c // the CAV alone breaks the bound: how far, in log units
         } else if hi > lo {
@@ -183,26 +195,26 @@ impl PlatoonTable {
             w_se: 0.0,
         };
         let eta2 = eta * eta;
-        let stride = n + 1;
+        let wn = self.w.len();
+        let r = |m: usize, k: usize| self.r_sq[m * wn + k];
         for (k, &w) in self.w.iter().enumerate() {
             let (a, b, d) = cav.mag2_parts(w);
-            let row = &self.r_sq[k * stride..(k + 1) * stride];
             // fast path: this frequency leaves both minima unchanged when
             // the member after the current minimum already passes
-            let s_more = out.n_stable < n && row[out.n_stable + 1] * a <= d;
-            let s_full = out.n_stable == n && row[n] * a <= d;
+            let s_more = out.n_stable < n && r(out.n_stable + 1, k) * a <= d;
+            let s_full = out.n_stable == n && r(n, k) * a <= d;
             if !(s_more || s_full) {
-                let (c, f) = self.count(k, a, d, 0.0, out.n_stable);
+                let (c, f) = self.count(k, a, d, 1.0, 0.0, out.n_stable);
                 if c < out.n_stable || (c == out.n_stable && f < out.n_stable_frac) {
                     out.n_stable = c;
                     out.n_stable_frac = f;
                     out.w_stable = w;
                 }
             }
-            let e_more = out.n_se < n && row[out.n_se + 1] * b <= d * eta2;
-            let e_full = out.n_se == n && row[n] * b <= d * eta2;
+            let e_more = out.n_se < n && r(out.n_se + 1, k) * b <= d * eta2;
+            let e_full = out.n_se == n && r(n, k) * b <= d * eta2;
             if !(e_more || e_full) {
-                let (c, f) = self.count(k, b, d, log_eta, out.n_se);
+                let (c, f) = self.count(k, b, d, eta2, log_eta, out.n_se);
                 if c < out.n_se || (c == out.n_se && f < out.n_se_frac) {
                     out.n_se = c;
                     out.n_se_frac = f;
@@ -212,6 +224,29 @@ impl PlatoonTable {
         }
         out
     }
+}
+
+/// `ln x` for finite `x > 0` to about 1e-9 absolute, several times faster
+/// than libm's: it only ranks fractional counts (ties between gains with
+/// the same integer counts), where it runs at nearly every frequency.
+#[inline(always)]
+pub fn fast_ln(x: f64) -> f64 {
+    if !(x > 0.0 && x < f64::INFINITY) || x < f64::MIN_POSITIVE {
+        return x.ln();
+    }
+    let bits = x.to_bits();
+    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    // mantissa in [1, 2), moved to [sqrt(1/2), sqrt(2)) so that |z| <= 0.172
+    let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    if m > std::f64::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    let z = (m - 1.0) / (m + 1.0);
+    let z2 = z * z;
+    // ln m = 2 atanh z = 2 (z + z^3/3 + ... + z^11/11)
+    let p = 1.0 + z2 * (1.0 / 3.0 + z2 * (0.2 + z2 * (1.0 / 7.0 + z2 * (1.0 / 9.0 + z2 / 11.0))));
+    e as f64 * std::f64::consts::LN_2 + 2.0 * z * p
 }
 
 /// `n_stable(w)` and `n_s/e(w)` at one frequency, directly from the
@@ -235,4 +270,20 @@ pub fn counts_at(humans: &[&Human], cav: &CavGains, eta: f64, w: f64) -> (usize,
         first_break(cav.log_abs(w), 0.0),
         first_break(cav.log_abs_one_minus(w), eta.ln()),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fast_ln;
+
+    #[test]
+    fn fast_ln_matches_libm() {
+        let mut x = 1e-12;
+        while x < 1e12 {
+            assert!((fast_ln(x) - x.ln()).abs() < 1e-9, "{x}");
+            x *= 1.0137;
+        }
+        assert_eq!(fast_ln(f64::INFINITY), f64::INFINITY);
+        assert_eq!(fast_ln(0.0), f64::NEG_INFINITY);
+    }
 }

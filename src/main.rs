@@ -27,9 +27,22 @@ enum Cmd {
     Stability(cli::stability::StabilityArgs),
     /// Search the CAV gains that stabilise the most humans; write design.json.
     Design(cli::design::DesignArgs),
+    /// Run a scenario over CAV penetration rates and seeds, in parallel.
+    Sweep(cli::sweep::SweepArgs),
+    /// Combine the folders of sweep shards into one sweep.
+    Merge(cli::sweep::MergeArgs),
+    /// Smooth raw NGSIM trajectories (sEMA) and report the |a| > 3 m/s^2 shares.
+    Smooth(cli::smooth::SmoothArgs),
+    /// List leader-follower pairs of NGSIM trajectories or a pair file.
+    Pairs(cli::pairs::PairsArgs),
 }
 
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    // SAFETY: setting a signal disposition before any thread starts
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let res = match &cli.cmd {
         Cmd::Run(a) => cli::run::execute(a),
@@ -37,6 +50,10 @@ fn main() -> ExitCode {
         Cmd::Bench(a) => cli::bench::execute(a),
         Cmd::Stability(a) => cli::stability::execute(a),
         Cmd::Design(a) => cli::design::execute(a),
+        Cmd::Sweep(a) => cli::sweep::execute(a),
+        Cmd::Merge(a) => cli::sweep::merge(a),
+        Cmd::Smooth(a) => cli::smooth::execute(a),
+        Cmd::Pairs(a) => cli::pairs::execute(a),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,6 +2,9 @@
 
 pub mod bench;
 pub mod design;
+pub mod pairs;
 pub mod progress;
 pub mod run;
+pub mod smooth;
 pub mod stability;
+pub mod sweep;

@@ -29,16 +29,6 @@ fn bench(c: &mut Criterion) {
             search(&p).0
         })
     });
-    let robust = Settings {
-        draws: 20,
-        ..settings.clone()
-    };
-    g.bench_function("search_50x50x50_400w_100h_20draws", |b| {
-        b.iter(|| {
-            let p = Problem::new(&pool, robust.clone());
-            search(&p).0
-        })
-    });
     g.finish();
 }
 

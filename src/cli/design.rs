@@ -109,7 +109,7 @@ impl DesignArgs {
 pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
     let settings = args.settings()?;
     let pool = args.humans_from.pool()?;
-    let (rep, problem, scores) = design::run(
+    let (rep, problem, _) = design::run(
         &pool,
         settings,
         args.report_draws,
@@ -123,7 +123,6 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
             dir,
             &pool,
             &problem,
-            &scores,
             [rep.gains.k1, rep.gains.k2, rep.gains.k3],
         )?;
     }
@@ -149,13 +148,7 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
 
 /// Figure 8 (heatmaps over each pair of gains, the third at its optimum)
 /// and the |T(jw)| curves.
-fn plots(
-    dir: &Path,
-    pool: &[Human],
-    p: &Problem,
-    _scores: &[design::Score],
-    best: [f64; 3],
-) -> anyhow::Result<()> {
+fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Result<()> {
     let names = ["k1", "k2", "k3"];
     for (a, b) in [(0usize, 1usize), (0, 2), (1, 2)] {
         let (xs, ys) = (p.axis(a), p.axis(b));
@@ -179,6 +172,8 @@ fn plots(
                 (|s: &design::Score| s.n_stable) as fn(&design::Score) -> f64,
             ),
             ("n_se", |s: &design::Score| s.n_se),
+            // the maximised combination: both stabilised and within bounds
+            ("n_min", |s: &design::Score| s.n_stable.min(s.n_se)),
         ] {
             let z: Vec<Vec<f64>> = cells
                 .iter()

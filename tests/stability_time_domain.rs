@@ -431,3 +431,47 @@ fn delay_margin_separates_decaying_from_growing_followers() {
     );
     assert!(run(1.1 * margin) > 2.0, "beyond it the oscillation grows");
 }
+
+#[test]
+fn idm_humans_follow_their_numeric_linearisation() {
+    // the transfer function holds for any law linearised to (k1, k2, k3):
+    // delayed IDM drivers with gains from `Model::gains_at`
+    let mk = |v0: f64, t: f64, a: f64, tau: f64| {
+        let model = Model::Idm(cavsim::model::Idm {
+            v0,
+            t,
+            a,
+            b: 1.5,
+            s0: 2.0,
+            delta: 4.0,
+        });
+        let h = model.equilibrium_headway(V_BASE, 4.5, V_BASE).unwrap();
+        Human {
+            entry: 0,
+            pair_id: "idm".into(),
+            gains: model.gains_at(h, 4.5, V_BASE, V_BASE),
+            tau,
+            headway: h,
+            model,
+        }
+    };
+    let humans = [
+        mk(15.0, 1.2, 1.0, 0.5),
+        mk(12.0, 1.0, 0.8, 0.7),
+        mk(18.0, 1.5, 1.4, 0.3),
+    ];
+    let refs: Vec<&Human> = humans.iter().collect();
+    let cav = CavGains::new(0.3, 1.0, 0.6, 0.0);
+    let mut order = vec![Veh::Cav(cav)];
+    order.extend(refs.iter().map(|h| Veh::Human(h)));
+    for w in [0.3, 0.8] {
+        let m = measure(platoon(&order, w, 0.01), w, 60, 20);
+        let dt = step_for(w);
+        for i in 1..m.speed_amp.len() {
+            let meas = m.speed_amp[i] / m.speed_amp[0];
+            let pred = predicted_ratio_delayed(&cav, &refs, i - 1, w, dt / 2.0);
+            eprintln!("IDM w {w}: vehicle {i}: measured {meas:.5}, predicted {pred:.5}");
+            assert!((meas - pred).abs() < 1e-3 * pred, "w {w}, vehicle {i}");
+        }
+    }
+}

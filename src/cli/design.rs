@@ -126,6 +126,9 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
             [rep.gains.k1, rep.gains.k2, rep.gains.k3],
         )?;
     }
+    if rep.band.w0_union == 0.0 {
+        println!("no human of the inventory amplifies at any frequency: every gain triple keeps all of them (the search has nothing to optimise)");
+    }
     write_json(&args.out, &rep)?;
     let g = &rep.gains;
     println!(

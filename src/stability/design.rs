@@ -9,7 +9,7 @@
 //! robust objective; the paper uses one sequence).
 
 use super::humans::{draw_many, Human};
-use super::platoon::{Band, FreqGrid, Measures, PlatoonTable, PoolTable};
+use super::platoon::{Band, CavRow, FreqGrid, Measures, PlatoonTable, PoolTable};
 use super::tf::CavGains;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -116,10 +116,10 @@ impl Problem {
 
     /// Per-draw measures of one triple.
     pub fn measures(&self, k: [f64; 3]) -> Vec<Measures> {
-        let cav = self.cav(k);
+        let mut row = CavRow::new(&self.cav(k), &self.grid.points, self.settings.eta);
         self.tables
             .iter()
-            .map(|t| t.measures(&cav, self.settings.eta))
+            .map(|t| t.measures_with(&mut row))
             .collect()
     }
 

@@ -152,7 +152,10 @@ impl PlatoonTable {
     /// known to be at most `upto`, and its fractional value. The count is
     /// found by stepping down from `upto`: the running minimum only falls,
     /// so over a whole frequency loop these steps total at most `N`.
+    /// `c` caches the bound `log_scale + ln(den / num) / 2` (NaN: not yet
+    /// computed), which depends on the CAV only and so serves every sequence.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn count(
         &self,
         k: usize,
@@ -161,6 +164,7 @@ impl PlatoonTable {
         scale_sq: f64,
         log_scale: f64,
         upto: usize,
+        c: &mut f64,
     ) -> (usize, f64) {
         let wn = self.w.len();
         let mut cnt = upto.min(self.n);
@@ -170,7 +174,10 @@ impl PlatoonTable {
         if cnt == self.n {
             return (cnt, self.n as f64);
         }
-        let c = log_scale + 0.5 * fast_ln(den / num);
+        if c.is_nan() {
+            *c = log_scale + 0.5 * fast_ln(den / num);
+        }
+        let c = *c;
         let (lo, hi) = (self.r_log[cnt * wn + k], self.r_log[(cnt + 1) * wn + k]);
         let frac = if cnt == 0 && c < lo {
             c // the CAV alone breaks the bound: how far, in log units
@@ -184,8 +191,14 @@ impl PlatoonTable {
 
     /// `n*_stable` and `n*_s/e` of `cav` (any gains, Eq. 33 or not).
     pub fn measures(&self, cav: &CavGains, eta: f64) -> Measures {
+        self.measures_with(&mut CavRow::new(cav, &self.w, eta))
+    }
+
+    /// The same from a CAV's precomputed row on this table's frequencies
+    /// (shared between the sequences evaluated for one gain triple).
+    pub fn measures_with(&self, row: &mut CavRow) -> Measures {
         let n = self.n;
-        let log_eta = eta.ln();
+        assert_eq!(row.a.len(), self.w.len(), "CavRow built on another grid");
         let mut out = Measures {
             n_stable: n,
             n_se: n,
@@ -194,17 +207,17 @@ impl PlatoonTable {
             w_stable: 0.0,
             w_se: 0.0,
         };
-        let eta2 = eta * eta;
+        let (eta2, log_eta) = (row.eta2, row.log_eta);
         let wn = self.w.len();
         let r = |m: usize, k: usize| self.r_sq[m * wn + k];
         for (k, &w) in self.w.iter().enumerate() {
-            let (a, b, d) = cav.mag2_parts(w);
+            let (a, b, d) = (row.a[k], row.b[k], row.d[k]);
             // fast path: this frequency leaves both minima unchanged when
             // the member after the current minimum already passes
             let s_more = out.n_stable < n && r(out.n_stable + 1, k) * a <= d;
             let s_full = out.n_stable == n && r(n, k) * a <= d;
             if !(s_more || s_full) {
-                let (c, f) = self.count(k, a, d, 1.0, 0.0, out.n_stable);
+                let (c, f) = self.count(k, a, d, 1.0, 0.0, out.n_stable, &mut row.c_stable[k]);
                 if c < out.n_stable || (c == out.n_stable && f < out.n_stable_frac) {
                     out.n_stable = c;
                     out.n_stable_frac = f;
@@ -214,7 +227,7 @@ impl PlatoonTable {
             let e_more = out.n_se < n && r(out.n_se + 1, k) * b <= d * eta2;
             let e_full = out.n_se == n && r(n, k) * b <= d * eta2;
             if !(e_more || e_full) {
-                let (c, f) = self.count(k, b, d, eta2, log_eta, out.n_se);
+                let (c, f) = self.count(k, b, d, eta2, log_eta, out.n_se, &mut row.c_se[k]);
                 if c < out.n_se || (c == out.n_se && f < out.n_se_frac) {
                     out.n_se = c;
                     out.n_se_frac = f;
@@ -223,6 +236,45 @@ impl PlatoonTable {
             }
         }
         out
+    }
+}
+
+/// One CAV on one frequency grid: the squared moduli behind `|T_A|` and
+/// `|1 - T_A|`, and lazily their log bounds. Built once per gain triple and
+/// reused for every drawn sequence.
+pub struct CavRow {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    d: Vec<f64>,
+    c_stable: Vec<f64>,
+    c_se: Vec<f64>,
+    eta2: f64,
+    log_eta: f64,
+}
+
+impl CavRow {
+    pub fn new(cav: &CavGains, w: &[f64], eta: f64) -> CavRow {
+        let m = w.len();
+        let (mut a, mut b, mut d) = (
+            Vec::with_capacity(m),
+            Vec::with_capacity(m),
+            Vec::with_capacity(m),
+        );
+        for &x in w {
+            let (p, q, r) = cav.mag2_parts(x);
+            a.push(p);
+            b.push(q);
+            d.push(r);
+        }
+        CavRow {
+            a,
+            b,
+            d,
+            c_stable: vec![f64::NAN; m],
+            c_se: vec![f64::NAN; m],
+            eta2: eta * eta,
+            log_eta: eta.ln(),
+        }
     }
 }
 

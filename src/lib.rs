@@ -8,4 +8,5 @@ pub mod model;
 pub mod report;
 pub mod scenario;
 pub mod sim;
+pub mod stability;
 pub mod sweep;

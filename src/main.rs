@@ -23,6 +23,8 @@ enum Cmd {
     Check(cli::run::CheckArgs),
     /// Measure the engine's speed (vehicle-steps per second, one core).
     Bench(cli::bench::BenchArgs),
+    /// Co-simulation with SUMO: compare, couple, mirror, bench.
+    Sumo(cli::sumo::SumoArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
         Cmd::Run(a) => cli::run::execute(a),
         Cmd::Check(a) => cli::run::check(a),
         Cmd::Bench(a) => cli::bench::execute(a),
+        Cmd::Sumo(a) => cli::sumo::execute(a),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

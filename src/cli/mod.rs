@@ -3,3 +3,4 @@
 pub mod bench;
 pub mod progress;
 pub mod run;
+pub mod sumo;

@@ -1,0 +1,112 @@
+//! `cavsim sumo compare|couple|mirror|bench`: co-simulation with SUMO.
+
+use crate::scenario::Scenario;
+use crate::sumo::{compare, locate};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct SumoArgs {
+    #[command(subcommand)]
+    pub mode: Mode,
+}
+
+/// Options every mode shares.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Common {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Output folder; default: results/<scenario name>/sumo_<mode>/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed of every random draw (default: the scenario's `seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// The sumo binary (default: $SUMO_BINARY, then sumo/.venv, then PATH).
+    #[arg(long)]
+    pub sumo: Option<PathBuf>,
+    /// Install SUMO with sumo/install.sh when it is not found.
+    #[arg(long)]
+    pub install: bool,
+}
+
+#[derive(clap::Subcommand, Debug)]
+pub enum Mode {
+    /// Run the scenario's IDM humans in SUMO and in cavsim; compare.
+    Compare {
+        #[command(flatten)]
+        common: Common,
+        /// Use SUMO's update step in cavsim (Euler with the new speed, and
+        /// SUMO's bounds on the speed change): the runs must then agree.
+        #[arg(long)]
+        sumo_compat: bool,
+    },
+}
+
+fn find_sumo(c: &Common) -> anyhow::Result<locate::SumoInstall> {
+    let s = if c.install {
+        locate::find_or_install(c.sumo.as_deref())?
+    } else {
+        locate::find(c.sumo.as_deref())?
+    };
+    eprintln!("using {}", s.describe());
+    Ok(s)
+}
+
+fn out_dir(c: &Common, sc: &Scenario, mode: &str) -> PathBuf {
+    c.out.clone().unwrap_or_else(|| {
+        Path::new("results")
+            .join(&sc.name)
+            .join(format!("sumo_{mode}"))
+    })
+}
+
+pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
+    match &args.mode {
+        Mode::Compare {
+            common,
+            sumo_compat,
+        } => {
+            let sc = Scenario::load(&common.scenario)?;
+            let sumo = find_sumo(common)?;
+            let out = out_dir(common, &sc, "compare");
+            let r = compare::compare(&sc, common.seed, *sumo_compat, &sumo, &out)?;
+            let c = &r.comparison;
+            println!(
+                "{}: {} vehicles, {} s at dt = {} s, cavsim update {:?}{}",
+                c.scenario,
+                c.vehicles,
+                c.duration,
+                c.dt,
+                c.update,
+                if c.sumo_compat {
+                    " (--sumo-compat)"
+                } else {
+                    ""
+                }
+            );
+            println!(
+                "{:<22} {:>12} {:>12}",
+                "",
+                "cavsim",
+                format!("SUMO {}", c.sumo_version)
+            );
+            let row = |name: &str, a: f64, b: f64| println!("{name:<22} {a:>12.4} {b:>12.4}");
+            row("mean speed (m/s)", c.cavsim.mean_speed, c.sumo.mean_speed);
+            row("speed std (m/s)", c.cavsim.speed_std, c.sumo.speed_std);
+            row("min speed (m/s)", c.cavsim.min_speed, c.sumo.min_speed);
+            row("min headway (m)", c.cavsim.min_headway, c.sumo.min_headway);
+            row("stops", c.cavsim.stops as f64, c.sumo.stops as f64);
+            row(
+                "collisions",
+                c.cavsim.collisions as f64,
+                c.sumo.collisions as f64,
+            );
+            println!(
+                "agreement over {} records x {} vehicles: speed RMSE {:.3e} m/s (max {:.3e}), position RMSE {:.3e} m (max {:.3e})",
+                c.records, c.vehicles, c.speed_rmse, c.speed_max_abs, c.position_rmse, c.position_max_abs
+            );
+            println!("wrote {}", r.out.display());
+            Ok(())
+        }
+    }
+}

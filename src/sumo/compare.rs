@@ -1,0 +1,207 @@
+//! `cavsim sumo compare`: the scenario's IDM humans run natively in SUMO and
+//! in cavsim from the same initial state; the two runs are compared.
+
+use super::files::{self, Driver, Options};
+use super::locate::SumoInstall;
+use super::records::{self, Agreement, Records};
+use super::{fcd, process};
+use crate::model::Model;
+use crate::scenario::Scenario;
+use crate::sim::metrics::Summary;
+use crate::sim::UpdateRule;
+use anyhow::{bail, Context};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Digits of SUMO's FCD output in `compare`.
+pub const FCD_PRECISION: u32 = 8;
+
+/// Make a scenario's humans update as SUMO does: Euler with the new speed,
+/// and the speed change bounded below by SUMO's emergency deceleration
+/// (the upper bound `accel` is never reached by the IDM law itself).
+pub fn apply_sumo_compat(sc: &mut Scenario) {
+    sc.file.time.update = UpdateRule::Euler;
+    if !sc.file.humans.accel_min.is_finite() {
+        sc.file.humans.accel_min = -files::DEFAULT_EMERGENCY_DECEL;
+    }
+    if let Some(c) = sc.file.cav.as_mut() {
+        if !c.accel_min.is_finite() {
+            c.accel_min = -files::DEFAULT_EMERGENCY_DECEL;
+        }
+    }
+}
+
+/// Refuse a scenario whose humans SUMO cannot drive natively.
+pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> anyhow::Result<()> {
+    if !sc.is_ring() {
+        bail!(
+            "{}: `cavsim sumo {mode}` supports ring roads only (road.type = \"ring\")",
+            sc.path.display()
+        );
+    }
+    for i in 0..sim.n {
+        if sim.kind[i] == crate::sim::Kind::Hdv {
+            let m = sim.model(i);
+            if !matches!(m, Model::Idm(_)) {
+                bail!(
+                    "{}: the humans use the {} law, which SUMO does not have (it has IDM and Krauss, no FVDM/OVM): \
+                     `cavsim sumo {mode}` needs `[humans] model = \"idm\"`; use `cavsim sumo mirror` to push cavsim's \
+                     trajectories into SUMO instead",
+                    sc.path.display(),
+                    m.name().to_uppercase()
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    pub scenario: String,
+    pub scenario_file: String,
+    pub sumo_version: String,
+    pub sumo_binary: String,
+    pub sumo_compat: bool,
+    /// cavsim's update rule in this comparison.
+    pub update: UpdateRule,
+    pub seed: u64,
+    pub dt: f64,
+    pub duration: f64,
+    pub vehicles: usize,
+    /// Vehicles present in SUMO's records, fewest and most.
+    pub sumo_vehicles_min: usize,
+    pub sumo_vehicles_max: usize,
+    pub fcd_precision: u32,
+    /// Over all vehicles and recorded steps (m/s, m).
+    pub speed_rmse: f64,
+    pub position_rmse: f64,
+    pub speed_max_abs: f64,
+    pub position_max_abs: f64,
+    pub records: usize,
+    pub per_vehicle: Vec<records::VehicleAgreement>,
+    pub cavsim: Summary,
+    pub sumo: Summary,
+}
+
+pub struct CompareOutput {
+    pub comparison: Comparison,
+    pub out: PathBuf,
+}
+
+/// Run the comparison and write `comparison.json`, both runs' trajectories,
+/// `speeds_overlay.svg` and the SUMO files into `out`.
+pub fn compare(
+    sc: &Scenario,
+    seed: Option<u64>,
+    sumo_compat: bool,
+    sumo: &SumoInstall,
+    out: &Path,
+) -> anyhow::Result<CompareOutput> {
+    let mut sc = sc.clone();
+    if sumo_compat {
+        apply_sumo_compat(&mut sc);
+    }
+    let seed = seed.unwrap_or(sc.file.seed);
+    let mut built = sc.build(seed)?;
+    if !built.cav_indices.is_empty() {
+        bail!(
+            "{}: `cavsim sumo compare` runs human drivers only and this scenario has {} CAV(s): use `cavsim sumo couple`",
+            sc.path.display(),
+            built.cav_indices.len()
+        );
+    }
+    check_sumo_humans(&sc, &built.sim, "compare")?;
+    let n = built.sim.n;
+    let drivers = vec![Driver::Sumo; n];
+    let emergency = files::emergency_decels(&sc, &built.sim);
+    let opt = Options {
+        // one step past the end so that SUMO records the state at `duration`
+        end: built.duration + built.sim.dt,
+        fcd: true,
+        emissions: false,
+        precision: FCD_PRECISION,
+        seed,
+    };
+    let dir = out.join("sumo");
+    let w = files::write_ring(&dir, &sc.name, &built.sim, &drivers, &emergency, sumo, &opt)?;
+    let mut template = sc.build(seed)?.sim;
+
+    process::run_plain(sumo, &w.cfg, Duration::from_secs(3600))
+        .with_context(|| format!("running SUMO on {}", w.cfg.display()))?;
+    let f = fcd::read(w.fcd.as_ref().unwrap(), n, &w.layout)?;
+    let sumo_rec = Records {
+        t: f.t.clone(),
+        x: f.x.clone(),
+        v: f.v.clone(),
+    };
+    if sumo_rec.is_empty() {
+        bail!(
+            "SUMO wrote no records to {}",
+            w.fcd.as_ref().unwrap().display()
+        );
+    }
+
+    let (cav_summary, cav_rec) = records::run_cavsim(
+        &mut built.sim,
+        built.duration,
+        built.warmup,
+        built.interval,
+        seed,
+    );
+    let sumo_summary = records::summarize(
+        &mut template,
+        &sumo_rec,
+        &w.layout,
+        built.warmup,
+        built.interval,
+        seed,
+        built.duration,
+    );
+    let ag: Agreement = records::agreement(&cav_rec, &sumo_rec, &w.layout);
+    let comparison = Comparison {
+        scenario: sc.name.clone(),
+        scenario_file: sc.path.display().to_string(),
+        sumo_version: sumo.version.clone(),
+        sumo_binary: sumo.sumo.display().to_string(),
+        sumo_compat,
+        update: sc.file.time.update,
+        seed,
+        dt: built.sim.dt,
+        duration: built.duration,
+        vehicles: n,
+        sumo_vehicles_min: f.count.iter().copied().min().unwrap_or(0),
+        sumo_vehicles_max: f.count.iter().copied().max().unwrap_or(0),
+        fcd_precision: FCD_PRECISION,
+        speed_rmse: ag.speed_rmse,
+        position_rmse: ag.position_rmse,
+        speed_max_abs: ag.speed_max_abs,
+        position_max_abs: ag.position_max_abs,
+        records: ag.records,
+        per_vehicle: ag.per_vehicle,
+        cavsim: cav_summary,
+        sumo: sumo_summary,
+    };
+    crate::report::write_json(&out.join("comparison.json"), &comparison)?;
+    crate::report::write_atomic(
+        &out.join("cavsim_trajectories.csv"),
+        cav_rec.csv().as_bytes(),
+    )?;
+    crate::report::write_atomic(
+        &out.join("sumo_trajectories.csv"),
+        sumo_rec.csv().as_bytes(),
+    )?;
+    if built.plots {
+        records::overlay_plot(
+            &out.join("speeds_overlay.svg"),
+            "Speeds: cavsim and SUMO",
+            ("cavsim", &cav_rec),
+            ("SUMO", &sumo_rec),
+        )?;
+    }
+    Ok(CompareOutput {
+        comparison,
+        out: out.to_path_buf(),
+    })
+}

@@ -1,0 +1,486 @@
+//! The SUMO input files of a ring scenario, written with quick-xml into one
+//! folder so that a user can open the `.sumocfg` in `sumo-gui`:
+//! `ring.nod.xml`, `ring.edg.xml` (-> `ring.net.xml` by netconvert),
+//! `ring.add.xml` (loop routes and rerouters), `ring.rou.xml` (types and
+//! vehicles) and `<name>.sumocfg`. Construction: sumo-notes, section 1.
+
+use super::locate::SumoInstall;
+use crate::model::Model;
+use crate::sim::{Kind, Sim, Topology};
+use anyhow::{bail, Context};
+use quick_xml::Writer;
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// How the ring's circumference is cut into edges and where cavsim's
+/// coordinate 0 lies on it.
+#[derive(Debug, Clone)]
+pub struct RingLayout {
+    pub length: f64,
+    pub edges: usize,
+    pub edge_len: f64,
+    /// cavsim position `x` sits at SUMO ring coordinate `x + phi`.
+    pub phi: f64,
+}
+
+impl RingLayout {
+    /// About 57 m per edge and at least 4 edges: SUMO's cost grows with the
+    /// number of vehicles per lane (sumo-notes, section 4).
+    pub fn new(length: f64) -> RingLayout {
+        let edges = ((length / 57.5).round() as usize).max(4);
+        RingLayout {
+            length,
+            edges,
+            edge_len: length / edges as f64,
+            phi: 0.0,
+        }
+    }
+
+    /// Edge index and front-bumper lane position of cavsim position `x`.
+    pub fn place(&self, x: f64) -> (usize, f64) {
+        let s = (x + self.phi).rem_euclid(self.length);
+        let k = ((s / self.edge_len).floor() as usize).min(self.edges - 1);
+        (k, s - k as f64 * self.edge_len)
+    }
+
+    /// cavsim position on `[0, L)` of a vehicle at `pos` on edge `e<k>`.
+    pub fn ring_pos(&self, edge: usize, pos: f64) -> f64 {
+        (edge as f64 * self.edge_len + pos - self.phi).rem_euclid(self.length)
+    }
+
+    /// The edge index of a road id `e<k>` (or a lane id `e<k>_0`).
+    pub fn edge_index(&self, road: &str) -> Option<usize> {
+        let rest = road.strip_prefix('e')?;
+        let num = rest.split('_').next()?;
+        num.parse::<usize>().ok().filter(|&k| k < self.edges)
+    }
+
+    /// Signed difference `a - b` of two ring positions, in `[-L/2, L/2)`.
+    pub fn diff(&self, a: f64, b: f64) -> f64 {
+        (a - b + 0.5 * self.length).rem_euclid(self.length) - 0.5 * self.length
+    }
+
+    fn lap_from(&self, k: usize) -> String {
+        (0..self.edges)
+            .map(|j| format!("e{}", (k + j) % self.edges))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+}
+
+/// Who moves a vehicle in SUMO.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Driver {
+    /// SUMO's own car-following model (IDM) drives it.
+    Sumo,
+    /// cavsim sets its speed (or position) over TraCI every step.
+    Traci,
+}
+
+/// What to write besides the network and vehicles.
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub end: f64,
+    pub fcd: bool,
+    pub emissions: bool,
+    /// Digits of SUMO's output files.
+    pub precision: u32,
+    pub seed: u64,
+}
+
+/// The files written, and how they map onto the scenario.
+#[derive(Debug, Clone)]
+pub struct Written {
+    pub dir: PathBuf,
+    pub cfg: PathBuf,
+    pub layout: RingLayout,
+    pub fcd: Option<PathBuf>,
+    pub emissions: Option<PathBuf>,
+    /// The emergency deceleration given to each vehicle type (m/s^2).
+    pub emergency_decel: Vec<f64>,
+}
+
+/// SUMO's default emergency deceleration of a passenger car (m/s^2).
+pub const DEFAULT_EMERGENCY_DECEL: f64 = 9.0;
+
+/// Vehicle id in SUMO of cavsim vehicle `i`.
+pub fn vid(i: usize) -> String {
+    format!("v{i}")
+}
+
+fn num(x: f64) -> String {
+    // shortest representation that reads back as the same f64
+    format!("{x}")
+}
+
+fn xml_err(e: io::Error) -> anyhow::Error {
+    anyhow::anyhow!("writing XML: {e}")
+}
+
+fn finish(path: &Path, w: Writer<Vec<u8>>) -> anyhow::Result<()> {
+    let mut bytes = b"<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n".to_vec();
+    bytes.extend(w.into_inner());
+    bytes.push(b'\n');
+    crate::report::write_atomic(path, &bytes)
+}
+
+/// One vehicle type per distinct (driver, model, length, emergency decel).
+#[derive(Debug, Clone, PartialEq)]
+struct VType {
+    driver: Driver,
+    kind: Kind,
+    model: Model,
+    length: f64,
+    emergency_decel: f64,
+}
+
+/// Write every SUMO file of a ring scenario into `dir`. `drivers[i]` says
+/// who moves vehicle `i`; vehicles that SUMO drives must have IDM laws.
+pub fn write_ring(
+    dir: &Path,
+    name: &str,
+    sim: &Sim,
+    drivers: &[Driver],
+    emergency: &[f64],
+    sumo: &SumoInstall,
+    opt: &Options,
+) -> anyhow::Result<Written> {
+    let Topology::Ring { length } = sim.topology else {
+        bail!("SUMO co-simulation supports ring roads only (this scenario is a straight road)");
+    };
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let n = sim.n;
+    let mut layout = RingLayout::new(length);
+    // keep every front bumper clear of an edge start, where SUMO would put
+    // the rear of a just-inserted car on the previous edge
+    layout.phi = choose_phi(sim, &layout);
+    let max_speed = (0..n)
+        .filter_map(|i| match sim.model(i) {
+            Model::Idm(m) => Some(m.v0),
+            _ => None,
+        })
+        .fold(30.0f64, f64::max);
+    let lane_speed = max_speed.max(30.0);
+
+    // nodes on a circle, arcs between them with exact lengths
+    let r = length / (2.0 * std::f64::consts::PI);
+    let e = layout.edges;
+    let angle = |u: f64| 2.0 * std::f64::consts::PI * u / e as f64;
+    let mut w = Writer::new_with_indent(Vec::new(), b' ', 4);
+    w.create_element("nodes")
+        .write_inner_content(|w| {
+            for k in 0..e {
+                let a = angle(k as f64);
+                w.create_element("node")
+                    .with_attributes([
+                        ("id", format!("n{k}").as_str()),
+                        ("x", num(r * a.cos()).as_str()),
+                        ("y", num(r * a.sin()).as_str()),
+                        ("type", "priority"),
+                    ])
+                    .write_empty()?;
+            }
+            Ok(())
+        })
+        .map_err(xml_err)?;
+    finish(&dir.join("ring.nod.xml"), w)?;
+
+    let mut w = Writer::new_with_indent(Vec::new(), b' ', 4);
+    w.create_element("edges")
+        .write_inner_content(|w| {
+            for k in 0..e {
+                let shape = (0..=16)
+                    .map(|j| {
+                        let a = angle(k as f64 + j as f64 / 16.0);
+                        format!("{:.6},{:.6}", r * a.cos(), r * a.sin())
+                    })
+                    .collect::<Vec<_>>()
+                    .join(" ");
+                w.create_element("edge")
+                    .with_attributes([
+                        ("id", format!("e{k}").as_str()),
+                        ("from", format!("n{k}").as_str()),
+                        ("to", format!("n{}", (k + 1) % e).as_str()),
+                        ("priority", "1"),
+                        ("numLanes", "1"),
+                        ("speed", num(lane_speed).as_str()),
+                        ("length", num(layout.edge_len).as_str()),
+                        ("shape", shape.as_str()),
+                    ])
+                    .write_empty()?;
+            }
+            Ok(())
+        })
+        .map_err(xml_err)?;
+    finish(&dir.join("ring.edg.xml"), w)?;
+
+    let net = dir.join("ring.net.xml");
+    let out = sumo
+        .command(&sumo.netconvert)
+        .current_dir(dir)
+        .args([
+            "--node-files",
+            "ring.nod.xml",
+            "--edge-files",
+            "ring.edg.xml",
+            "--output-file",
+            "ring.net.xml",
+            "--no-internal-links",
+            "true",
+            "--no-turnarounds",
+            "true",
+            "--precision",
+            "9",
+        ])
+        .output()
+        .with_context(|| format!("cannot run {}", sumo.netconvert.display()))?;
+    if !out.status.success() || !net.is_file() {
+        bail!(
+            "netconvert failed on {}: {}",
+            dir.join("ring.edg.xml").display(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+
+    // one lap from every edge; entering edge k resets the route to loop_k
+    let mut w = Writer::new_with_indent(Vec::new(), b' ', 4);
+    w.create_element("additional")
+        .write_inner_content(|w| {
+            for k in 0..e {
+                w.create_element("route")
+                    .with_attributes([
+                        ("id", format!("loop_{k}").as_str()),
+                        ("edges", layout.lap_from(k).as_str()),
+                    ])
+                    .write_empty()?;
+            }
+            for k in 0..e {
+                w.create_element("rerouter")
+                    .with_attributes([
+                        ("id", format!("rr_{k}").as_str()),
+                        ("edges", format!("e{k}").as_str()),
+                    ])
+                    .write_inner_content(|w| {
+                        w.create_element("interval")
+                            .with_attributes([("begin", "0"), ("end", "1e9")])
+                            .write_inner_content(|w| {
+                                w.create_element("routeProbReroute")
+                                    .with_attributes([
+                                        ("id", format!("loop_{k}").as_str()),
+                                        ("probability", "1"),
+                                    ])
+                                    .write_empty()?;
+                                Ok(())
+                            })?;
+                        Ok(())
+                    })?;
+            }
+            Ok(())
+        })
+        .map_err(xml_err)?;
+    finish(&dir.join("ring.add.xml"), w)?;
+
+    // vehicle types and vehicles
+    let mut types: Vec<VType> = Vec::new();
+    let mut type_of = Vec::with_capacity(n);
+    for i in 0..n {
+        let m = *sim.model(i);
+        if drivers[i] == Driver::Sumo && !matches!(m, Model::Idm(_)) {
+            bail!(
+                "vehicle {i} is driven by SUMO but its law is {}: SUMO has IDM, not FVDM/OVM (use `cavsim sumo mirror`)",
+                m.name()
+            );
+        }
+        let ed = emergency[i];
+        let t = VType {
+            driver: drivers[i],
+            kind: sim.kind[i],
+            model: m,
+            length: sim.length[i],
+            emergency_decel: ed,
+        };
+        let k = match types.iter().position(|x| *x == t) {
+            Some(k) => k,
+            None => {
+                types.push(t);
+                types.len() - 1
+            }
+        };
+        type_of.push(k);
+    }
+    let mut w = Writer::new_with_indent(Vec::new(), b' ', 4);
+    w.create_element("routes")
+        .write_inner_content(|w| {
+            for (k, t) in types.iter().enumerate() {
+                let mut attrs: Vec<(String, String)> = vec![
+                    ("id".into(), format!("t{k}")),
+                    ("length".into(), num(t.length)),
+                    ("sigma".into(), "0".into()),
+                    ("speedFactor".into(), "1".into()),
+                    ("speedDev".into(), "0".into()),
+                    ("emergencyDecel".into(), num(t.emergency_decel)),
+                    (
+                        "color".into(),
+                        match t.kind {
+                            Kind::Cav => "1,0,0".into(),
+                            Kind::Hdv => "1,1,0".into(),
+                        },
+                    ),
+                ];
+                match t.model {
+                    Model::Idm(m) => {
+                        attrs.extend([
+                            ("carFollowModel".into(), "IDM".into()),
+                            ("accel".into(), num(m.a)),
+                            ("decel".into(), num(m.b)),
+                            ("tau".into(), num(m.t)),
+                            ("minGap".into(), num(m.s0)),
+                            ("maxSpeed".into(), num(m.v0)),
+                            ("delta".into(), num(m.delta)),
+                            // one IDM iteration per step, whatever dt
+                            ("stepping".into(), num(sim.dt)),
+                        ]);
+                    }
+                    _ => {
+                        // moved by TraCI: the car-following model is unused,
+                        // but keep the limits wide so SUMO's checks stay quiet
+                        attrs.extend([
+                            ("accel".into(), "10".into()),
+                            ("decel".into(), num(t.emergency_decel)),
+                            ("minGap".into(), "0.5".into()),
+                            ("maxSpeed".into(), num(lane_speed)),
+                        ]);
+                    }
+                }
+                if t.driver == Driver::Traci {
+                    attrs.push(("guiShape".into(), "passenger/sedan".into()));
+                }
+                w.create_element("vType")
+                    .with_attributes(attrs.iter().map(|(a, b)| (a.as_str(), b.as_str())))
+                    .write_empty()?;
+            }
+            for i in 0..n {
+                let (k, pos) = layout.place(sim.x[i]);
+                w.create_element("vehicle")
+                    .with_attributes([
+                        ("id", vid(i).as_str()),
+                        ("type", format!("t{}", type_of[i]).as_str()),
+                        ("route", format!("loop_{k}").as_str()),
+                        ("depart", "0"),
+                        ("departLane", "0"),
+                        ("departPos", num(pos).as_str()),
+                        ("departSpeed", num(sim.v[i]).as_str()),
+                        ("insertionChecks", "none"),
+                    ])
+                    .write_empty()?;
+            }
+            Ok(())
+        })
+        .map_err(xml_err)?;
+    finish(&dir.join("ring.rou.xml"), w)?;
+
+    // the configuration
+    let fcd = opt.fcd.then(|| dir.join("fcd.xml"));
+    let emissions = opt.emissions.then(|| dir.join("emissions.xml"));
+    let mut w = Writer::new_with_indent(Vec::new(), b' ', 4);
+    let opt_el = |w: &mut Writer<Vec<u8>>, k: &str, v: &str| -> io::Result<()> {
+        w.create_element(k)
+            .with_attributes([("value", v)])
+            .write_empty()?;
+        Ok(())
+    };
+    w.create_element("configuration")
+        .write_inner_content(|w| {
+            w.create_element("input").write_inner_content(|w| {
+                opt_el(w, "net-file", "ring.net.xml")?;
+                opt_el(w, "route-files", "ring.rou.xml")?;
+                opt_el(w, "additional-files", "ring.add.xml")
+            })?;
+            w.create_element("time").write_inner_content(|w| {
+                opt_el(w, "begin", "0")?;
+                opt_el(w, "end", &num(opt.end))?;
+                opt_el(w, "step-length", &num(sim.dt))
+            })?;
+            w.create_element("processing").write_inner_content(|w| {
+                opt_el(w, "time-to-teleport", "-1")?;
+                opt_el(w, "collision.action", "warn")?;
+                opt_el(w, "collision.check-junctions", "true")
+            })?;
+            w.create_element("random_number")
+                .write_inner_content(|w| opt_el(w, "seed", &opt.seed.to_string()))?;
+            w.create_element("output").write_inner_content(|w| {
+                opt_el(w, "precision", &opt.precision.to_string())?;
+                if fcd.is_some() {
+                    opt_el(w, "fcd-output", "fcd.xml")?;
+                }
+                if emissions.is_some() {
+                    opt_el(w, "emission-output", "emissions.xml")?;
+                }
+                Ok(())
+            })?;
+            w.create_element("report").write_inner_content(|w| {
+                opt_el(w, "no-step-log", "true")?;
+                opt_el(w, "duration-log.statistics", "true")
+            })?;
+            Ok(())
+        })
+        .map_err(xml_err)?;
+    let cfg = dir.join(format!("{name}.sumocfg"));
+    finish(&cfg, w)?;
+    Ok(Written {
+        dir: dir.to_path_buf(),
+        cfg,
+        layout,
+        fcd,
+        emissions,
+        emergency_decel: emergency.to_vec(),
+    })
+}
+
+/// The emergency deceleration of each vehicle: minus its lower acceleration
+/// bound in the scenario when finite, else SUMO's default.
+pub fn emergency_decels(sc: &crate::scenario::Scenario, sim: &Sim) -> Vec<f64> {
+    let pick = |lo: f64| {
+        if lo.is_finite() && lo < 0.0 {
+            -lo
+        } else {
+            DEFAULT_EMERGENCY_DECEL
+        }
+    };
+    (0..sim.n)
+        .map(|i| match sim.kind[i] {
+            Kind::Hdv => pick(sc.file.humans.accel_min),
+            Kind::Cav => pick(
+                sc.file
+                    .cav
+                    .as_ref()
+                    .map_or(f64::NEG_INFINITY, |c| c.accel_min),
+            ),
+        })
+        .collect()
+}
+
+/// An offset that keeps every vehicle's front at least one car length past
+/// the start of its edge, when there is one (else the best found).
+fn choose_phi(sim: &Sim, layout: &RingLayout) -> f64 {
+    let lmax = sim.length.iter().cloned().fold(0.0f64, f64::max);
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    let tries = 400;
+    for j in 0..tries {
+        let phi = layout.edge_len * j as f64 / tries as f64;
+        let l = RingLayout {
+            phi,
+            ..layout.clone()
+        };
+        let worst = (0..sim.n)
+            .map(|i| l.place(sim.x[i]).1)
+            .fold(f64::INFINITY, f64::min);
+        if worst > lmax + 0.1 {
+            return phi;
+        }
+        if worst > best.0 {
+            best = (worst, phi);
+        }
+    }
+    best.1
+}

@@ -1,0 +1,227 @@
+//! Finding SUMO: `--sumo PATH`, then `$SUMO_BINARY`, then the project-local
+//! install of `sumo/install.sh` (`sumo/.venv`), then `PATH`.
+
+use anyhow::{bail, Context};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A SUMO installation that answered `--version`.
+#[derive(Debug, Clone)]
+pub struct SumoInstall {
+    /// The `sumo` binary (the real executable, not a Python wrapper).
+    pub sumo: PathBuf,
+    /// `netconvert` next to it, or on `PATH`.
+    pub netconvert: PathBuf,
+    /// `SUMO_HOME` for the child processes, when known.
+    pub home: Option<PathBuf>,
+    /// E.g. `1.28.0`.
+    pub version: String,
+    /// How it was found: `--sumo`, `$SUMO_BINARY`, `sumo/.venv` or `PATH`.
+    pub found_by: &'static str,
+}
+
+impl SumoInstall {
+    /// One line for the user: which SUMO, from where.
+    pub fn describe(&self) -> String {
+        format!(
+            "SUMO {} ({}, found by {})",
+            self.version,
+            self.sumo.display(),
+            self.found_by
+        )
+    }
+
+    /// `sumo-gui` next to `sumo`, if present.
+    pub fn gui(&self) -> Option<PathBuf> {
+        let p = self.sumo.with_file_name("sumo-gui");
+        p.exists().then_some(p)
+    }
+
+    pub fn command(&self, bin: &Path) -> Command {
+        let mut c = Command::new(bin);
+        if let Some(h) = &self.home {
+            c.env("SUMO_HOME", h);
+        }
+        c
+    }
+}
+
+/// The project's `sumo/` folder: next to the crate root when run from the
+/// source tree, else `./sumo`.
+pub fn project_sumo_dir() -> PathBuf {
+    let here = Path::new(env!("CARGO_MANIFEST_DIR")).join("sumo");
+    if here.is_dir() {
+        here
+    } else {
+        PathBuf::from("sumo")
+    }
+}
+
+/// The real binary installed by `sumo/install.sh`, if any.
+pub fn venv_binary(sumo_dir: &Path) -> Option<PathBuf> {
+    let lib = sumo_dir.join(".venv").join("lib");
+    let rd = std::fs::read_dir(&lib).ok()?;
+    for e in rd.flatten() {
+        let p = e
+            .path()
+            .join("site-packages")
+            .join("sumo")
+            .join("bin")
+            .join("sumo");
+        if p.is_file() {
+            return Some(p);
+        }
+    }
+    None
+}
+
+fn on_path(name: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(name))
+        .find(|p| p.is_file())
+}
+
+/// A pip `eclipse-sumo` entry point is a Python script that starts the real
+/// binary as a child: killing the script would orphan SUMO. Resolve it to the
+/// binary inside the package.
+fn unwrap_python_wrapper(p: &Path) -> PathBuf {
+    let Ok(bytes) = std::fs::read(p) else {
+        return p.to_path_buf();
+    };
+    if !bytes.starts_with(b"#!") || bytes.len() > 64 * 1024 {
+        return p.to_path_buf();
+    }
+    let text = String::from_utf8_lossy(&bytes);
+    let first = text.lines().next().unwrap_or("");
+    let python = first.trim_start_matches("#!").trim();
+    if !python.contains("python") || !text.contains("sumo") {
+        return p.to_path_buf();
+    }
+    let out = Command::new(python.split_whitespace().next().unwrap_or(python))
+        .args([
+            "-c",
+            "import sumo, os; print(os.path.join(sumo.SUMO_HOME, 'bin', 'sumo'))",
+        ])
+        .output();
+    match out {
+        Ok(o) if o.status.success() => {
+            let real = PathBuf::from(String::from_utf8_lossy(&o.stdout).trim());
+            if real.is_file() {
+                real
+            } else {
+                p.to_path_buf()
+            }
+        }
+        _ => p.to_path_buf(),
+    }
+}
+
+/// `SUMO_HOME` for a binary at `<home>/bin/sumo` when `<home>/data` exists.
+fn home_of(bin: &Path) -> Option<PathBuf> {
+    if let Some(h) = std::env::var_os("SUMO_HOME") {
+        return Some(PathBuf::from(h));
+    }
+    let home = bin.parent()?.parent()?;
+    home.join("data").is_dir().then(|| home.to_path_buf())
+}
+
+/// Ask a binary for its version (`Eclipse SUMO sumo 1.28.0`).
+pub fn version_of(bin: &Path, home: Option<&Path>) -> anyhow::Result<String> {
+    let mut c = Command::new(bin);
+    if let Some(h) = home {
+        c.env("SUMO_HOME", h);
+    }
+    let out = c
+        .arg("--version")
+        .output()
+        .with_context(|| format!("cannot run {}", bin.display()))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().next().unwrap_or("").trim();
+    match line.rsplit(' ').next() {
+        Some(v)
+            if line.contains("SUMO") && v.chars().next().is_some_and(|c| c.is_ascii_digit()) =>
+        {
+            Ok(v.to_string())
+        }
+        _ => bail!(
+            "{} does not look like SUMO: `--version` printed {:?}",
+            bin.display(),
+            line
+        ),
+    }
+}
+
+/// Find SUMO in the documented order. `explicit` is `--sumo PATH`.
+pub fn find(explicit: Option<&Path>) -> anyhow::Result<SumoInstall> {
+    let sumo_dir = project_sumo_dir();
+    let (bin, found_by): (PathBuf, &'static str) = if let Some(p) = explicit {
+        if !p.is_file() {
+            bail!("--sumo {}: no such file", p.display());
+        }
+        (p.to_path_buf(), "--sumo")
+    } else if let Some(p) = std::env::var_os("SUMO_BINARY").filter(|s| !s.is_empty()) {
+        let p = PathBuf::from(p);
+        if !p.is_file() {
+            bail!("$SUMO_BINARY = {}: no such file", p.display());
+        }
+        (p, "$SUMO_BINARY")
+    } else if let Some(p) = venv_binary(&sumo_dir) {
+        (p, "sumo/.venv")
+    } else if let Some(p) = on_path("sumo") {
+        (p, "PATH")
+    } else {
+        bail!(
+            "SUMO not found: give --sumo PATH or set $SUMO_BINARY, or install it with {} \
+             (eclipse-sumo 1.28.0 from PyPI into {})",
+            sumo_dir.join("install.sh").display(),
+            sumo_dir.join(".venv").display()
+        );
+    };
+    let bin = unwrap_python_wrapper(&bin);
+    let home = home_of(&bin);
+    let version = version_of(&bin, home.as_deref())?;
+    let netconvert = {
+        let p = bin.with_file_name("netconvert");
+        if p.is_file() {
+            p
+        } else {
+            on_path("netconvert")
+                .map(|p| unwrap_python_wrapper(&p))
+                .ok_or_else(|| {
+                    anyhow::anyhow!("netconvert not found next to {} nor on PATH", bin.display())
+                })?
+        }
+    };
+    Ok(SumoInstall {
+        sumo: bin,
+        netconvert,
+        home,
+        version,
+        found_by,
+    })
+}
+
+/// Find SUMO, or install it with `sumo/install.sh` (serialised by the
+/// script's lock) when it is missing. Used by the tests and `--install`.
+pub fn find_or_install(explicit: Option<&Path>) -> anyhow::Result<SumoInstall> {
+    if let Ok(s) = find(explicit) {
+        return Ok(s);
+    }
+    let script = project_sumo_dir().join("install.sh");
+    if !script.is_file() {
+        bail!("SUMO not found and {} is missing", script.display());
+    }
+    let out = Command::new("sh")
+        .arg(&script)
+        .output()
+        .with_context(|| format!("cannot run {}", script.display()))?;
+    if !out.status.success() {
+        bail!(
+            "SUMO not found and {} could not install it: {}",
+            script.display(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    find(explicit)
+}

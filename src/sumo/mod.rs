@@ -1,0 +1,12 @@
+//! Co-simulation with SUMO over TraCI (`cavsim sumo compare|couple|mirror`):
+//! finding SUMO, writing its input files, running it as a child process,
+//! and the three modes. Background: sumo-notes (ring construction, SUMO's
+//! IDM step, TraCI semantics); user documentation: docs/sumo.md.
+
+pub mod compare;
+pub mod fcd;
+pub mod files;
+pub mod locate;
+pub mod process;
+pub mod records;
+pub mod traci;

@@ -1,0 +1,273 @@
+//! The TraCI calls cavsim makes, behind a small trait so that the client
+//! library can be replaced, and a session that pairs a link with its SUMO
+//! process: every exchange has a deadline and every failure names SUMO's
+//! last messages.
+
+use super::locate::SumoInstall;
+use super::process::SumoProcess;
+use anyhow::Context;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use traci_rs::{TraciClient, TraciValue};
+
+/// What a vehicle subscription returns each step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct VehState {
+    pub road: String,
+    pub lane_pos: f64,
+    pub speed: f64,
+    /// Fuel (mg/s) and CO2 (mg/s) of the last step, when subscribed.
+    pub fuel: f64,
+    pub co2: f64,
+}
+
+/// Counters of the last step from the simulation subscription.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SimCounts {
+    pub colliding: i32,
+    pub teleporting: i32,
+}
+
+// variable ids (TraCI constants)
+const VAR_SPEED: u8 = 0x40;
+const VAR_ROAD_ID: u8 = 0x50;
+const VAR_LANEPOSITION: u8 = 0x56;
+const VAR_CO2EMISSION: u8 = 0x60;
+const VAR_FUELCONSUMPTION: u8 = 0x65;
+const VAR_TELEPORT_STARTING_VEHICLES_NUMBER: u8 = 0x75;
+const VAR_COLLIDING_VEHICLES_NUMBER: u8 = 0x80;
+const CMD_SUBSCRIBE_VEHICLE_VARIABLE: u8 = 0xd4;
+const CMD_SUBSCRIBE_SIM_VARIABLE: u8 = 0xdb;
+/// Subscription end time meaning "the whole run".
+const FOREVER: f64 = 1e12;
+
+/// The TraCI operations of the three modes.
+pub trait TraciLink {
+    /// (API version, "SUMO x.y.z").
+    fn version(&mut self) -> anyhow::Result<(i32, String)>;
+    /// Road, lane position and speed every step (and fuel, CO2).
+    fn subscribe_vehicle(&mut self, id: &str, emissions: bool) -> anyhow::Result<()>;
+    /// Collision and teleport counters every step.
+    fn subscribe_simulation(&mut self) -> anyhow::Result<()>;
+    fn set_speed_mode(&mut self, id: &str, mode: i32) -> anyhow::Result<()>;
+    /// Speed after the next step (sticky until changed).
+    fn set_speed(&mut self, id: &str, v: f64) -> anyhow::Result<()>;
+    /// Place the front bumper at `pos` on `lane`, effective at once.
+    fn move_to(&mut self, id: &str, lane: &str, pos: f64) -> anyhow::Result<()>;
+    /// One simulation step; false when SUMO ended the run.
+    fn step(&mut self) -> anyhow::Result<bool>;
+    /// Subscription values of the last step.
+    fn vehicle(&self, id: &str) -> Option<VehState>;
+    fn counts(&self) -> SimCounts;
+    fn close(&mut self) -> anyhow::Result<()>;
+}
+
+/// [`TraciLink`] over the `traci-rs` crate.
+pub struct TraciRs {
+    client: TraciClient,
+    // the crate's scope methods take the client mutably beside `&self`, so
+    // they are called on a separate (stateless) scope value
+    vscope: traci_rs::VehicleScope,
+}
+
+impl TraciRs {
+    pub fn connect(port: u16) -> Result<TraciRs, traci_rs::TraciError> {
+        Ok(TraciRs {
+            client: TraciClient::connect("127.0.0.1", port)?,
+            vscope: traci_rs::VehicleScope::default(),
+        })
+    }
+}
+
+fn e(x: traci_rs::TraciError) -> anyhow::Error {
+    anyhow::anyhow!("{x}")
+}
+
+fn dbl(v: Option<&TraciValue>) -> Option<f64> {
+    match v {
+        Some(TraciValue::Double(x)) => Some(*x),
+        _ => None,
+    }
+}
+
+impl TraciLink for TraciRs {
+    fn version(&mut self) -> anyhow::Result<(i32, String)> {
+        self.client.get_version().map_err(e)
+    }
+
+    fn subscribe_vehicle(&mut self, id: &str, emissions: bool) -> anyhow::Result<()> {
+        let mut vars = vec![VAR_ROAD_ID, VAR_LANEPOSITION, VAR_SPEED];
+        if emissions {
+            vars.extend([VAR_FUELCONSUMPTION, VAR_CO2EMISSION]);
+        }
+        self.client
+            .subscribe_object_variable(CMD_SUBSCRIBE_VEHICLE_VARIABLE, id, 0.0, FOREVER, &vars)
+            .map_err(e)
+    }
+
+    fn subscribe_simulation(&mut self) -> anyhow::Result<()> {
+        self.client
+            .subscribe_object_variable(
+                CMD_SUBSCRIBE_SIM_VARIABLE,
+                "",
+                0.0,
+                FOREVER,
+                &[
+                    VAR_COLLIDING_VEHICLES_NUMBER,
+                    VAR_TELEPORT_STARTING_VEHICLES_NUMBER,
+                ],
+            )
+            .map_err(e)
+    }
+
+    fn set_speed_mode(&mut self, id: &str, mode: i32) -> anyhow::Result<()> {
+        self.vscope
+            .set_speed_mode(&mut self.client, id, mode)
+            .map_err(e)
+    }
+
+    fn set_speed(&mut self, id: &str, v: f64) -> anyhow::Result<()> {
+        self.vscope.set_speed(&mut self.client, id, v).map_err(e)
+    }
+
+    fn move_to(&mut self, id: &str, lane: &str, pos: f64) -> anyhow::Result<()> {
+        self.vscope
+            .move_to(&mut self.client, id, lane, pos, 0)
+            .map_err(e)
+    }
+
+    fn step(&mut self) -> anyhow::Result<bool> {
+        self.client.simulation_step(0.0).map_err(e)
+    }
+
+    fn vehicle(&self, id: &str) -> Option<VehState> {
+        let r = self.client.vehicle.subscription_results.get(id)?;
+        let road = match r.get(&VAR_ROAD_ID) {
+            Some(TraciValue::String(s)) => s.clone(),
+            _ => return None,
+        };
+        Some(VehState {
+            road,
+            lane_pos: dbl(r.get(&VAR_LANEPOSITION))?,
+            speed: dbl(r.get(&VAR_SPEED))?,
+            fuel: dbl(r.get(&VAR_FUELCONSUMPTION)).unwrap_or(0.0),
+            co2: dbl(r.get(&VAR_CO2EMISSION)).unwrap_or(0.0),
+        })
+    }
+
+    fn counts(&self) -> SimCounts {
+        let Some(r) = self.client.simulation.subscription_results.get("") else {
+            return SimCounts::default();
+        };
+        let int = |k: u8| match r.get(&k) {
+            Some(TraciValue::Int(i)) => *i,
+            _ => 0,
+        };
+        SimCounts {
+            colliding: int(VAR_COLLIDING_VEHICLES_NUMBER),
+            teleporting: int(VAR_TELEPORT_STARTING_VEHICLES_NUMBER),
+        }
+    }
+
+    fn close(&mut self) -> anyhow::Result<()> {
+        self.client.close().map_err(e)
+    }
+}
+
+/// A SUMO process with a TraCI link to it.
+pub struct Session {
+    pub proc: SumoProcess,
+    pub link: Box<dyn TraciLink>,
+    pub api: i32,
+    pub version: String,
+    /// Longest wait for one answer.
+    pub timeout: Duration,
+}
+
+impl Session {
+    /// Start SUMO (or sumo-gui) on `cfg` and connect.
+    pub fn start(
+        sumo: &SumoInstall,
+        cfg: &Path,
+        gui: bool,
+        timeout: Duration,
+    ) -> anyhow::Result<Session> {
+        let dir = cfg.parent().unwrap_or(Path::new("."));
+        let name = cfg
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let bin = if gui {
+            sumo.gui()
+                .ok_or_else(|| anyhow::anyhow!("no sumo-gui next to {}", sumo.sumo.display()))?
+        } else {
+            sumo.sumo.clone()
+        };
+        let mut args = vec!["-c".to_string(), name];
+        if gui {
+            args.extend(["--start".into(), "--quit-on-end".into()]);
+        }
+        let mut proc = SumoProcess::start(sumo, &bin, dir, &args, true)?;
+        let t0 = Instant::now();
+        let link = loop {
+            match TraciRs::connect(proc.port) {
+                Ok(l) => break l,
+                Err(err) => {
+                    if proc.exited().is_some() {
+                        return Err(proc.failure("before TraCI could connect"));
+                    }
+                    if t0.elapsed() > Duration::from_secs(60) {
+                        return Err(proc.failure(&format!(
+                            "while connecting to port {} for 60 s ({err})",
+                            proc.port
+                        )));
+                    }
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+            }
+        };
+        let mut s = Session {
+            proc,
+            link: Box::new(link),
+            api: 0,
+            version: String::new(),
+            timeout,
+        };
+        let (api, version) = s.call("asking for the version", |l| l.version())?;
+        s.api = api;
+        s.version = version;
+        Ok(s)
+    }
+
+    /// One exchange with a deadline; a failure is explained from SUMO's side.
+    pub fn call<T>(
+        &mut self,
+        what: &str,
+        f: impl FnOnce(&mut dyn TraciLink) -> anyhow::Result<T>,
+    ) -> anyhow::Result<T> {
+        self.proc.arm(self.timeout);
+        let r = f(self.link.as_mut());
+        self.proc.disarm();
+        match r {
+            Ok(x) => Ok(x),
+            Err(err) => {
+                let gone = self.proc.exited().is_some() || self.proc.timed_out();
+                if gone || super::process::interrupted() {
+                    Err(self.proc.failure(what))
+                } else {
+                    Err(err).with_context(|| format!("TraCI error {what}"))
+                }
+            }
+        }
+    }
+
+    /// Close the link and let SUMO end (it flushes its output files).
+    pub fn finish(mut self) -> anyhow::Result<()> {
+        self.call("closing the connection", |l| l.close())?;
+        let t0 = Instant::now();
+        while self.proc.exited().is_none() && t0.elapsed() < Duration::from_secs(30) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        Ok(())
+    }
+}

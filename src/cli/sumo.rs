@@ -1,8 +1,9 @@
 //! `cavsim sumo compare|couple|mirror|bench`: co-simulation with SUMO.
 
 use crate::scenario::Scenario;
-use crate::sumo::{compare, locate};
+use crate::sumo::{compare, couple, locate};
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 #[derive(clap::Args, Debug)]
 pub struct SumoArgs {
@@ -39,6 +40,20 @@ pub enum Mode {
         /// SUMO's bounds on the speed change): the runs must then agree.
         #[arg(long)]
         sumo_compat: bool,
+    },
+    /// SUMO drives the IDM humans, cavsim each CAV (setSpeed every step).
+    Couple {
+        #[command(flatten)]
+        common: Common,
+        /// cavsim's reference runs use SUMO's update step.
+        #[arg(long)]
+        sumo_compat: bool,
+        /// Watch it in sumo-gui.
+        #[arg(long)]
+        gui: bool,
+        /// Longest wait for one answer from SUMO (s).
+        #[arg(long, default_value_t = 30.0)]
+        timeout: f64,
     },
 }
 
@@ -105,6 +120,69 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
                 "agreement over {} records x {} vehicles: speed RMSE {:.3e} m/s (max {:.3e}), position RMSE {:.3e} m (max {:.3e})",
                 c.records, c.vehicles, c.speed_rmse, c.speed_max_abs, c.position_rmse, c.position_max_abs
             );
+            println!("wrote {}", r.out.display());
+            Ok(())
+        }
+        Mode::Couple {
+            common,
+            sumo_compat,
+            gui,
+            timeout,
+        } => {
+            let sc = Scenario::load(&common.scenario)?;
+            let sumo = find_sumo(common)?;
+            let out = out_dir(common, &sc, "couple");
+            let opt = couple::CoupleOptions {
+                seed: common.seed,
+                sumo_compat: *sumo_compat,
+                gui: *gui,
+                timeout: Duration::from_secs_f64(timeout.max(0.1)),
+                ..Default::default()
+            };
+            let r = couple::couple(&sc, &opt, &sumo, &out)?;
+            let c = &r.run;
+            println!(
+                "{}: {} vehicles ({} CAV driven over TraCI, speed mode {}), {} s, {}: {} steps at {:.0} steps/s",
+                c.scenario,
+                c.vehicles,
+                c.cav_indices.len(),
+                c.speed_mode,
+                c.duration,
+                c.sumo_version,
+                c.steps,
+                c.steps_per_second
+            );
+            let cols = [
+                Some(("coupled", &c.coupled)),
+                c.cavsim_only.as_ref().map(|s| ("cavsim only", s)),
+                c.humans_only.as_ref().map(|s| ("no CAV (cavsim)", s)),
+            ];
+            let cols: Vec<_> = cols.into_iter().flatten().collect();
+            print!("{:<22}", "");
+            for (name, _) in &cols {
+                print!(" {name:>16}");
+            }
+            println!();
+            let row = |label: &str, f: &dyn Fn(&crate::sim::metrics::Summary) -> f64| {
+                print!("{label:<22}");
+                for (_, s) in &cols {
+                    print!(" {:>16.4}", f(s));
+                }
+                println!();
+            };
+            row("speed std (m/s)", &|s| s.speed_std);
+            row("mean speed (m/s)", &|s| s.mean_speed);
+            row("min speed (m/s)", &|s| s.min_speed);
+            row("min headway (m)", &|s| s.min_headway);
+            row("stops", &|s| s.stops as f64);
+            row("collisions", &|s| s.collisions as f64);
+            println!(
+                "SUMO: fewest vehicles in a step {} of {}, collisions {}, teleports {}",
+                c.min_vehicles_seen, c.vehicles, c.sumo_collisions, c.sumo_teleports
+            );
+            if let (Some(v), Some(x)) = (c.speed_rmse_vs_cavsim, c.position_rmse_vs_cavsim) {
+                println!("coupled vs cavsim only: speed RMSE {v:.3e} m/s, position RMSE {x:.3e} m");
+            }
             println!("wrote {}", r.out.display());
             Ok(())
         }

@@ -4,6 +4,7 @@
 //! IDM step, TraCI semantics); user documentation: docs/sumo.md.
 
 pub mod compare;
+pub mod couple;
 pub mod fcd;
 pub mod files;
 pub mod locate;

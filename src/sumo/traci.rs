@@ -58,6 +58,9 @@ pub trait TraciLink {
     fn step(&mut self) -> anyhow::Result<bool>;
     /// Subscription values of the last step.
     fn vehicle(&self, id: &str) -> Option<VehState>;
+    /// Road, lane position and speed now, by direct queries (for the
+    /// state before the first subscription result arrives).
+    fn query_vehicle(&mut self, id: &str) -> anyhow::Result<VehState>;
     fn counts(&self) -> SimCounts;
     fn close(&mut self) -> anyhow::Result<()>;
 }
@@ -152,6 +155,17 @@ impl TraciLink for TraciRs {
             speed: dbl(r.get(&VAR_SPEED))?,
             fuel: dbl(r.get(&VAR_FUELCONSUMPTION)).unwrap_or(0.0),
             co2: dbl(r.get(&VAR_CO2EMISSION)).unwrap_or(0.0),
+        })
+    }
+
+    fn query_vehicle(&mut self, id: &str) -> anyhow::Result<VehState> {
+        let c = &mut self.client;
+        Ok(VehState {
+            road: self.vscope.get_road_id(c, id).map_err(e)?,
+            lane_pos: self.vscope.get_lane_position(c, id).map_err(e)?,
+            speed: self.vscope.get_speed(c, id).map_err(e)?,
+            fuel: 0.0,
+            co2: 0.0,
         })
     }
 

@@ -85,6 +85,7 @@ pub struct Comparison {
     pub sumo: Summary,
 }
 
+#[derive(Debug)]
 pub struct CompareOutput {
     pub comparison: Comparison,
     pub out: PathBuf,

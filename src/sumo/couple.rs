@@ -87,6 +87,7 @@ pub struct CoupledRun {
     pub position_rmse_vs_cavsim: Option<f64>,
 }
 
+#[derive(Debug)]
 pub struct CoupleOutput {
     pub run: CoupledRun,
     pub out: PathBuf,
@@ -183,7 +184,6 @@ pub fn couple(
     let mut rec = Records::default();
     let mut counts = (0i64, 0i64);
     let mut min_seen = n;
-    let t_loop;
     let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout)?;
     let version = session.version.clone();
     let api = session.api;
@@ -282,8 +282,8 @@ pub fn couple(
     // the rows recorded so far are written whatever happened
     std::fs::create_dir_all(out)?;
     crate::report::write_atomic(&out.join("coupled_trajectories.csv"), rec.csv().as_bytes())?;
-    match res {
-        Ok(t) => t_loop = t,
+    let t_loop = match res {
+        Ok(t) => t,
         Err(err) => {
             drop(session);
             return Err(err.context(format!(
@@ -293,7 +293,7 @@ pub fn couple(
                 out.join("coupled_trajectories.csv").display()
             )));
         }
-    }
+    };
     session.finish().context("ending the SUMO run")?;
 
     let mut template = sc.build(seed)?.sim;

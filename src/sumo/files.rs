@@ -359,12 +359,12 @@ pub fn write_ring(
                     .with_attributes(attrs.iter().map(|(a, b)| (a.as_str(), b.as_str())))
                     .write_empty()?;
             }
-            for i in 0..n {
+            for (i, ty) in type_of.iter().enumerate() {
                 let (k, pos) = layout.place(sim.x[i]);
                 w.create_element("vehicle")
                     .with_attributes([
                         ("id", vid(i).as_str()),
-                        ("type", format!("t{}", type_of[i]).as_str()),
+                        ("type", format!("t{ty}").as_str()),
                         ("route", format!("loop_{k}").as_str()),
                         ("depart", "0"),
                         ("departLane", "0"),

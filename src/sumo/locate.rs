@@ -46,9 +46,13 @@ impl SumoInstall {
     }
 }
 
-/// The project's `sumo/` folder: next to the crate root when run from the
-/// source tree, else `./sumo`.
+/// The project's `sumo/` folder (install.sh and its `.venv`):
+/// `$CAVSIM_SUMO_DIR` when set, else next to the crate root when run from
+/// the source tree, else `./sumo`.
 pub fn project_sumo_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("CAVSIM_SUMO_DIR").filter(|s| !s.is_empty()) {
+        return PathBuf::from(d);
+    }
     let here = Path::new(env!("CARGO_MANIFEST_DIR")).join("sumo");
     if here.is_dir() {
         here

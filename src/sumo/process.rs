@@ -4,7 +4,7 @@
 //! signal), and by a watchdog when a TraCI call gets no answer in time.
 
 use super::locate::SumoInstall;
-use anyhow::{bail, Context};
+use anyhow::Context;
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Write};
 use std::net::TcpListener;
@@ -305,12 +305,4 @@ pub fn pid_alive(pid: u32) -> bool {
         let _ = pid;
         false
     }
-}
-
-/// Fails early with the reason when `bin` cannot run.
-pub fn check_runs(bin: &Path) -> anyhow::Result<()> {
-    if !bin.is_file() {
-        bail!("{} does not exist", bin.display());
-    }
-    Ok(())
 }

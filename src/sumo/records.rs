@@ -69,7 +69,7 @@ pub fn run_cavsim(
     for k in 1..=total {
         sim.step();
         obs.every_step(sim);
-        if k % every == 0 {
+        if k.is_multiple_of(every) {
             obs.sample(sim);
         }
         rec.push_sim(sim);
@@ -98,10 +98,9 @@ pub fn summarize(
     for k in 0..rec.len() {
         let sim = &mut *template;
         sim.t = rec.t[k];
-        for i in 0..n {
-            sim.x[i] = rec.x[k][i];
-            sim.v[i] = rec.v[k][i];
-        }
+        sim.x.copy_from_slice(&rec.x[k]);
+        sim.v.copy_from_slice(&rec.v[k]);
+        #[allow(clippy::needless_range_loop)]
         for i in 0..n {
             let l = if i == 0 { n - 1 } else { i - 1 };
             let h = layout.diff(sim.x[l], sim.x[i]).rem_euclid(layout.length);
@@ -120,7 +119,7 @@ pub fn summarize(
         }
         obs.every_step(sim);
         let step = (rec.t[k] / dt).round() as u64;
-        if step % every == 0 {
+        if step.is_multiple_of(every) {
             obs.sample(sim);
         }
     }

@@ -265,6 +265,11 @@ impl Session {
         match r {
             Ok(x) => Ok(x),
             Err(err) => {
+                // a killed SUMO resets the socket a moment before it can be reaped
+                let t0 = Instant::now();
+                while self.proc.exited().is_none() && t0.elapsed() < Duration::from_millis(500) {
+                    std::thread::sleep(Duration::from_millis(10));
+                }
                 let gone = self.proc.exited().is_some() || self.proc.timed_out();
                 if gone || super::process::interrupted() {
                     Err(self.proc.failure(what))

@@ -1,0 +1,126 @@
+//! `cavsim sumo compare` against real SUMO on the IDM ring.
+
+mod sumo_support;
+
+use cavsim::scenario::Scenario;
+use cavsim::sumo::compare::compare;
+use sumo_support::*;
+
+/// Tolerance of results/sumo.md: SUMO's FCD is written with 8 decimals
+/// (rounding 5e-9); the runs must agree to 1e-7 m/s and 1e-7 m.
+const TOL: f64 = 1e-7;
+
+#[test]
+fn compat_matches_sumo_on_the_stop_and_go_ring() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let sc = Scenario::load(&scenario("idm_ring.toml")).unwrap();
+    let r = compare(&sc, None, true, &sumo, dir.path()).unwrap();
+    let c = &r.comparison;
+    assert_eq!(c.records, 3001, "every step from 0 to 300 s compared");
+    assert_eq!(
+        (c.sumo_vehicles_min, c.sumo_vehicles_max),
+        (22, 22),
+        "the ring is closed"
+    );
+    assert!(
+        c.speed_rmse < TOL && c.speed_max_abs < 2.0 * TOL,
+        "speed {c:?}"
+    );
+    assert!(
+        c.position_rmse < TOL && c.position_max_abs < 2.0 * TOL,
+        "position {c:?}"
+    );
+    // the perturbation grew into a stop-and-go wave in both
+    assert!(
+        c.sumo.stops > 10 && c.cavsim.stops > 10,
+        "{} {}",
+        c.sumo.stops,
+        c.cavsim.stops
+    );
+    assert!(c.sumo.speed_std > 1.0);
+    assert_eq!(c.sumo.stops, c.cavsim.stops);
+    // comparison.json carries the fields the issue asks for
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("comparison.json")).unwrap())
+            .unwrap();
+    for k in [
+        "speed_rmse",
+        "position_rmse",
+        "sumo_version",
+        "cavsim",
+        "sumo",
+        "per_vehicle",
+    ] {
+        assert!(j.get(k).is_some(), "comparison.json lacks {k}");
+    }
+    assert_eq!(j["sumo_version"], sumo.version.as_str());
+    // SUMO's positions wrap around the ring: vehicle 0 drives several laps
+    let fcd = std::fs::read_to_string(dir.path().join("sumo_trajectories.csv")).unwrap();
+    let xs: Vec<f64> = fcd
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(1) == Some("0"))
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    let wraps = xs.windows(2).filter(|w| w[1] < w[0] - 100.0).count();
+    assert!((3..=6).contains(&wraps), "{wraps} laps");
+    assert!(xs.iter().all(|&x| (0.0..230.0).contains(&x)));
+    // the SUMO files are there for sumo-gui
+    for f in [
+        "idm_ring.sumocfg",
+        "ring.net.xml",
+        "ring.rou.xml",
+        "ring.add.xml",
+        "fcd.xml",
+    ] {
+        assert!(dir.path().join("sumo").join(f).is_file(), "{f}");
+    }
+}
+
+#[test]
+fn compat_matches_sumo_on_the_uniform_ring() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    // from rest, no perturbation: all accelerate to the equilibrium speed
+    let p = scenario_variant(dir.path(), "idm_ring.toml", |t| {
+        t.replace("perturbation = { vehicle = 0, dx = 1.0 }", "")
+            .replace("speed = \"equilibrium\"", "speed = 0.0")
+    });
+    let sc = Scenario::load(&p).unwrap();
+    let r = compare(&sc, None, true, &sumo, dir.path()).unwrap();
+    let c = &r.comparison;
+    assert!(c.speed_rmse < TOL && c.position_rmse < TOL, "{c:?}");
+    // IDM equilibrium for a 5.4545 m gap: s0 + v T = s sqrt(1 - (v/v0)^4)
+    assert!(
+        (c.sumo.mean_speed - 3.454).abs() < 2e-3,
+        "{}",
+        c.sumo.mean_speed
+    );
+    assert!(c.sumo.speed_std < 1e-4);
+}
+
+#[test]
+fn ballistic_difference_is_reported() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let sc = Scenario::load(&scenario("idm_ring.toml")).unwrap();
+    let r = compare(&sc, None, false, &sumo, dir.path()).unwrap();
+    let c = &r.comparison;
+    assert!(!c.sumo_compat);
+    // a different integrator on an unstable ring: the runs part ways
+    assert!(c.speed_rmse > 0.1, "{}", c.speed_rmse);
+    assert!(c.speed_rmse.is_finite() && c.position_rmse.is_finite());
+}
+
+#[test]
+fn refuses_humans_sumo_does_not_have() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let sc = Scenario::load(&scenario("sugiyama_ring.toml")).unwrap();
+    let err = compare(&sc, None, true, &sumo, dir.path())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("FVDM") && err.contains("mirror"), "{err}");
+    assert!(!dir.path().join("comparison.json").exists());
+}

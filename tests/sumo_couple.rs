@@ -1,0 +1,56 @@
+//! `cavsim sumo couple` against real SUMO: SUMO's IDM humans, cavsim's CAV.
+
+mod sumo_support;
+
+use cavsim::scenario::Scenario;
+use cavsim::sumo::couple::{couple, CoupleOptions};
+use sumo_support::*;
+
+#[test]
+fn coupled_ring_stays_closed_for_300_s_and_matches_cavsim() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let sc = Scenario::load(&scenario("idm_ring_one_cav.toml")).unwrap();
+    let opt = CoupleOptions {
+        sumo_compat: true,
+        ..Default::default()
+    };
+    let r = couple(&sc, &opt, &sumo, dir.path()).unwrap();
+    let c = &r.run;
+    assert_eq!(c.duration, 300.0);
+    assert_eq!(c.steps, 3000);
+    assert_eq!(c.min_vehicles_seen, 22, "a vehicle left the ring");
+    assert_eq!(c.sumo_collisions, 0);
+    assert_eq!(c.sumo_teleports, 0);
+    assert_eq!(c.coupled.collisions, 0);
+    assert!(c.coupled.min_headway > 5.0, "{}", c.coupled.min_headway);
+    // with SUMO's update in cavsim the two runs are the same computation:
+    // the setSpeed command adds no delay beyond the Euler step
+    let (v, x) = (
+        c.speed_rmse_vs_cavsim.unwrap(),
+        c.position_rmse_vs_cavsim.unwrap(),
+    );
+    assert!(v < 1e-9 && x < 1e-9, "speed {v}, position {x}");
+    // and the CAV damps the wave that the humans alone build up
+    let humans = c.humans_only.as_ref().unwrap();
+    assert!(humans.stops > 10 && humans.speed_std > 1.0);
+    assert!(
+        c.coupled.stops == 0 && c.coupled.speed_std < 0.05,
+        "{:?}",
+        c.coupled
+    );
+    // the recorded trajectories: 3001 records of 22 vehicles
+    let csv = std::fs::read_to_string(dir.path().join("coupled_trajectories.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3001 * 22);
+    assert!(dir.path().join("couple.json").is_file());
+}
+
+#[test]
+fn couple_refuses_fvdm_humans() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let sc = Scenario::load(&scenario("sugiyama_ring.toml")).unwrap();
+    let err = couple(&sc, &CoupleOptions::default(), &sumo, dir.path()).unwrap_err();
+    let msg = format!("{err:#}");
+    assert!(msg.contains("FVDM") && msg.contains("mirror"), "{msg}");
+}

@@ -1,0 +1,189 @@
+//! A SUMO that dies or hangs mid-run, Ctrl-C, and a killed cavsim: clear
+//! errors, partial trajectories on disk, no orphaned SUMO (Linux: /proc).
+#![cfg(target_os = "linux")]
+
+mod sumo_support;
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use sumo_support::*;
+
+fn alive(pid: u32) -> bool {
+    cavsim::sumo::process::pid_alive(pid)
+}
+
+/// The SUMO child of `parent`, waited for up to 30 s.
+fn sumo_child(parent: u32) -> u32 {
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(30) {
+        for e in std::fs::read_dir("/proc").unwrap().flatten() {
+            let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+                continue;
+            };
+            let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+                continue;
+            };
+            let (head, rest) = stat.split_at(stat.rfind(')').unwrap());
+            let ppid: u32 = rest[2..]
+                .split_whitespace()
+                .nth(1)
+                .unwrap()
+                .parse()
+                .unwrap();
+            let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            // the TraCI server, not the `sumo --version` probe before it
+            let traci = String::from_utf8_lossy(&cmd).contains("--remote-port");
+            if ppid == parent && head.contains("(sumo") && traci {
+                return pid;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("no SUMO child of {parent} appeared");
+}
+
+fn signal(pid: u32, sig: i32) {
+    unsafe {
+        libc::kill(pid as libc::pid_t, sig);
+    }
+}
+
+fn wait_gone(pid: u32, limit: Duration) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < limit {
+        if !alive(pid) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+/// cavsim coupling the one-CAV ring for a long time (30 000 steps).
+fn start_long_couple(dir: &Path, extra: &[&str]) -> Child {
+    let sumo = sumo().unwrap();
+    let p = scenario_variant(dir, "idm_ring_one_cav.toml", |t| {
+        t.replace("duration = 300.0", "duration = 3000.0")
+    });
+    Command::new(env!("CARGO_BIN_EXE_cavsim"))
+        .args(["sumo", "couple"])
+        .arg(&p)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--sumo")
+        .arg(&sumo.sumo)
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn finish(child: Child, limit: Duration) -> (bool, String) {
+    let pid = child.id();
+    let t0 = Instant::now();
+    let waiter = std::thread::spawn(move || child.wait_with_output().unwrap());
+    while !waiter.is_finished() {
+        if t0.elapsed() > limit {
+            signal(pid, libc::SIGKILL);
+            panic!("cavsim did not end within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = waiter.join().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Rows of the partial trajectories, which must exist.
+fn partial_rows(dir: &Path) -> usize {
+    let p = dir.join("out").join("coupled_trajectories.csv");
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert!(text.starts_with("t,id,x,v\n"));
+    text.lines().count() - 1
+}
+
+#[test]
+fn killing_sumo_mid_run_gives_a_clear_error_and_keeps_the_rows() {
+    if sumo().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let child = start_long_couple(dir.path(), &[]);
+    let sumo_pid = sumo_child(child.id());
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(sumo_pid, libc::SIGKILL);
+    let (ok, err) = finish(child, Duration::from_secs(30));
+
+    assert!(!ok, "cavsim must fail when SUMO dies");
+    assert!(err.contains("SUMO exited"), "{err}");
+    assert!(err.contains("last messages"), "{err}");
+    assert!(err.contains("coupled_trajectories.csv"), "{err}");
+    let rows = partial_rows(dir.path());
+    assert!(rows > 22 * 10 && rows < 22 * 30001, "{rows} rows");
+    assert_eq!(rows % 22, 0, "whole records only");
+    assert!(!alive(sumo_pid));
+}
+
+#[test]
+fn a_hanging_sumo_is_killed_after_the_timeout() {
+    if sumo().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let child = start_long_couple(dir.path(), &["--timeout", "1"]);
+    let sumo_pid = sumo_child(child.id());
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(sumo_pid, libc::SIGSTOP);
+    let t0 = Instant::now();
+    let (ok, err) = finish(child, Duration::from_secs(30));
+    assert!(!ok);
+    assert!(t0.elapsed() < Duration::from_secs(10), "{:?}", t0.elapsed());
+    assert!(err.contains("did not answer in time"), "{err}");
+    assert!(partial_rows(dir.path()) > 0);
+    assert!(
+        wait_gone(sumo_pid, Duration::from_secs(5)),
+        "SUMO left running"
+    );
+}
+
+#[test]
+fn ctrl_c_stops_sumo_and_keeps_the_rows() {
+    if sumo().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let child = start_long_couple(dir.path(), &[]);
+    let pid = child.id();
+    let sumo_pid = sumo_child(pid);
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(pid, libc::SIGINT);
+    let (ok, err) = finish(child, Duration::from_secs(30));
+    assert!(!ok);
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(partial_rows(dir.path()) > 0);
+    assert!(
+        wait_gone(sumo_pid, Duration::from_secs(5)),
+        "SUMO left running"
+    );
+}
+
+#[test]
+fn a_killed_cavsim_takes_sumo_with_it() {
+    if sumo().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = start_long_couple(dir.path(), &[]);
+    let sumo_pid = sumo_child(child.id());
+    std::thread::sleep(Duration::from_millis(500));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        wait_gone(sumo_pid, Duration::from_secs(5)),
+        "orphaned SUMO {sumo_pid}"
+    );
+}

@@ -1,0 +1,40 @@
+//! Shared by the SUMO tests: find SUMO or install it (sumo/install.sh,
+//! serialised by its lock file; once per test binary). A missing SUMO that
+//! cannot be installed FAILS the test; only CAVSIM_SKIP_SUMO=1 skips.
+
+#![allow(dead_code)]
+
+use cavsim::sumo::locate::{self, SumoInstall};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+pub fn sumo() -> Option<SumoInstall> {
+    if std::env::var("CAVSIM_SKIP_SUMO").as_deref() == Ok("1") {
+        eprintln!("CAVSIM_SKIP_SUMO=1: skipping a test that needs SUMO");
+        return None;
+    }
+    static FOUND: OnceLock<Result<SumoInstall, String>> = OnceLock::new();
+    match FOUND.get_or_init(|| locate::find_or_install(None).map_err(|e| format!("{e:#}"))) {
+        Ok(s) => Some(s.clone()),
+        Err(e) => panic!(
+            "this test needs SUMO, which is missing and could not be installed: {e}\n\
+             (set CAVSIM_SKIP_SUMO=1 to skip the SUMO tests)"
+        ),
+    }
+}
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn scenario(name: &str) -> PathBuf {
+    repo().join("scenarios").join(name)
+}
+
+/// A scenario from text, written to `dir` (for variants of the shipped ones).
+pub fn scenario_variant(dir: &Path, from: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(scenario(from)).unwrap();
+    let p = dir.join(from);
+    std::fs::write(&p, edit(text)).unwrap();
+    p
+}

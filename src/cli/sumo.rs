@@ -1,7 +1,7 @@
 //! `cavsim sumo compare|couple|mirror|bench`: co-simulation with SUMO.
 
 use crate::scenario::Scenario;
-use crate::sumo::{compare, couple, locate};
+use crate::sumo::{compare, couple, locate, mirror};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -48,6 +48,18 @@ pub enum Mode {
         /// cavsim's reference runs use SUMO's update step.
         #[arg(long)]
         sumo_compat: bool,
+        /// Watch it in sumo-gui.
+        #[arg(long)]
+        gui: bool,
+        /// Longest wait for one answer from SUMO (s).
+        #[arg(long, default_value_t = 30.0)]
+        timeout: f64,
+    },
+    /// cavsim computes every vehicle and pushes the states into SUMO; SUMO
+    /// reports fuel and CO2 (any car-following law, FVDM/OVM included).
+    Mirror {
+        #[command(flatten)]
+        common: Common,
         /// Watch it in sumo-gui.
         #[arg(long)]
         gui: bool,
@@ -182,6 +194,46 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             );
             if let (Some(v), Some(x)) = (c.speed_rmse_vs_cavsim, c.position_rmse_vs_cavsim) {
                 println!("coupled vs cavsim only: speed RMSE {v:.3e} m/s, position RMSE {x:.3e} m");
+            }
+            println!("wrote {}", r.out.display());
+            Ok(())
+        }
+        Mode::Mirror {
+            common,
+            gui,
+            timeout,
+        } => {
+            let sc = Scenario::load(&common.scenario)?;
+            let sumo = find_sumo(common)?;
+            let out = out_dir(common, &sc, "mirror");
+            let opt = mirror::MirrorOptions {
+                seed: common.seed,
+                gui: *gui,
+                timeout: Duration::from_secs_f64(timeout.max(0.1)),
+            };
+            let r = mirror::mirror(&sc, &opt, &sumo, &out)?;
+            let c = &r.run;
+            println!(
+                "{}: {} vehicles mirrored into SUMO {} for {} s ({} position corrections); SUMO vs cavsim: speed RMSE {:.2e} m/s, position RMSE {:.2e} m",
+                c.scenario, c.vehicles, c.sumo_version, c.duration, c.moves, c.speed_rmse, c.position_rmse
+            );
+            println!(
+                "emission class {}: {:.3} vehicle-km, fuel {:.1} g/km ({:.2} l/100 km at 745 g/l), CO2 {:.1} g/km",
+                c.emission_classes.join(", "),
+                c.vehicle_km,
+                c.fuel_g_per_vkm,
+                c.fuel_l_per_100vkm,
+                c.co2_g_per_vkm
+            );
+            println!(
+                "{:>6} {:>10} {:>12} {:>12}",
+                "id", "km", "fuel g/km", "CO2 g/km"
+            );
+            for v in &c.per_vehicle {
+                println!(
+                    "{:>6} {:>10.3} {:>12.1} {:>12.1}",
+                    v.id, v.distance_km, v.fuel_g_per_km, v.co2_g_per_km
+                );
             }
             println!("wrote {}", r.out.display());
             Ok(())

@@ -8,6 +8,7 @@ pub mod couple;
 pub mod fcd;
 pub mod files;
 pub mod locate;
+pub mod mirror;
 pub mod process;
 pub mod records;
 pub mod traci;

@@ -1,7 +1,7 @@
 //! `cavsim sumo compare|couple|mirror|bench`: co-simulation with SUMO.
 
 use crate::scenario::Scenario;
-use crate::sumo::{compare, couple, locate, mirror};
+use crate::sumo::{bench, compare, couple, locate, mirror};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -66,6 +66,27 @@ pub enum Mode {
         /// Longest wait for one answer from SUMO (s).
         #[arg(long, default_value_t = 30.0)]
         timeout: f64,
+    },
+    /// Coupled steps per second beside SUMO alone and Python TraCI.
+    Bench {
+        /// Ring sizes (vehicles; one CAV per 22).
+        #[arg(long, value_delimiter = ',', default_value = "22,200")]
+        vehicles: Vec<usize>,
+        #[arg(long, default_value_t = 3000)]
+        steps: u64,
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Python with SUMO's traci (default: sumo/.venv's, else python3).
+        #[arg(long)]
+        python: Option<PathBuf>,
+        /// Skip the Python client.
+        #[arg(long)]
+        no_python: bool,
+        /// Work folder and bench.json; default results/sumo_bench/.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        sumo: Option<PathBuf>,
     },
 }
 
@@ -236,6 +257,62 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
                 );
             }
             println!("wrote {}", r.out.display());
+            Ok(())
+        }
+        Mode::Bench {
+            vehicles,
+            steps,
+            repeats,
+            python,
+            no_python,
+            out,
+            sumo,
+        } => {
+            let s = locate::find(sumo.as_deref())?;
+            eprintln!("using {}", s.describe());
+            let out = out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("results/sumo_bench"));
+            let py = (!no_python).then(|| python.clone().unwrap_or_else(bench::default_python));
+            let rows = bench::bench(&s, vehicles, *steps, (*repeats).max(1), py.as_deref(), &out)?;
+            crate::report::write_json(
+                &out.join("bench.json"),
+                &serde_json::json!({
+                    "sumo_version": s.version, "rows": rows,
+                }),
+            )?;
+            println!(
+                "{:>8} {:>5} {:>6} {:>14} {:>14} {:>14} {:>12} {:>12}",
+                "vehicles",
+                "CAVs",
+                "edges",
+                "SUMO alone",
+                "cavsim",
+                "python traci",
+                "cavsim ms",
+                "python ms"
+            );
+            println!(
+                "{:>8} {:>5} {:>6} {:>14} {:>14} {:>14} {:>12} {:>12}",
+                "", "", "", "steps/s", "steps/s", "steps/s", "per step", "per step"
+            );
+            for r in &rows {
+                println!(
+                    "{:>8} {:>5} {:>6} {:>14.0} {:>14.0} {:>14} {:>12.3} {:>12}",
+                    r.vehicles,
+                    r.cavs,
+                    r.edges,
+                    r.sumo_alone_steps_per_s,
+                    r.cavsim_steps_per_s,
+                    r.python_steps_per_s
+                        .map_or("-".into(), |v| format!("{v:.0}")),
+                    r.cavsim_overhead_ms,
+                    r.python_overhead_ms
+                        .map_or("-".into(), |v| format!("{v:.3}")),
+                );
+            }
+            println!("(per step = coupled time per step minus SUMO's own; medians of {repeats})");
+            println!("wrote {}", out.join("bench.json").display());
             Ok(())
         }
     }

@@ -91,6 +91,8 @@ pub struct CoupledRun {
 pub struct CoupleOutput {
     pub run: CoupledRun,
     pub out: PathBuf,
+    pub cfg: PathBuf,
+    pub layout: RingLayout,
 }
 
 /// Ring position and speed of every vehicle from the last subscription
@@ -356,5 +358,7 @@ pub fn couple(
     Ok(CoupleOutput {
         run,
         out: out.to_path_buf(),
+        cfg: w.cfg.clone(),
+        layout,
     })
 }

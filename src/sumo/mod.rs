@@ -3,6 +3,7 @@
 //! and the three modes. Background: sumo-notes (ring construction, SUMO's
 //! IDM step, TraCI semantics); user documentation: docs/sumo.md.
 
+pub mod bench;
 pub mod compare;
 pub mod couple;
 pub mod fcd;

@@ -82,7 +82,7 @@ pub enum Mode {
         /// Skip the Python client.
         #[arg(long)]
         no_python: bool,
-        /// Work folder and bench.json; default results/sumo_bench/.
+        /// Folder of bench.json; default results/sumo_bench/.
         #[arg(long)]
         out: Option<PathBuf>,
         #[arg(long)]
@@ -115,6 +115,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             sumo_compat,
         } => {
             let sc = Scenario::load(&common.scenario)?;
+            compare::precheck(&sc, common.seed, "compare")?;
             let sumo = find_sumo(common)?;
             let out = out_dir(common, &sc, "compare");
             let r = compare::compare(&sc, common.seed, *sumo_compat, &sumo, &out)?;
@@ -163,6 +164,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             timeout,
         } => {
             let sc = Scenario::load(&common.scenario)?;
+            compare::precheck(&sc, common.seed, "couple")?;
             let sumo = find_sumo(common)?;
             let out = out_dir(common, &sc, "couple");
             let opt = couple::CoupleOptions {
@@ -225,6 +227,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             timeout,
         } => {
             let sc = Scenario::load(&common.scenario)?;
+            compare::precheck(&sc, common.seed, "mirror")?;
             let sumo = find_sumo(common)?;
             let out = out_dir(common, &sc, "mirror");
             let opt = mirror::MirrorOptions {

@@ -157,8 +157,9 @@ pub fn bench(
             let Model::Cav(c) = *b.sim.model(cavs[0]) else {
                 bail!("bench scenario without a CAV")
             };
+            let cfg = std::fs::canonicalize(&last.cfg)?;
             let spec = serde_json::json!({
-                "sumo": sumo.sumo, "cfg": last.cfg,
+                "sumo": sumo.sumo, "cfg": cfg,
                 "sumo_home": sumo.home.clone().unwrap_or_default(),
                 "n": n, "dt": 0.1, "length": last.layout.length, "edge_len": last.layout.edge_len,
                 "phi": last.layout.phi, "k1": c.k1, "k2": c.k2, "k3": c.k3,
@@ -166,6 +167,7 @@ pub fn bench(
             });
             let spec_path = d.join("python_spec.json");
             crate::report::write_json(&spec_path, &spec)?;
+            let spec_path = std::fs::canonicalize(&spec_path)?;
             for _ in 0..repeats {
                 let mut cmd = Command::new(python);
                 cmd.arg(&script).arg(&spec_path).current_dir(&d);

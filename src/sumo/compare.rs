@@ -57,6 +57,22 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
     Ok(())
 }
 
+/// What `mode` would refuse about a scenario, checked before SUMO is
+/// looked for: non-ring roads, and (compare, couple) humans SUMO lacks.
+pub fn precheck(sc: &Scenario, seed: Option<u64>, mode: &str) -> anyhow::Result<()> {
+    let b = sc.build(seed.unwrap_or(sc.file.seed))?;
+    if mode == "mirror" {
+        if !sc.is_ring() {
+            bail!(
+                "{}: `cavsim sumo mirror` supports ring roads only (road.type = \"ring\")",
+                sc.path.display()
+            );
+        }
+        return Ok(());
+    }
+    check_sumo_humans(sc, &b.sim, mode)
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct Comparison {
     pub scenario: String,

@@ -54,3 +54,27 @@ fn couple_refuses_fvdm_humans() {
     let msg = format!("{err:#}");
     assert!(msg.contains("FVDM") && msg.contains("mirror"), "{msg}");
 }
+
+#[test]
+fn raw_client_gives_the_same_coupled_run_as_traci_rs() {
+    let Some(sumo) = sumo() else { return };
+    let sc = Scenario::load(&scenario("idm_ring_one_cav.toml")).unwrap();
+    let run = |client| {
+        let dir = tempfile::tempdir().unwrap();
+        let opt = CoupleOptions {
+            client,
+            duration: Some(60.0),
+            references: false,
+            fcd: false,
+            ..Default::default()
+        };
+        let r = couple(&sc, &opt, &sumo, dir.path()).unwrap();
+        assert_eq!(r.run.min_vehicles_seen, 22);
+        std::fs::read_to_string(dir.path().join("coupled_trajectories.csv")).unwrap()
+    };
+    use cavsim::sumo::traci::Client;
+    let a = run(Client::TraciRs);
+    let b = run(Client::Raw);
+    assert_eq!(a.lines().count(), 1 + 601 * 22);
+    assert!(a == b, "the two TraCI clients disagree");
+}

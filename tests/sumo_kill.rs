@@ -172,6 +172,36 @@ fn ctrl_c_stops_sumo_and_keeps_the_rows() {
 }
 
 #[test]
+fn raw_client_handles_a_dead_and_a_hanging_sumo() {
+    if sumo().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let child = start_long_couple(dir.path(), &["--client", "raw"]);
+    let sumo_pid = sumo_child(child.id());
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(sumo_pid, libc::SIGKILL);
+    let (ok, err) = finish(child, Duration::from_secs(30));
+    assert!(
+        !ok && err.contains("SUMO exited") && err.contains("last messages"),
+        "{err}"
+    );
+    assert!(partial_rows(dir.path()) > 0);
+
+    let dir = tempfile::tempdir().unwrap();
+    let child = start_long_couple(dir.path(), &["--client", "raw", "--timeout", "1"]);
+    let sumo_pid = sumo_child(child.id());
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(sumo_pid, libc::SIGSTOP);
+    let (ok, err) = finish(child, Duration::from_secs(30));
+    assert!(!ok && err.contains("did not answer in time"), "{err}");
+    assert!(
+        wait_gone(sumo_pid, Duration::from_secs(5)),
+        "SUMO left running"
+    );
+}
+
+#[test]
 fn a_killed_cavsim_takes_sumo_with_it() {
     if sumo().is_none() {
         return;

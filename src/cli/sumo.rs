@@ -1,6 +1,7 @@
 //! `cavsim sumo compare|couple|mirror|bench`: co-simulation with SUMO.
 
 use crate::scenario::Scenario;
+use crate::sumo::traci::Client;
 use crate::sumo::{bench, compare, couple, locate, mirror};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -54,6 +55,10 @@ pub enum Mode {
         /// Longest wait for one answer from SUMO (s).
         #[arg(long, default_value_t = 30.0)]
         timeout: f64,
+        /// TraCI client: traci-rs (one round trip per command) or raw (one
+        /// message per step).
+        #[arg(long, value_enum, default_value_t = Client::TraciRs)]
+        client: Client,
     },
     /// cavsim computes every vehicle and pushes the states into SUMO; SUMO
     /// reports fuel and CO2 (any car-following law, FVDM/OVM included).
@@ -66,6 +71,10 @@ pub enum Mode {
         /// Longest wait for one answer from SUMO (s).
         #[arg(long, default_value_t = 30.0)]
         timeout: f64,
+        /// TraCI client: traci-rs (one round trip per command) or raw (one
+        /// message per step).
+        #[arg(long, value_enum, default_value_t = Client::TraciRs)]
+        client: Client,
     },
     /// Coupled steps per second beside SUMO alone and Python TraCI.
     Bench {
@@ -162,6 +171,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             sumo_compat,
             gui,
             timeout,
+            client,
         } => {
             let sc = Scenario::load(&common.scenario)?;
             compare::precheck(&sc, common.seed, "couple")?;
@@ -171,6 +181,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
                 seed: common.seed,
                 sumo_compat: *sumo_compat,
                 gui: *gui,
+                client: *client,
                 timeout: Duration::from_secs_f64(timeout.max(0.1)),
                 ..Default::default()
             };
@@ -225,6 +236,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             common,
             gui,
             timeout,
+            client,
         } => {
             let sc = Scenario::load(&common.scenario)?;
             compare::precheck(&sc, common.seed, "mirror")?;
@@ -233,6 +245,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             let opt = mirror::MirrorOptions {
                 seed: common.seed,
                 gui: *gui,
+                client: *client,
                 timeout: Duration::from_secs_f64(timeout.max(0.1)),
             };
             let r = mirror::mirror(&sc, &opt, &sumo, &out)?;
@@ -277,39 +290,73 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("results/sumo_bench"));
             let py = (!no_python).then(|| python.clone().unwrap_or_else(bench::default_python));
-            let rows = bench::bench(&s, vehicles, *steps, (*repeats).max(1), py.as_deref(), &out)?;
+            // SUMO files and trajectories of the runs go to a scratch folder
+            let work =
+                std::env::temp_dir().join(format!("cavsim_sumo_bench_{}", std::process::id()));
+            let rows = bench::bench(
+                &s,
+                vehicles,
+                *steps,
+                (*repeats).max(1),
+                py.as_deref(),
+                &work,
+            );
+            let _ = std::fs::remove_dir_all(&work);
+            let rows = rows?;
+            let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
             crate::report::write_json(
                 &out.join("bench.json"),
                 &serde_json::json!({
-                    "sumo_version": s.version, "rows": rows,
+                    "sumo_version": s.version, "sumo_binary": s.sumo, "steps": steps,
+                    "repeats": repeats,
+                    "load_average": load.split_whitespace().take(3).collect::<Vec<_>>().join(" "),
+                    "rows": rows,
                 }),
             )?;
-            println!(
-                "{:>8} {:>5} {:>6} {:>14} {:>14} {:>14} {:>12} {:>12}",
+            let head = [
                 "vehicles",
                 "CAVs",
                 "edges",
                 "SUMO alone",
-                "cavsim",
-                "python traci",
-                "cavsim ms",
-                "python ms"
-            );
-            println!(
-                "{:>8} {:>5} {:>6} {:>14} {:>14} {:>14} {:>12} {:>12}",
-                "", "", "", "steps/s", "steps/s", "steps/s", "per step", "per step"
-            );
+                "traci-rs",
+                "raw",
+                "python",
+                "traci-rs",
+                "raw",
+                "python",
+            ];
+            let unit = [
+                "", "", "", "steps/s", "steps/s", "steps/s", "steps/s", "ms/step", "ms/step",
+                "ms/step",
+            ];
+            for line in [head, unit] {
+                println!(
+                    "{:>8} {:>5} {:>6} {:>11} {:>11} {:>11} {:>11} {:>10} {:>10} {:>10}",
+                    line[0],
+                    line[1],
+                    line[2],
+                    line[3],
+                    line[4],
+                    line[5],
+                    line[6],
+                    line[7],
+                    line[8],
+                    line[9]
+                );
+            }
             for r in &rows {
                 println!(
-                    "{:>8} {:>5} {:>6} {:>14.0} {:>14.0} {:>14} {:>12.3} {:>12}",
+                    "{:>8} {:>5} {:>6} {:>11.0} {:>11.0} {:>11.0} {:>11} {:>10.3} {:>10.3} {:>10}",
                     r.vehicles,
                     r.cavs,
                     r.edges,
                     r.sumo_alone_steps_per_s,
                     r.cavsim_steps_per_s,
+                    r.cavsim_raw_steps_per_s,
                     r.python_steps_per_s
                         .map_or("-".into(), |v| format!("{v:.0}")),
                     r.cavsim_overhead_ms,
+                    r.cavsim_raw_overhead_ms,
                     r.python_overhead_ms
                         .map_or("-".into(), |v| format!("{v:.3}")),
                 );

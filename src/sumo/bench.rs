@@ -7,6 +7,7 @@ use super::couple::{couple, CoupleOptions};
 use super::files::{self, Driver, Options};
 use super::locate::SumoInstall;
 use super::process;
+use super::traci::Client;
 use crate::model::Model;
 use crate::scenario::Scenario;
 use anyhow::{bail, Context};
@@ -27,9 +28,12 @@ pub struct BenchRow {
     pub sumo_alone_wall_s: f64,
     /// The coupled loop of `cavsim sumo couple` (medians over repeats).
     pub cavsim_steps_per_s: f64,
+    /// The same with cavsim's own client (one message per step).
+    pub cavsim_raw_steps_per_s: f64,
     pub python_steps_per_s: Option<f64>,
     /// Coupling cost per step beyond SUMO's own work (ms).
     pub cavsim_overhead_ms: f64,
+    pub cavsim_raw_overhead_ms: f64,
     pub python_overhead_ms: Option<f64>,
 }
 
@@ -142,11 +146,21 @@ pub fn bench(
             ..Default::default()
         };
         let mut ours = Vec::new();
+        let mut raw = Vec::new();
         let mut last = None;
         for _ in 0..repeats {
             let r = couple(&sc, &opt, sumo, &d.join("coupled"))?;
             ours.push(r.run.steps_per_second);
             last = Some(r);
+            let opt_raw = CoupleOptions {
+                client: Client::Raw,
+                ..opt.clone()
+            };
+            raw.push(
+                couple(&sc, &opt_raw, sumo, &d.join("coupled_raw"))?
+                    .run
+                    .steps_per_second,
+            );
         }
         let last = last.unwrap();
         // Python TraCI on the same files
@@ -194,6 +208,7 @@ pub fn bench(
         }
         let alone_sps = median(alone);
         let ours_sps = median(ours);
+        let raw_sps = median(raw);
         let py_sps = (!py.is_empty()).then(|| median(py));
         let over = |sps: f64| 1000.0 * (1.0 / sps - 1.0 / alone_sps);
         rows.push(BenchRow {
@@ -205,8 +220,10 @@ pub fn bench(
             sumo_alone_steps_per_s: alone_sps,
             sumo_alone_wall_s: median(alone_wall),
             cavsim_steps_per_s: ours_sps,
+            cavsim_raw_steps_per_s: raw_sps,
             python_steps_per_s: py_sps,
             cavsim_overhead_ms: over(ours_sps),
+            cavsim_raw_overhead_ms: over(raw_sps),
             python_overhead_ms: py_sps.map(over),
         });
     }

@@ -12,7 +12,7 @@ use super::compare::{apply_sumo_compat, check_sumo_humans};
 use super::files::{self, Driver, Options, RingLayout};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
-use super::traci::{Session, SimCounts, VehState};
+use super::traci::{Client, Session, SimCounts, VehState};
 use crate::model::{Model, VStarSource};
 use crate::scenario::Scenario;
 use crate::sim::metrics::Summary;
@@ -30,6 +30,7 @@ pub struct CoupleOptions {
     pub seed: Option<u64>,
     pub sumo_compat: bool,
     pub gui: bool,
+    pub client: Client,
     /// Longest wait for one TraCI answer.
     pub timeout: Duration,
     /// Stop after this many seconds of simulated time (default: the
@@ -47,6 +48,7 @@ impl Default for CoupleOptions {
             seed: None,
             sumo_compat: false,
             gui: false,
+            client: Client::default(),
             timeout: Duration::from_secs(30),
             duration: None,
             fcd: true,
@@ -186,7 +188,7 @@ pub fn couple(
     let mut rec = Records::default();
     let mut counts = (0i64, 0i64);
     let mut min_seen = n;
-    let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout)?;
+    let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout, opt.client)?;
     let version = session.version.clone();
     let api = session.api;
     let res: anyhow::Result<f64> = (|| {

@@ -484,3 +484,36 @@ fn choose_phi(sim: &Sim, layout: &RingLayout) -> f64 {
     }
     best.1
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_places_and_recovers_positions() {
+        let mut l = RingLayout::new(2090.909090909091);
+        assert_eq!(l.edges, 36);
+        l.phi = 3.25;
+        for k in 0..2000 {
+            let x = -(k as f64) * 10.454545454545455 + 0.3;
+            let (e, pos) = l.place(x);
+            assert!(e < l.edges && (0.0..l.edge_len).contains(&pos));
+            let back = l.ring_pos(e, pos);
+            assert!(l.diff(back, x.rem_euclid(l.length)).abs() < 1e-9);
+        }
+        assert_eq!(l.edge_index("e35_0"), Some(35));
+        assert_eq!(l.edge_index("e36"), None);
+        assert_eq!(l.edge_index(":n1_0"), None);
+        // the shorter way round
+        assert!((l.diff(1.0, l.length - 1.0) - 2.0).abs() < 1e-12);
+        assert_eq!(l.lap_from(35).split(' ').next(), Some("e35"));
+        assert_eq!(l.lap_from(35).split(' ').nth(1), Some("e0"));
+    }
+
+    #[test]
+    fn small_rings_keep_four_edges() {
+        let l = RingLayout::new(100.0);
+        assert_eq!(l.edges, 4);
+        assert_eq!(l.edge_len, 25.0);
+    }
+}

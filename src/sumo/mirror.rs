@@ -12,7 +12,7 @@ use super::couple::{read_states, SPEED_MODE};
 use super::files::{self, Driver, Options};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
-use super::traci::Session;
+use super::traci::{Client, Session};
 use crate::scenario::Scenario;
 use anyhow::{bail, Context};
 use quick_xml::events::Event;
@@ -28,6 +28,7 @@ const MOVE_EPS: f64 = 1e-6;
 pub struct MirrorOptions {
     pub seed: Option<u64>,
     pub gui: bool,
+    pub client: Client,
     pub timeout: Duration,
 }
 
@@ -36,6 +37,7 @@ impl Default for MirrorOptions {
         MirrorOptions {
             seed: None,
             gui: false,
+            client: Client::default(),
             timeout: Duration::from_secs(30),
         }
     }
@@ -190,7 +192,7 @@ pub fn mirror(
     let mut cav_rec = Records::default();
     let mut sumo_rec = Records::default();
     let mut moves = 0u64;
-    let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout)?;
+    let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout, opt.client)?;
     let res: anyhow::Result<f64> = (|| {
         session.call("inserting the vehicles (first step)", |l| {
             l.step().map(|_| ())

@@ -11,5 +11,6 @@ pub mod files;
 pub mod locate;
 pub mod mirror;
 pub mod process;
+pub mod raw;
 pub mod records;
 pub mod traci;

@@ -188,6 +188,17 @@ impl TraciLink for TraciRs {
     }
 }
 
+/// Which [`TraciLink`] to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Client {
+    /// The `traci-rs` crate: one round trip per command.
+    #[default]
+    TraciRs,
+    /// cavsim's own client (`sumo::raw`): the step's commands in one message.
+    Raw,
+}
+
 /// A SUMO process with a TraCI link to it.
 pub struct Session {
     pub proc: SumoProcess,
@@ -205,6 +216,7 @@ impl Session {
         cfg: &Path,
         gui: bool,
         timeout: Duration,
+        client: Client,
     ) -> anyhow::Result<Session> {
         let dir = cfg.parent().unwrap_or(Path::new("."));
         let name = cfg
@@ -223,8 +235,20 @@ impl Session {
         }
         let mut proc = SumoProcess::start(sumo, &bin, dir, &args, true)?;
         let t0 = Instant::now();
-        let link = loop {
-            match TraciRs::connect(proc.port) {
+        let link: Box<dyn TraciLink> = loop {
+            let r: Result<Box<dyn TraciLink>, String> = match client {
+                Client::TraciRs => TraciRs::connect(proc.port)
+                    .map(|l| Box::new(l) as Box<dyn TraciLink>)
+                    .map_err(|e| e.to_string()),
+                // the socket's own timeout backs up the watchdog, which
+                // fires first and names the cause
+                Client::Raw => {
+                    super::raw::RawTraci::connect(proc.port, timeout + Duration::from_secs(2))
+                        .map(|l| Box::new(l) as Box<dyn TraciLink>)
+                        .map_err(|e| e.to_string())
+                }
+            };
+            match r {
                 Ok(l) => break l,
                 Err(err) => {
                     if proc.exited().is_some() {
@@ -242,7 +266,7 @@ impl Session {
         };
         let mut s = Session {
             proc,
-            link: Box::new(link),
+            link,
             api: 0,
             version: String::new(),
             timeout,

@@ -124,3 +124,39 @@ fn refuses_humans_sumo_does_not_have() {
     assert!(err.contains("FVDM") && err.contains("mirror"), "{err}");
     assert!(!dir.path().join("comparison.json").exists());
 }
+
+#[test]
+fn refuses_humans_with_a_reaction_delay() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let p = scenario_variant(dir.path(), "idm_ring.toml", |t| {
+        t.replace("model = \"idm\"", "model = \"idm\"\ntau = 0.5")
+    });
+    let sc = Scenario::load(&p).unwrap();
+    let err = compare(&sc, None, true, &sumo, dir.path())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("humans.tau") && err.contains("mirror"),
+        "{err}"
+    );
+}
+
+#[test]
+fn per_vehicle_parameters_map_to_their_own_types() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    // desired time gaps drawn per vehicle (seeded): one vType each
+    let p = scenario_variant(dir.path(), "idm_ring.toml", |t| {
+        t.replace(
+            "T = 1.0,",
+            "T = { dist = \"normal\", mean = 1.0, std = 0.2, min = 0.6, max = 1.5 },",
+        )
+    });
+    let sc = Scenario::load(&p).unwrap();
+    let r = compare(&sc, None, true, &sumo, dir.path()).unwrap();
+    let rou = std::fs::read_to_string(dir.path().join("sumo/ring.rou.xml")).unwrap();
+    assert_eq!(rou.matches("<vType").count(), 22);
+    let c = &r.comparison;
+    assert!(c.speed_rmse < TOL && c.position_rmse < TOL, "{c:?}");
+}

@@ -40,6 +40,15 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
             sc.path.display()
         );
     }
+    if let Some(tau) = &sc.file.humans.tau {
+        if *tau != crate::scenario::ParamSpec::Fixed(0.0) {
+            bail!(
+                "{}: key `humans.tau`: SUMO's IDM has no reaction delay, so `cavsim sumo {mode}` needs \
+                 humans.tau = 0 (or no humans.tau); use `cavsim sumo mirror` to push delayed drivers into SUMO",
+                sc.path.display()
+            );
+        }
+    }
     for i in 0..sim.n {
         if sim.kind[i] == crate::sim::Kind::Hdv {
             let m = sim.model(i);

@@ -68,3 +68,54 @@ fn mirrored_fvdm_ring_follows_cavsim_and_gets_sumo_emissions() {
         uni.fuel_g_per_vkm
     );
 }
+
+#[test]
+fn mirrored_straight_platoon_follows_its_leader_profile() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("straight.toml");
+    std::fs::write(
+        &p,
+        r#"
+name = "straight_brake"
+seed = 1
+[road]
+type = "straight"
+[time]
+dt = 0.1
+duration = 120.0
+[vehicles]
+count = 10
+length = 4.5
+[initial]
+spacing = "equilibrium"
+[humans]
+model = "fvdm"
+params = { alpha = 0.8, beta = 0.3, v0 = 12.0, m = 0.15, bf = 10.0, bc = 7.0 }
+[leader]
+profile = "brake"
+speed = 10.0
+decel = 2.0
+start = 20.0
+duration = 3.0
+recovery = 5.0
+"#,
+    )
+    .unwrap();
+    let sc = Scenario::load(&p).unwrap();
+    let r = mirror(&sc, &MirrorOptions::default(), &sumo, dir.path())
+        .unwrap()
+        .run;
+    assert_eq!(r.vehicles, 11);
+    assert_eq!(r.speed_rmse, 0.0);
+    assert!(r.position_rmse < 1e-4 && r.position_max_abs < 0.05, "{r:?}");
+    // the head drove its profile: 10 m/s except for the braking episode
+    let head = &r.per_vehicle[0];
+    assert!((head.distance_km - 1.2).abs() < 0.03, "{head:?}");
+    assert!(r.per_vehicle.iter().all(|v| v.fuel_g > 0.0));
+    // compare refuses a straight road and points to mirror
+    let err = cavsim::sumo::compare::precheck(&sc, None, "compare")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("mirror"), "{err}");
+}

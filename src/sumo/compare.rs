@@ -36,7 +36,8 @@ pub fn apply_sumo_compat(sc: &mut Scenario) {
 pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> anyhow::Result<()> {
     if !sc.is_ring() {
         bail!(
-            "{}: `cavsim sumo {mode}` supports ring roads only (road.type = \"ring\")",
+            "{}: `cavsim sumo {mode}` supports ring roads only (road.type = \"ring\"); \
+             on a straight road SUMO cannot drive the platoon's head: use `cavsim sumo mirror`",
             sc.path.display()
         );
     }
@@ -71,12 +72,6 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
 pub fn precheck(sc: &Scenario, seed: Option<u64>, mode: &str) -> anyhow::Result<()> {
     let b = sc.build(seed.unwrap_or(sc.file.seed))?;
     if mode == "mirror" {
-        if !sc.is_ring() {
-            bail!(
-                "{}: `cavsim sumo mirror` supports ring roads only (road.type = \"ring\")",
-                sc.path.display()
-            );
-        }
         return Ok(());
     }
     check_sumo_humans(sc, &b.sim, mode)

@@ -247,7 +247,7 @@ pub fn couple(
                 h[i] = if n == 1 {
                     layout.length
                 } else {
-                    layout.diff(x[l], x[i]).rem_euclid(layout.length)
+                    layout.headway(x[l], x[i])
                 };
                 dv[i] = v[l] - v[i];
             }

@@ -1,8 +1,10 @@
-//! The SUMO input files of a ring scenario, written with quick-xml into one
+//! The SUMO input files of a scenario, written with quick-xml into one
 //! folder so that a user can open the `.sumocfg` in `sumo-gui`:
 //! `ring.nod.xml`, `ring.edg.xml` (-> `ring.net.xml` by netconvert),
-//! `ring.add.xml` (loop routes and rerouters), `ring.rou.xml` (types and
-//! vehicles) and `<name>.sumocfg`. Construction: sumo-notes, section 1.
+//! `ring.add.xml` (routes, and on a ring the rerouters), `ring.rou.xml`
+//! (types and vehicles) and `<name>.sumocfg`. Ring construction: sumo-notes,
+//! section 1. A straight road (mirror only) is a line of edges long enough
+//! for the whole run.
 
 use super::locate::SumoInstall;
 use crate::model::Model;
@@ -12,10 +14,12 @@ use quick_xml::Writer;
 use std::io;
 use std::path::{Path, PathBuf};
 
-/// How the ring's circumference is cut into edges and where cavsim's
-/// coordinate 0 lies on it.
+/// How the road is cut into edges and where cavsim's coordinate 0 lies on
+/// it.
 #[derive(Debug, Clone)]
 pub struct RingLayout {
+    /// A closed ring (positions wrap), else a straight road.
+    pub ring: bool,
     pub length: f64,
     pub edges: usize,
     pub edge_len: f64,
@@ -29,6 +33,7 @@ impl RingLayout {
     pub fn new(length: f64) -> RingLayout {
         let edges = ((length / 57.5).round() as usize).max(4);
         RingLayout {
+            ring: true,
             length,
             edges,
             edge_len: length / edges as f64,
@@ -36,16 +41,39 @@ impl RingLayout {
         }
     }
 
+    /// A straight road of `length` m in edges of about 500 m; cavsim
+    /// position `x` is at `x + phi` along it.
+    pub fn straight(length: f64, phi: f64) -> RingLayout {
+        let edges = ((length / 500.0).ceil() as usize).max(1);
+        RingLayout {
+            ring: false,
+            length,
+            edges,
+            edge_len: length / edges as f64,
+            phi,
+        }
+    }
+
     /// Edge index and front-bumper lane position of cavsim position `x`.
     pub fn place(&self, x: f64) -> (usize, f64) {
-        let s = (x + self.phi).rem_euclid(self.length);
+        let s = if self.ring {
+            (x + self.phi).rem_euclid(self.length)
+        } else {
+            x + self.phi
+        };
         let k = ((s / self.edge_len).floor() as usize).min(self.edges - 1);
         (k, s - k as f64 * self.edge_len)
     }
 
-    /// cavsim position on `[0, L)` of a vehicle at `pos` on edge `e<k>`.
+    /// cavsim position (on a ring reduced onto `[0, L)`) of a vehicle at
+    /// `pos` on edge `e<k>`.
     pub fn ring_pos(&self, edge: usize, pos: f64) -> f64 {
-        (edge as f64 * self.edge_len + pos - self.phi).rem_euclid(self.length)
+        let x = edge as f64 * self.edge_len + pos - self.phi;
+        if self.ring {
+            x.rem_euclid(self.length)
+        } else {
+            x
+        }
     }
 
     /// The edge index of a road id `e<k>` (or a lane id `e<k>_0`).
@@ -55,13 +83,33 @@ impl RingLayout {
         num.parse::<usize>().ok().filter(|&k| k < self.edges)
     }
 
-    /// Signed difference `a - b` of two ring positions, in `[-L/2, L/2)`.
+    /// Signed difference `a - b` of two positions; on a ring the shorter
+    /// way round, in `[-L/2, L/2)`.
     pub fn diff(&self, a: f64, b: f64) -> f64 {
-        (a - b + 0.5 * self.length).rem_euclid(self.length) - 0.5 * self.length
+        if self.ring {
+            (a - b + 0.5 * self.length).rem_euclid(self.length) - 0.5 * self.length
+        } else {
+            a - b
+        }
     }
 
+    /// Headway (front to front) of a vehicle at `x` behind a leader at `lead`.
+    pub fn headway(&self, lead: f64, x: f64) -> f64 {
+        if self.ring {
+            self.diff(lead, x).rem_euclid(self.length)
+        } else {
+            lead - x
+        }
+    }
+
+    /// A lap from edge `k` (ring), or the rest of the road from it.
     fn lap_from(&self, k: usize) -> String {
-        (0..self.edges)
+        let n = if self.ring {
+            self.edges
+        } else {
+            self.edges - k
+        };
+        (0..n)
             .map(|j| format!("e{}", (k + j) % self.edges))
             .collect::<Vec<_>>()
             .join(" ")
@@ -145,15 +193,35 @@ pub fn write_ring(
     sumo: &SumoInstall,
     opt: &Options,
 ) -> anyhow::Result<Written> {
-    let Topology::Ring { length } = sim.topology else {
-        bail!("SUMO co-simulation supports ring roads only (this scenario is a straight road)");
-    };
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let n = sim.n;
-    let mut layout = RingLayout::new(length);
-    // keep every front bumper clear of an edge start, where SUMO would put
-    // the rear of a just-inserted car on the previous edge
-    layout.phi = choose_phi(sim, &layout);
+    let layout = match &sim.topology {
+        Topology::Ring { length } => {
+            let mut layout = RingLayout::new(*length);
+            // keep every front bumper clear of an edge start, where SUMO
+            // would put the rear of a just-inserted car on the previous edge
+            layout.phi = choose_phi(sim, &layout);
+            layout
+        }
+        Topology::Straight { leader } => {
+            if drivers.contains(&Driver::Sumo) {
+                bail!("on a straight road SUMO cannot drive the platoon's head: only `cavsim sumo mirror` supports straight roads");
+            }
+            // the last car's rear at 10 m; the head's distance over the run
+            // (its profile integrated) plus room
+            let lmax = sim.length.iter().cloned().fold(0.0f64, f64::max);
+            let xmin = sim.x.iter().cloned().fold(f64::INFINITY, f64::min);
+            let phi = 10.0 + lmax - xmin;
+            let steps = (opt.end / sim.dt).ceil() as u64;
+            let travel: f64 = (0..=steps)
+                .map(|k| leader.speed(k as f64 * sim.dt) * sim.dt)
+                .sum();
+            let xmax = sim.x.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            RingLayout::straight(phi + xmax + travel + 200.0, phi)
+        }
+    };
+    let ring = layout.ring;
+    let length = layout.length;
     let max_speed = (0..n)
         .filter_map(|i| match sim.model(i) {
             Model::Idm(m) => Some(m.v0),
@@ -162,20 +230,29 @@ pub fn write_ring(
         .fold(30.0f64, f64::max);
     let lane_speed = max_speed.max(30.0);
 
-    // nodes on a circle, arcs between them with exact lengths
+    // ring: nodes on a circle, arcs between them with exact lengths;
+    // straight: nodes on a line
     let r = length / (2.0 * std::f64::consts::PI);
     let e = layout.edges;
     let angle = |u: f64| 2.0 * std::f64::consts::PI * u / e as f64;
+    let point = |u: f64| -> (f64, f64) {
+        if ring {
+            (r * angle(u).cos(), r * angle(u).sin())
+        } else {
+            (u * layout.edge_len, 0.0)
+        }
+    };
+    let nodes = if ring { e } else { e + 1 };
     let mut w = Writer::new_with_indent(Vec::new(), b' ', 4);
     w.create_element("nodes")
         .write_inner_content(|w| {
-            for k in 0..e {
-                let a = angle(k as f64);
+            for k in 0..nodes {
+                let (x, y) = point(k as f64);
                 w.create_element("node")
                     .with_attributes([
                         ("id", format!("n{k}").as_str()),
-                        ("x", num(r * a.cos()).as_str()),
-                        ("y", num(r * a.sin()).as_str()),
+                        ("x", num(x).as_str()),
+                        ("y", num(y).as_str()),
                         ("type", "priority"),
                     ])
                     .write_empty()?;
@@ -191,8 +268,8 @@ pub fn write_ring(
             for k in 0..e {
                 let shape = (0..=16)
                     .map(|j| {
-                        let a = angle(k as f64 + j as f64 / 16.0);
-                        format!("{:.6},{:.6}", r * a.cos(), r * a.sin())
+                        let (x, y) = point(k as f64 + j as f64 / 16.0);
+                        format!("{x:.6},{y:.6}")
                     })
                     .collect::<Vec<_>>()
                     .join(" ");
@@ -200,7 +277,7 @@ pub fn write_ring(
                     .with_attributes([
                         ("id", format!("e{k}").as_str()),
                         ("from", format!("n{k}").as_str()),
-                        ("to", format!("n{}", (k + 1) % e).as_str()),
+                        ("to", format!("n{}", (k + 1) % nodes).as_str()),
                         ("priority", "1"),
                         ("numLanes", "1"),
                         ("speed", num(lane_speed).as_str()),
@@ -254,7 +331,7 @@ pub fn write_ring(
                     ])
                     .write_empty()?;
             }
-            for k in 0..e {
+            for k in (0..e).filter(|_| ring) {
                 w.create_element("rerouter")
                     .with_attributes([
                         ("id", format!("rr_{k}").as_str()),

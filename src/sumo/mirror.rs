@@ -157,12 +157,6 @@ pub fn mirror(
 ) -> anyhow::Result<MirrorOutput> {
     let seed = opt.seed.unwrap_or(sc.file.seed);
     let mut built = sc.build(seed)?;
-    if !sc.is_ring() {
-        bail!(
-            "{}: `cavsim sumo mirror` supports ring roads only (road.type = \"ring\")",
-            sc.path.display()
-        );
-    }
     let n = built.sim.n;
     let dt = built.sim.dt;
     let duration = built.duration;

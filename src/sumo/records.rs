@@ -102,8 +102,14 @@ pub fn summarize(
         sim.v.copy_from_slice(&rec.v[k]);
         #[allow(clippy::needless_range_loop)]
         for i in 0..n {
+            if !layout.ring && i == 0 {
+                // the head of a straight platoon has no leader
+                sim.h[0] = f64::INFINITY;
+                sim.dv[0] = 0.0;
+                continue;
+            }
             let l = if i == 0 { n - 1 } else { i - 1 };
-            let h = layout.diff(sim.x[l], sim.x[i]).rem_euclid(layout.length);
+            let h = layout.headway(sim.x[l], sim.x[i]);
             // a single vehicle on a ring follows itself one lap ahead
             sim.h[i] = if n == 1 { layout.length } else { h };
             sim.dv[i] = sim.v[l] - sim.v[i];

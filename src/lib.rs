@@ -9,4 +9,5 @@ pub mod report;
 pub mod scenario;
 pub mod sim;
 pub mod stability;
+pub mod sumo;
 pub mod sweep;

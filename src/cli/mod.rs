@@ -8,4 +8,5 @@ pub mod progress;
 pub mod run;
 pub mod smooth;
 pub mod stability;
+pub mod sumo;
 pub mod sweep;

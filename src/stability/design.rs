@@ -116,11 +116,22 @@ impl Problem {
 
     /// Per-draw measures of one triple.
     pub fn measures(&self, k: [f64; 3]) -> Vec<Measures> {
-        let mut row = CavRow::new(&self.cav(k), &self.grid.points, self.settings.eta);
-        self.tables
-            .iter()
-            .map(|t| t.measures_with(&mut row))
-            .collect()
+        thread_local! {
+            static ROW: std::cell::RefCell<Option<CavRow>> = const { std::cell::RefCell::new(None) };
+        }
+        // one buffer per worker thread: no allocation per triple
+        ROW.with(|cell| {
+            let mut slot = cell.borrow_mut();
+            let (cav, w, eta) = (self.cav(k), &self.grid.points, self.settings.eta);
+            let row = match slot.as_mut() {
+                Some(r) => {
+                    r.fill(&cav, w, eta);
+                    r
+                }
+                None => slot.insert(CavRow::new(&cav, w, eta)),
+            };
+            self.tables.iter().map(|t| t.measures_with(row)).collect()
+        })
     }
 
     /// The objective of one triple; infeasible (Eq. 33 or a negative gain)

@@ -254,27 +254,41 @@ pub struct CavRow {
 
 impl CavRow {
     pub fn new(cav: &CavGains, w: &[f64], eta: f64) -> CavRow {
-        let m = w.len();
-        let (mut a, mut b, mut d) = (
-            Vec::with_capacity(m),
-            Vec::with_capacity(m),
-            Vec::with_capacity(m),
-        );
+        let mut row = CavRow {
+            a: Vec::new(),
+            b: Vec::new(),
+            d: Vec::new(),
+            c_stable: Vec::new(),
+            c_se: Vec::new(),
+            eta2: 0.0,
+            log_eta: 0.0,
+        };
+        row.fill(cav, w, eta);
+        row
+    }
+
+    /// Refill for another CAV, reusing the buffers (the search calls this
+    /// once per gain triple).
+    pub fn fill(&mut self, cav: &CavGains, w: &[f64], eta: f64) {
+        for v in [
+            &mut self.a,
+            &mut self.b,
+            &mut self.d,
+            &mut self.c_stable,
+            &mut self.c_se,
+        ] {
+            v.clear();
+        }
         for &x in w {
             let (p, q, r) = cav.mag2_parts(x);
-            a.push(p);
-            b.push(q);
-            d.push(r);
+            self.a.push(p);
+            self.b.push(q);
+            self.d.push(r);
         }
-        CavRow {
-            a,
-            b,
-            d,
-            c_stable: vec![f64::NAN; m],
-            c_se: vec![f64::NAN; m],
-            eta2: eta * eta,
-            log_eta: eta.ln(),
-        }
+        self.c_stable.resize(w.len(), f64::NAN);
+        self.c_se.resize(w.len(), f64::NAN);
+        self.eta2 = eta * eta;
+        self.log_eta = eta.ln();
     }
 }
 

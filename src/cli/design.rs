@@ -108,8 +108,8 @@ impl DesignArgs {
 
 pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
     let settings = args.settings()?;
-    let pool = args.humans_from.pool()?;
-    let (rep, problem, _) = design::run(
+    let (pool, excluded) = args.humans_from.pool()?;
+    let (mut rep, problem, _) = design::run(
         &pool,
         settings,
         args.report_draws,
@@ -126,6 +126,7 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
             [rep.gains.k1, rep.gains.k2, rep.gains.k3],
         )?;
     }
+    rep.excluded_locally_unstable = excluded;
     if rep.band.w0_union == 0.0 {
         println!("no human of the inventory amplifies at any frequency: every gain triple keeps all of them (the search has nothing to optimise)");
     }

@@ -43,11 +43,32 @@ impl GainArgs {
         })
     }
 
-    /// The inventory's humans with their gains.
-    pub fn pool(&self) -> anyhow::Result<Vec<Human>> {
+    /// The inventory's humans with their gains, without the locally
+    /// unstable ones (returned apart by pair id): beyond its delay margin a
+    /// driver oscillates with growing amplitude even behind a steady leader,
+    /// and its frequency response describes no steady state.
+    pub fn pool(&self) -> anyhow::Result<(Vec<Human>, Vec<String>)> {
         let inv = Inventory::read(&self.inventory)?;
-        humans_from_inventory(&inv, self.source()?)
-            .with_context(|| format!("{}", self.inventory.display()))
+        let all = humans_from_inventory(&inv, self.source()?)
+            .with_context(|| format!("{}", self.inventory.display()))?;
+        let (pool, out): (Vec<Human>, Vec<Human>) =
+            all.into_iter().partition(|h| h.tau < delay_margin(h.gains));
+        let excluded: Vec<String> = out.into_iter().map(|h| h.pair_id).collect();
+        if !excluded.is_empty() {
+            eprintln!(
+                "{}: {} of {} drivers are locally unstable (tau beyond the delay margin) and are left out",
+                self.inventory.display(),
+                excluded.len(),
+                excluded.len() + pool.len()
+            );
+        }
+        if pool.is_empty() {
+            anyhow::bail!(
+                "{}: every driver is locally unstable at these gains; nothing to analyse",
+                self.inventory.display()
+            );
+        }
+        Ok((pool, excluded))
     }
 }
 
@@ -114,7 +135,7 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
     if args.freqs == 0 {
         anyhow::bail!("--freqs: must be at least 1");
     }
-    let pool = args.humans_from.pool()?;
+    let (pool, excluded) = args.humans_from.pool()?;
     let gains = match (&args.gains, &args.design) {
         (Some(g), _) if g.len() != 3 => {
             anyhow::bail!("--gains: expected three values k1,k2,k3, found {}", g.len())
@@ -139,6 +160,9 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
             GainSource::Speed { speed } => format!("recomputed at equilibrium for {speed} m/s"),
         }
     );
+    if !excluded.is_empty() {
+        println!("left out as locally unstable: {}", excluded.join(" "));
+    }
     println!(
         "{:>12} {:>6} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9} {:>7}",
         "driver", "tau", "headway", "k1", "k2", "k3", "w0 Eq.29", "w0 exact", "tau max", "in seq"
@@ -192,7 +216,7 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
             (-e33).sqrt()
         );
     }
-    let grid = FreqGrid::new(FreqGrid::band_top(&pool, args.band), args.freqs);
+    let grid = FreqGrid::for_pool(&pool, args.band, args.freqs);
     let table = PlatoonTable::new(&PoolTable::new(&pool, grid), &seq);
     let m = table.measures(&cav, args.eta);
     let sat = |n: usize| {

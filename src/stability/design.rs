@@ -96,7 +96,7 @@ impl Problem {
         settings: Settings,
         sequences: Vec<Vec<usize>>,
     ) -> Problem {
-        let grid = FreqGrid::new(FreqGrid::band_top(pool, settings.band), settings.freqs);
+        let grid = FreqGrid::for_pool(pool, settings.band, settings.freqs);
         let pool_table = PoolTable::new(pool, grid.clone());
         let tables = sequences
             .iter()
@@ -365,6 +365,8 @@ pub struct DesignReport {
     pub feasible_triples: usize,
     pub k1_zero: K1Zero,
     pub distribution: DistributionReport,
+    /// Inventory drivers left out as locally unstable (set by the caller).
+    pub excluded_locally_unstable: Vec<String>,
     pub seconds: f64,
 }
 
@@ -456,6 +458,7 @@ pub fn run(
             n_stable: Distribution::of(&ns),
             n_se: Distribution::of(&ne),
         },
+        excluded_locally_unstable: Vec::new(),
         seconds: t0.elapsed().as_secs_f64(),
         settings,
     };

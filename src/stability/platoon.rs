@@ -57,7 +57,28 @@ impl FreqGrid {
         FreqGrid { top, points }
     }
 
+    /// [`FreqGrid::new`] plus the frequency of every pool human's peak
+    /// `|T_i|` inside the band. A driver near its delay margin has a narrow
+    /// resonance that a fixed grid can step over; on its own it can break a
+    /// bound there.
+    pub fn for_pool(pool: &[Human], band: Band, m: usize) -> FreqGrid {
+        let mut g = FreqGrid::new(FreqGrid::band_top(pool, band), m);
+        if g.top > 0.0 {
+            for h in pool {
+                if let Some(w) = peak_frequency(h) {
+                    if w > 0.0 && w <= g.top {
+                        g.points.push(w);
+                    }
+                }
+            }
+            g.points.sort_by(f64::total_cmp);
+            g.points.dedup();
+        }
+        g
+    }
+
     /// The band edge of `pool` for `band` (exact critical frequencies).
+
     pub fn band_top(pool: &[Human], band: Band) -> f64 {
         let w0 = pool.iter().map(|h| w0_exact(h.gains, h.tau));
         match band {
@@ -65,6 +86,42 @@ impl FreqGrid {
             Band::Eq30 => w0.fold(f64::INFINITY, f64::min),
         }
     }
+}
+
+/// Where `|T_i(jw)|` of one human is largest, if it exceeds 1: a scan of
+/// 4000 points up to the bound above which `|T_i| < 1`, then golden-section
+/// refinement between the neighbours of the best point.
+pub fn peak_frequency(h: &Human) -> Option<f64> {
+    let top = super::critical::excess_upper_bound(h.gains);
+    if !(top > 0.0 && top.is_finite()) {
+        return None;
+    }
+    let f = |w: f64| hdv_log_abs(h.gains, h.tau, w);
+    let n = 4000;
+    let step = top / n as f64;
+    let (mut best, mut bw) = (f64::NEG_INFINITY, 0.0);
+    for i in 1..=n {
+        let w = i as f64 * step;
+        let v = f(w);
+        if v > best {
+            best = v;
+            bw = w;
+        }
+    }
+    if best <= 0.0 {
+        return None;
+    }
+    let (mut a, mut b) = ((bw - step).max(0.0), bw + step);
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..60 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if f(c) > f(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    Some(0.5 * (a + b))
 }
 
 /// `ln|T_i(jw_k)|` of every human of a pool at every grid frequency,

@@ -127,6 +127,9 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
         )?;
     }
     rep.excluded_locally_unstable = excluded;
+    if rep.gains.k1 == 0.0 && rep.gains.k3 == 0.0 {
+        println!("warning: with k1 = k3 = 0 the CAV ignores its leader (T_A = 0): the objective is saturated on the design draws and the smallest gains won the tie; use more --draws or a lower --percentile");
+    }
     if rep.band.w0_union == 0.0 {
         println!("no human of the inventory amplifies at any frequency: every gain triple keeps all of them (the search has nothing to optimise)");
     }

@@ -78,7 +78,6 @@ impl FreqGrid {
     }
 
     /// The band edge of `pool` for `band` (exact critical frequencies).
-
     pub fn band_top(pool: &[Human], band: Band) -> f64 {
         let w0 = pool.iter().map(|h| w0_exact(h.gains, h.tau));
         match band {

@@ -265,3 +265,38 @@ fn infeasible_gains_are_never_chosen() {
     let (o, _) = search(&p);
     assert!(p.cav(o.best).condition() >= 0.0);
 }
+
+#[test]
+fn resonance_peaks_are_found_and_put_on_the_grid() {
+    use cavsim::stability::platoon::peak_frequency;
+    let pool = pool();
+    for h in &pool {
+        let w = peak_frequency(h).expect("every test driver amplifies somewhere");
+        // an independent dense scan finds no higher value
+        let best = (1..200_000)
+            .map(|i| i as f64 * 2e-5 * 4.0)
+            .map(|x| hdv_log_abs(h.gains, h.tau, x))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            hdv_log_abs(h.gains, h.tau, w) >= best - 1e-9,
+            "{}",
+            h.pair_id
+        );
+    }
+    // a string-stable driver has no peak above 1
+    let stable = human(
+        Gains {
+            k1: 0.5,
+            k2: 2.0,
+            k3: 1.0,
+        },
+        0.0,
+    );
+    assert!(peak_frequency(&stable).is_none());
+    let g = FreqGrid::for_pool(&pool, Band::Union, 50);
+    for h in &pool {
+        let w = peak_frequency(h).unwrap();
+        assert!(g.points.iter().any(|&p| p == w));
+    }
+    assert!(g.points.windows(2).all(|p| p[0] < p[1]));
+}

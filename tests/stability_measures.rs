@@ -296,7 +296,7 @@ fn resonance_peaks_are_found_and_put_on_the_grid() {
     let g = FreqGrid::for_pool(&pool, Band::Union, 50);
     for h in &pool {
         let w = peak_frequency(h).unwrap();
-        assert!(g.points.iter().any(|&p| p == w));
+        assert!(g.points.contains(&w));
     }
     assert!(g.points.windows(2).all(|p| p[0] < p[1]));
 }

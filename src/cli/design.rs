@@ -108,8 +108,8 @@ impl DesignArgs {
 
 pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
     let settings = args.settings()?;
-    let pool = args.humans_from.pool()?;
-    let (rep, problem, _) = design::run(
+    let (pool, excluded) = args.humans_from.pool()?;
+    let (mut rep, problem, _) = design::run(
         &pool,
         settings,
         args.report_draws,
@@ -125,6 +125,10 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
             &problem,
             [rep.gains.k1, rep.gains.k2, rep.gains.k3],
         )?;
+    }
+    rep.excluded_locally_unstable = excluded;
+    if rep.gains.k1 == 0.0 && rep.gains.k3 == 0.0 {
+        println!("warning: with k1 = k3 = 0 the CAV ignores its leader (T_A = 0): the objective is saturated on the design draws and the smallest gains won the tie; use more --draws or a lower --percentile");
     }
     if rep.band.w0_union == 0.0 {
         println!("no human of the inventory amplifies at any frequency: every gain triple keeps all of them (the search has nothing to optimise)");

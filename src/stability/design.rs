@@ -96,7 +96,7 @@ impl Problem {
         settings: Settings,
         sequences: Vec<Vec<usize>>,
     ) -> Problem {
-        let grid = FreqGrid::new(FreqGrid::band_top(pool, settings.band), settings.freqs);
+        let grid = FreqGrid::for_pool(pool, settings.band, settings.freqs);
         let pool_table = PoolTable::new(pool, grid.clone());
         let tables = sequences
             .iter()
@@ -116,11 +116,22 @@ impl Problem {
 
     /// Per-draw measures of one triple.
     pub fn measures(&self, k: [f64; 3]) -> Vec<Measures> {
-        let mut row = CavRow::new(&self.cav(k), &self.grid.points, self.settings.eta);
-        self.tables
-            .iter()
-            .map(|t| t.measures_with(&mut row))
-            .collect()
+        thread_local! {
+            static ROW: std::cell::RefCell<Option<CavRow>> = const { std::cell::RefCell::new(None) };
+        }
+        // one buffer per worker thread: no allocation per triple
+        ROW.with(|cell| {
+            let mut slot = cell.borrow_mut();
+            let (cav, w, eta) = (self.cav(k), &self.grid.points, self.settings.eta);
+            let row = match slot.as_mut() {
+                Some(r) => {
+                    r.fill(&cav, w, eta);
+                    r
+                }
+                None => slot.insert(CavRow::new(&cav, w, eta)),
+            };
+            self.tables.iter().map(|t| t.measures_with(row)).collect()
+        })
     }
 
     /// The objective of one triple; infeasible (Eq. 33 or a negative gain)
@@ -354,6 +365,8 @@ pub struct DesignReport {
     pub feasible_triples: usize,
     pub k1_zero: K1Zero,
     pub distribution: DistributionReport,
+    /// Inventory drivers left out as locally unstable (set by the caller).
+    pub excluded_locally_unstable: Vec<String>,
     pub seconds: f64,
 }
 
@@ -445,6 +458,7 @@ pub fn run(
             n_stable: Distribution::of(&ns),
             n_se: Distribution::of(&ne),
         },
+        excluded_locally_unstable: Vec::new(),
         seconds: t0.elapsed().as_secs_f64(),
         settings,
     };

@@ -57,6 +57,26 @@ impl FreqGrid {
         FreqGrid { top, points }
     }
 
+    /// [`FreqGrid::new`] plus the frequency of every pool human's peak
+    /// `|T_i|` inside the band. A driver near its delay margin has a narrow
+    /// resonance that a fixed grid can step over; on its own it can break a
+    /// bound there.
+    pub fn for_pool(pool: &[Human], band: Band, m: usize) -> FreqGrid {
+        let mut g = FreqGrid::new(FreqGrid::band_top(pool, band), m);
+        if g.top > 0.0 {
+            for h in pool {
+                if let Some(w) = peak_frequency(h) {
+                    if w > 0.0 && w <= g.top {
+                        g.points.push(w);
+                    }
+                }
+            }
+            g.points.sort_by(f64::total_cmp);
+            g.points.dedup();
+        }
+        g
+    }
+
     /// The band edge of `pool` for `band` (exact critical frequencies).
     pub fn band_top(pool: &[Human], band: Band) -> f64 {
         let w0 = pool.iter().map(|h| w0_exact(h.gains, h.tau));
@@ -65,6 +85,42 @@ impl FreqGrid {
             Band::Eq30 => w0.fold(f64::INFINITY, f64::min),
         }
     }
+}
+
+/// Where `|T_i(jw)|` of one human is largest, if it exceeds 1: a scan of
+/// 4000 points up to the bound above which `|T_i| < 1`, then golden-section
+/// refinement between the neighbours of the best point.
+pub fn peak_frequency(h: &Human) -> Option<f64> {
+    let top = super::critical::excess_upper_bound(h.gains);
+    if !(top > 0.0 && top.is_finite()) {
+        return None;
+    }
+    let f = |w: f64| hdv_log_abs(h.gains, h.tau, w);
+    let n = 4000;
+    let step = top / n as f64;
+    let (mut best, mut bw) = (f64::NEG_INFINITY, 0.0);
+    for i in 1..=n {
+        let w = i as f64 * step;
+        let v = f(w);
+        if v > best {
+            best = v;
+            bw = w;
+        }
+    }
+    if best <= 0.0 {
+        return None;
+    }
+    let (mut a, mut b) = ((bw - step).max(0.0), bw + step);
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..60 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if f(c) > f(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    Some(0.5 * (a + b))
 }
 
 /// `ln|T_i(jw_k)|` of every human of a pool at every grid frequency,
@@ -254,27 +310,41 @@ pub struct CavRow {
 
 impl CavRow {
     pub fn new(cav: &CavGains, w: &[f64], eta: f64) -> CavRow {
-        let m = w.len();
-        let (mut a, mut b, mut d) = (
-            Vec::with_capacity(m),
-            Vec::with_capacity(m),
-            Vec::with_capacity(m),
-        );
+        let mut row = CavRow {
+            a: Vec::new(),
+            b: Vec::new(),
+            d: Vec::new(),
+            c_stable: Vec::new(),
+            c_se: Vec::new(),
+            eta2: 0.0,
+            log_eta: 0.0,
+        };
+        row.fill(cav, w, eta);
+        row
+    }
+
+    /// Refill for another CAV, reusing the buffers (the search calls this
+    /// once per gain triple).
+    pub fn fill(&mut self, cav: &CavGains, w: &[f64], eta: f64) {
+        for v in [
+            &mut self.a,
+            &mut self.b,
+            &mut self.d,
+            &mut self.c_stable,
+            &mut self.c_se,
+        ] {
+            v.clear();
+        }
         for &x in w {
             let (p, q, r) = cav.mag2_parts(x);
-            a.push(p);
-            b.push(q);
-            d.push(r);
+            self.a.push(p);
+            self.b.push(q);
+            self.d.push(r);
         }
-        CavRow {
-            a,
-            b,
-            d,
-            c_stable: vec![f64::NAN; m],
-            c_se: vec![f64::NAN; m],
-            eta2: eta * eta,
-            log_eta: eta.ln(),
-        }
+        self.c_stable.resize(w.len(), f64::NAN);
+        self.c_se.resize(w.len(), f64::NAN);
+        self.eta2 = eta * eta;
+        self.log_eta = eta.ln();
     }
 }
 

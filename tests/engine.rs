@@ -469,3 +469,54 @@ params = { v0 = 15.0, T = 1.2, a = 1.0, b = 1.5, s0 = 2.0 }
     let e = Scenario::load(&path).unwrap_err().to_string();
     assert!(e.contains("lead.csv:3: column `v` is not a number"), "{e}");
 }
+
+#[test]
+fn stable_only_skips_drivers_beyond_their_delay_margin() {
+    use cavsim::calibrate::inventory::{fvdm_entry, Inventory, INVENTORY_FORMAT};
+    use cavsim::scenario::Scenario;
+    let tmp = tempfile::tempdir().unwrap();
+    let law = Fvdm {
+        alpha: 2.0,
+        beta: 0.5,
+        v0: 10.0,
+        m: 0.15,
+        bf: 10.0,
+        bc: 7.0,
+    };
+    // the same law without delay and with 3 s, far beyond its margin
+    // (atan2(K w_c, k1) / w_c < 1 s for these gains)
+    let entries = vec![
+        fvdm_entry("ok", law, 0.0, 12.0),
+        fvdm_entry("late", law, 3.0, 12.0),
+    ];
+    let inv = Inventory {
+        format: INVENTORY_FORMAT.into(),
+        seed: 0,
+        settings: serde_json::Value::Null,
+        entries,
+    };
+    std::fs::write(
+        tmp.path().join("inv.json"),
+        serde_json::to_string(&inv).unwrap(),
+    )
+    .unwrap();
+    let text = "[road]\ntype = \"ring\"\nlength = 230.0\n[time]\ndt = 0.1\nduration = 10.0\n[vehicles]\ncount = 22\n[humans]\ninventory = \"inv.json\"\nSTABLE\n";
+    let build = |stable: bool| {
+        let p = tmp.path().join("s.toml");
+        std::fs::write(
+            &p,
+            text.replace("STABLE", if stable { "stable_only = true" } else { "" }),
+        )
+        .unwrap();
+        Scenario::load(&p).unwrap().build(3).unwrap()
+    };
+    let all = build(false);
+    let stable = build(true);
+    let delayed =
+        |b: &cavsim::scenario::Built| (0..b.sim.n).filter(|&i| b.sim.delay_of(i) > 0.0).count();
+    assert!(
+        delayed(&all) > 0,
+        "22 draws of two entries include the late one"
+    );
+    assert_eq!(delayed(&stable), 0);
+}

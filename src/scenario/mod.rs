@@ -302,8 +302,22 @@ impl Scenario {
                     "give either an inventory or model and params, not both",
                 ));
             }
-            let inv =
+            let mut inv =
                 Inventory::read(&path).map_err(|e| self.err("humans.inventory", e.to_string()))?;
+            if h.stable_only {
+                let all = inv.entries.len();
+                inv.entries
+                    .retain(|e| e.tau < crate::stability::critical::delay_margin(e.gains));
+                if inv.entries.is_empty() {
+                    return Err(self.err(
+                        "humans.stable_only",
+                        format!(
+                            "none of the {all} drivers of {} is locally stable",
+                            path.display()
+                        ),
+                    ));
+                }
+            }
             self.inventory = Some(inv);
         } else {
             let model = h.model.as_deref().ok_or_else(|| {

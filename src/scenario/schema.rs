@@ -167,6 +167,11 @@ pub struct Humans {
     /// Draw each human's law and delay from this inventory file (relative
     /// to the scenario file) instead of `model`/`params`.
     pub inventory: Option<String>,
+    /// Draw only the inventory's locally stable drivers: those whose delay is
+    /// below the delay margin of their linearised law at their calibrated
+    /// headway (a driver beyond it oscillates ever more behind a steady leader).
+    #[serde(default)]
+    pub stable_only: bool,
     #[serde(default = "neg_inf")]
     pub accel_min: f64,
     #[serde(default = "pos_inf")]

@@ -169,6 +169,12 @@ impl Sim {
         &self.model[i]
     }
 
+    /// Reaction delay of vehicle `i` (s).
+    pub fn delay_of(&self, i: usize) -> f64 {
+        let d = self.delay[i];
+        (d.steps as f64 + d.frac) * self.dt
+    }
+
     pub fn leader_len(&self, i: usize) -> f64 {
         self.leader_len[i]
     }

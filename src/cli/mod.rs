@@ -2,7 +2,10 @@
 
 pub mod bench;
 pub mod calibrate;
+pub mod design;
 pub mod pairs;
 pub mod progress;
 pub mod run;
 pub mod smooth;
+pub mod stability;
+pub mod sweep;

@@ -216,7 +216,7 @@ impl Scenario {
                 }
                 let lmax = v.length.max(v.cav_length.unwrap_or(v.length));
                 let need = v.count as f64 * lmax;
-                if !(*length > need) {
+                if *length <= need || length.is_nan() {
                     return Err(self.err(
                         "road.length",
                         format!(
@@ -243,7 +243,7 @@ impl Scenario {
                     ));
                 }
                 if let Some(Spacing::Headway(h)) = f.initial.spacing {
-                    if !(h > v.length) {
+                    if h <= v.length || h.is_nan() {
                         return Err(self.err(
                             "initial.spacing",
                             format!(
@@ -282,7 +282,7 @@ impl Scenario {
         }
         let f = &self.file;
         if let Some(LeaderProfile::Sine { period, .. }) = &f.leader {
-            if !(*period > 0.0) {
+            if *period <= 0.0 || period.is_nan() {
                 return Err(self.err("leader.period", format!("must be positive, found {period}")));
             }
         }
@@ -312,8 +312,14 @@ impl Scenario {
                     "missing: give a model (fvdm, ovm, idm) or an inventory",
                 )
             })?;
-            draw::check_params(model, &h.params, true)
-                .map_err(|(k, m)| self.err(&format!("humans.params.{k}"), m))?;
+            draw::check_params(model, &h.params, true).map_err(|(k, m)| {
+                let key = if k.is_empty() {
+                    "humans.model".into()
+                } else {
+                    format!("humans.params.{k}")
+                };
+                self.err(&key, m)
+            })?;
         }
         let f = &self.file;
         if let Some(tau) = &f.humans.tau {
@@ -565,6 +571,12 @@ impl Scenario {
                 let target = length / n as f64;
                 let v = match &init.speed {
                     Some(SpeedInit::Value(v)) => *v,
+                    // no vehicle has an equilibrium law (only gap-free CAVs):
+                    // the speed the scenario's humans would have
+                    _ if (0..n).all(|i| eq_h(specs, i, 1.0).is_none()) => match fixed_vstar {
+                        Some(v) => v,
+                        None => self.reference_human_speed(target),
+                    },
                     _ => solve_speed(|v| mean_eq(specs, v), target),
                 };
                 let equilibrium = init.spacing == Some(Spacing::Named(SpacingRule::Equilibrium));
@@ -625,6 +637,40 @@ impl Scenario {
             specs[p.vehicle].v0 = (specs[p.vehicle].v0 + p.dv).max(0.0);
         }
         Ok(())
+    }
+}
+
+impl Scenario {
+    /// Equilibrium speed at headway `h` of the scenario's typical human: the
+    /// mean over the inventory, or the central value of each parameter.
+    fn reference_human_speed(&self, h: f64) -> f64 {
+        let l = self.file.vehicles.length;
+        if let Some(inv) = &self.inventory {
+            let s: f64 = inv
+                .entries
+                .iter()
+                .map(|e| e.params.equilibrium_speed(h, l, 0.0))
+                .sum();
+            return s / inv.entries.len() as f64;
+        }
+        let central: std::collections::BTreeMap<String, ParamSpec> = self
+            .file
+            .humans
+            .params
+            .iter()
+            .map(|(k, p)| {
+                let c = match p {
+                    ParamSpec::Fixed(x) => *x,
+                    ParamSpec::Dist(Dist::Normal { mean, min, max, .. }) => mean.clamp(*min, *max),
+                    ParamSpec::Dist(Dist::Uniform { low, high }) => 0.5 * (low + high),
+                    ParamSpec::Dist(Dist::Lognormal { median, .. }) => *median,
+                };
+                (k.clone(), ParamSpec::Fixed(c))
+            })
+            .collect();
+        let name = self.file.humans.model.as_deref().unwrap_or("fvdm");
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        draw::model(name, &central, &mut rng).equilibrium_speed(h, l, 0.0)
     }
 }
 

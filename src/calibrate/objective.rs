@@ -1,5 +1,6 @@
 //! The calibration objective: simulate one follower behind its measured
-//! leader with the engine's own law, delay line and update rule, and score
+//! leader with the engine's own law (`Model::accel_with`, the path `Sim`
+//! takes), delay line and update rule, and score
 //! the simulated headways against the measured ones (model-notes, "Mixed
 //! error"). Built once per pair; an evaluation allocates nothing.
 
@@ -171,6 +172,8 @@ impl Objective {
         }
         let (lo, hi) = (self.accel_min, self.accel_max);
         let nan_brake = if lo.is_finite() { lo } else { -9.0 };
+        // the law's parameter-only constant, once per run as in `Sim`
+        let c = law.constant();
         for k in 0..n - 1 {
             let h = self.x_lead[k] - x;
             let dv = self.v_lead[k] - v;
@@ -181,7 +184,7 @@ impl Objective {
             } else {
                 (h, v, dv)
             };
-            let a = law.accel(hp, hp - ll, vp, dvp, 0.0);
+            let a = law.accel_with(hp, hp - ll, vp, dvp, 0.0, c);
             let a = if a.is_nan() {
                 nan_brake
             } else {

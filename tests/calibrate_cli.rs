@@ -201,3 +201,32 @@ fn bounds_file_restricts_the_search() {
         assert!((0.2..=0.4).contains(&e.tau), "{}", e.tau);
     }
 }
+
+#[test]
+fn raw_ngsim_input_is_smoothed_and_the_smoothing_recorded() {
+    // the data readers' raw US-101 test extract (tests/data/ngsim)
+    let raw =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ngsim/us101_0750_veh200plus.csv");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("inv.json");
+    let o = cavsim(&[
+        "calibrate",
+        raw.to_str().unwrap(),
+        "--min-frames",
+        "300",
+        "--generations",
+        "10",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let inv = Inventory::read(&out).unwrap();
+    assert!(!inv.entries.is_empty());
+    assert!(inv.entries.iter().all(|e| e.frames >= 300));
+    let s = &inv.settings["smoothing"];
+    assert_eq!(
+        (s["t_x"].as_f64(), s["t_v"].as_f64(), s["t_a"].as_f64()),
+        (Some(0.5), Some(1.0), Some(4.0))
+    );
+    assert_eq!(inv.settings["input_format"][0], "ngsim-csv");
+}

@@ -37,6 +37,8 @@ enum Cmd {
     Calibrate(cli::calibrate::CalibrateArgs),
     /// List leader-follower pairs of NGSIM trajectories or a pair file.
     Pairs(cli::pairs::PairsArgs),
+    /// Co-simulation with SUMO: compare, couple, mirror, bench.
+    Sumo(cli::sumo::SumoArgs),
 }
 
 fn main() -> ExitCode {
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Cmd::Smooth(a) => cli::smooth::execute(a),
         Cmd::Pairs(a) => cli::pairs::execute(a),
         Cmd::Calibrate(a) => cli::calibrate::execute(a),
+        Cmd::Sumo(a) => cli::sumo::execute(a),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

@@ -364,32 +364,34 @@ struct Pass<'a> {
 }
 
 impl Pass<'_> {
-    /// Law and update of vehicle `i` from its (delayed) inputs.
+    /// The law of vehicle `i` from its (delayed) inputs.
     #[inline(always)]
-    fn advance<const DELAYED: bool, const BALLISTIC: bool>(
-        &mut self,
-        i: usize,
-        hist: Option<&History>,
-    ) {
+    fn law<const DELAYED: bool>(&self, i: usize, hist: Option<&History>) -> f64 {
         let (hd, vd, dvd) = match hist {
             Some(hs) if DELAYED => hs.delayed(i, self.delay[i]),
             _ => (self.h[i], self.v[i], self.dv[i]),
         };
         let ll = self.leader_len[i];
         let acc = self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star, self.law_const[i]);
-        let acc = bound(acc, self.a_lo[i], self.a_hi[i]);
+        bound(acc, self.a_lo[i], self.a_hi[i])
+    }
+
+    /// Update of vehicle `i` with the acceleration already in `a[i]`.
+    #[inline(always)]
+    fn update<const BALLISTIC: bool>(&mut self, i: usize) {
         let (xi, vi) = if BALLISTIC {
-            integrate::ballistic(self.x[i], self.v[i], acc, self.dt)
+            integrate::ballistic(self.x[i], self.v[i], self.a[i], self.dt)
         } else {
-            integrate::euler(self.x[i], self.v[i], acc, self.dt)
+            integrate::euler(self.x[i], self.v[i], self.a[i], self.dt)
         };
-        self.a[i] = acc;
         self.x[i] = xi;
         self.v[i] = vi;
     }
 
-    /// Every vehicle from `first` on; vehicle `i >= 1` gets its new headway
-    /// right after its update, its leader `i - 1` being already updated.
+    /// Two passes: every law first (independent iterations, so the
+    /// processor overlaps their exponentials), then every update, with
+    /// vehicle `i >= 1` getting its new headway right after its update (its
+    /// leader `i - 1` being already updated).
     #[inline(always)]
     fn run<const DELAYED: bool, const BALLISTIC: bool>(
         &mut self,
@@ -397,12 +399,15 @@ impl Pass<'_> {
         mut hist: Option<&mut History>,
     ) {
         let n = self.x.len();
+        for i in first..n {
+            self.a[i] = self.law::<DELAYED>(i, hist.as_deref());
+        }
         let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
         if first == 0 {
-            self.advance::<DELAYED, BALLISTIC>(0, hist.as_deref());
+            self.update::<BALLISTIC>(0);
         }
         for i in 1..n {
-            self.advance::<DELAYED, BALLISTIC>(i, hist.as_deref());
+            self.update::<BALLISTIC>(i);
             let (xi, vi) = (self.x[i], self.v[i]);
             let hi = self.x[i - 1] - xi;
             let dvi = self.v[i - 1] - vi;

@@ -520,3 +520,49 @@ fn stable_only_skips_drivers_beyond_their_delay_margin() {
     );
     assert_eq!(delayed(&stable), 0);
 }
+
+#[test]
+fn run_without_a_file_uses_the_embedded_sugiyama_ring() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = cavsim()
+        .arg("run")
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = tmp.path().join("results/sugiyama_ring");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    // the same run as the shipped file
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out2 = cavsim()
+        .arg("run")
+        .arg(root.join("scenarios/sugiyama_ring.toml"))
+        .arg("--out")
+        .arg(tmp.path().join("file"))
+        .output()
+        .unwrap();
+    assert!(out2.status.success());
+    let s2: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(tmp.path().join("file/summary.json")).unwrap(),
+    )
+    .unwrap();
+    for k in [
+        "mean_speed",
+        "speed_std",
+        "stops",
+        "wave_speed_kmh",
+        "min_headway",
+    ] {
+        assert_eq!(s[k], s2[k], "{k}");
+    }
+    // no temporary files are left behind
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.contains(".tmp"), "{name}");
+    }
+}

@@ -230,3 +230,52 @@ fn raw_ngsim_input_is_smoothed_and_the_smoothing_recorded() {
     );
     assert_eq!(inv.settings["input_format"][0], "ngsim-csv");
 }
+
+#[test]
+fn require_stable_keeps_every_fit_within_its_delay_margin() {
+    use cavsim::stability::critical::delay_margin;
+    let dir = tempfile::tempdir().unwrap();
+    let count_unstable = |inv: &Inventory| {
+        inv.entries
+            .iter()
+            .filter(|e| e.tau >= delay_margin(e.gains))
+            .count()
+    };
+    // the paper's bounds alone give locally unstable fits on these pairs
+    let free = dir.path().join("free.json");
+    let input = extract();
+    let run = |out: &Path, extra: &[&str]| {
+        let out = out.display().to_string();
+        let mut args = vec![
+            "calibrate",
+            input.as_str(),
+            "--generations",
+            "200",
+            "--out",
+            out.as_str(),
+        ];
+        args.extend_from_slice(extra);
+        cavsim(&args)
+    };
+    let o = run(&free, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let inv_free = Inventory::read(&free).unwrap();
+    assert!(
+        count_unstable(&inv_free) > 0,
+        "the check below could not fail"
+    );
+    let stable = dir.path().join("stable.json");
+    let o = run(&stable, &["--require-stable"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let inv = Inventory::read(&stable).unwrap();
+    assert_eq!(inv.entries.len(), inv_free.entries.len());
+    assert_eq!(count_unstable(&inv), 0);
+    assert!(inv
+        .entries
+        .iter()
+        .all(|e| e.f_mix.is_finite() && e.f_mix < 1.0));
+    assert_eq!(
+        inv.settings["require_stable"],
+        serde_json::Value::Bool(true)
+    );
+}

@@ -8,6 +8,7 @@ pub mod optim;
 pub mod space;
 
 use crate::data::PairTrace;
+use crate::model::Model;
 use crate::sim::UpdateRule;
 use inventory::{Inventory, InventoryEntry, INVENTORY_FORMAT};
 use objective::{Errors, Objective, Workspace};
@@ -29,6 +30,10 @@ pub struct Settings {
     /// Calibrate on this leading fraction of each pair and report the error
     /// on the rest (`None`: calibrate on the whole pair).
     pub validate: Option<f64>,
+    /// Reject fits whose delay is at or beyond their delay margin
+    /// (`stability::critical::delay_margin` at the mean measured headway).
+    #[serde(default)]
+    pub require_stable: bool,
 }
 
 impl Settings {
@@ -40,6 +45,7 @@ impl Settings {
             rule: UpdateRule::Ballistic,
             seed,
             validate: None,
+            require_stable: false,
         }
     }
 }
@@ -70,16 +76,33 @@ pub fn optimise(obj: &Objective, s: &Settings, rng: &mut ChaCha8Rng) -> OptResul
     let sp = &s.space;
     let mut ws = Workspace::new(sp.max_tau(), obj.dt);
     let dim = sp.dim();
+    let h_mean = obj.s_data().iter().sum::<f64>() / obj.len() as f64;
     let f = |u: &[f64], out: &mut [f64]| {
         for (o, g) in out.iter_mut().zip(u.chunks_exact(dim)) {
             let (law, tau) = sp.decode(g);
-            *o = obj.f_mix(&law, tau, &mut ws);
+            *o = match s
+                .require_stable
+                .then(|| unstable_excess(&law, tau, h_mean, obj.leader_length))
+            {
+                // worse than any collision penalty, and graded so the search
+                // is led back towards the stable region
+                Some(Some(excess)) => 1e4 * (1.0 + excess),
+                _ => obj.f_mix(&law, tau, &mut ws),
+            };
         }
     };
     match s.optimizer {
         Optimizer::Ga => optim::ga(sp.dim(), f, &s.ga, rng),
         Optimizer::De => optim::de(sp.dim(), f, &s.ga, rng),
     }
+}
+
+/// How far `tau` is at or beyond the delay margin of `law` linearised at
+/// headway `h` (s), or `None` when the driver is locally stable there.
+pub fn unstable_excess(law: &Model, tau: f64, h: f64, leader_length: f64) -> Option<f64> {
+    let g = InventoryEntry::gains_for(law, h, leader_length);
+    let margin = crate::stability::critical::delay_margin(g);
+    (tau >= margin).then(|| tau - margin)
 }
 
 /// Calibrate pair number `index` of the input.

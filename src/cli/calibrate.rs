@@ -42,6 +42,11 @@ pub struct CalibrateArgs {
     /// Calibrate on the first part of each pair and report the error on the rest.
     #[arg(long)]
     pub validate: bool,
+    /// Keep every fit locally stable: reject parameter sets whose delay is at
+    /// or beyond the delay margin of their linearised law at the pair's mean
+    /// headway (such a driver oscillates ever more behind a steady leader).
+    #[arg(long)]
+    pub require_stable: bool,
     /// Fraction of each pair calibrated on with --validate.
     #[arg(long, default_value_t = 0.7)]
     pub validate_fraction: f64,
@@ -152,6 +157,7 @@ pub fn settings(args: &CalibrateArgs) -> anyhow::Result<Settings> {
         Rule::Euler => UpdateRule::Euler,
     };
     s.validate = args.validate.then_some(args.validate_fraction);
+    s.require_stable = args.require_stable;
     Ok(s)
 }
 

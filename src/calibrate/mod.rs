@@ -102,7 +102,7 @@ pub fn optimise(obj: &Objective, s: &Settings, rng: &mut ChaCha8Rng) -> OptResul
 pub fn unstable_excess(law: &Model, tau: f64, h: f64, leader_length: f64) -> Option<f64> {
     let g = InventoryEntry::gains_for(law, h, leader_length);
     let margin = crate::stability::critical::delay_margin(g);
-    (tau >= margin).then(|| tau - margin)
+    (tau >= margin).then_some(tau - margin)
 }
 
 /// Calibrate pair number `index` of the input.

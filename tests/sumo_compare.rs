@@ -160,3 +160,18 @@ fn per_vehicle_parameters_map_to_their_own_types() {
     let c = &r.comparison;
     assert!(c.speed_rmse < TOL && c.position_rmse < TOL, "{c:?}");
 }
+
+#[test]
+fn compat_matches_sumo_on_a_straight_platoon() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let sc = Scenario::load(&straight_idm(dir.path(), "")).unwrap();
+    let r = compare(&sc, None, true, &sumo, &dir.path().join("out")).unwrap();
+    let c = &r.comparison;
+    assert_eq!((c.vehicles, c.records), (11, 1201));
+    assert_eq!(c.sumo_vehicles_min, 11);
+    // the states come over TraCI in full precision here
+    assert!(c.speed_rmse < 1e-9 && c.position_rmse < 1e-8, "{c:?}");
+    // the braking wave reached the followers
+    assert!(c.sumo.min_speed < 6.0, "{}", c.sumo.min_speed);
+}

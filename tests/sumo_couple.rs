@@ -78,3 +78,27 @@ fn raw_client_gives_the_same_coupled_run_as_traci_rs() {
     assert_eq!(a.lines().count(), 1 + 601 * 22);
     assert!(a == b, "the two TraCI clients disagree");
 }
+
+#[test]
+fn coupled_straight_platoon_with_cavs_matches_cavsim() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let extra = "[cav]\ncount = 2\ngains = { k1 = 0.05, k2 = 1.0, k3 = 0.5 }\nlambda2 = 1.0\n";
+    let sc = Scenario::load(&straight_idm(dir.path(), extra)).unwrap();
+    let opt = CoupleOptions {
+        sumo_compat: true,
+        ..Default::default()
+    };
+    let r = couple(&sc, &opt, &sumo, &dir.path().join("out")).unwrap();
+    let c = &r.run;
+    assert_eq!(c.cav_indices.len(), 2);
+    assert_eq!(
+        (c.min_vehicles_seen, c.sumo_collisions, c.sumo_teleports),
+        (11, 0, 0)
+    );
+    let (v, x) = (
+        c.speed_rmse_vs_cavsim.unwrap(),
+        c.position_rmse_vs_cavsim.unwrap(),
+    );
+    assert!(v < 1e-9 && x < 1e-8, "speed {v}, position {x}");
+}

@@ -34,13 +34,6 @@ pub fn apply_sumo_compat(sc: &mut Scenario) {
 
 /// Refuse a scenario whose humans SUMO cannot drive natively.
 pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> anyhow::Result<()> {
-    if !sc.is_ring() {
-        bail!(
-            "{}: `cavsim sumo {mode}` supports ring roads only (road.type = \"ring\"); \
-             on a straight road SUMO cannot drive the platoon's head: use `cavsim sumo mirror`",
-            sc.path.display()
-        );
-    }
     if let Some(tau) = &sc.file.humans.tau {
         if *tau != crate::scenario::ParamSpec::Fixed(0.0) {
             bail!(
@@ -50,7 +43,9 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
             );
         }
     }
-    for i in 0..sim.n {
+    // the head of a straight platoon drives its profile over TraCI
+    let first = if sc.is_ring() { 0 } else { 1 };
+    for i in first..sim.n {
         if sim.kind[i] == crate::sim::Kind::Hdv {
             let m = sim.model(i);
             if !matches!(m, Model::Idm(_)) {
@@ -134,6 +129,9 @@ pub fn compare(
         );
     }
     check_sumo_humans(&sc, &built.sim, "compare")?;
+    if !sc.is_ring() {
+        return compare_straight(&sc, seed, sumo_compat, sumo, out);
+    }
     let n = built.sim.n;
     let drivers = vec![Driver::Sumo; n];
     let emergency = files::emergency_decels(&sc, &built.sim);
@@ -219,6 +217,67 @@ pub fn compare(
             "Speeds: cavsim and SUMO",
             ("cavsim", &cav_rec),
             ("SUMO", &sumo_rec),
+        )?;
+    }
+    Ok(CompareOutput {
+        comparison,
+        out: out.to_path_buf(),
+    })
+}
+
+/// A straight platoon: SUMO cannot drive the head's profile by itself, so
+/// the run goes through the coupling loop (head over TraCI, followers by
+/// SUMO's IDM) and is compared with cavsim's run.
+fn compare_straight(
+    sc: &Scenario,
+    seed: u64,
+    sumo_compat: bool,
+    sumo: &SumoInstall,
+    out: &Path,
+) -> anyhow::Result<CompareOutput> {
+    let opt = super::couple::CoupleOptions {
+        seed: Some(seed),
+        sumo_compat,
+        ..Default::default()
+    };
+    let r = super::couple::couple(sc, &opt, sumo, out)?;
+    let cav_rec = r.cavsim_records.as_ref().expect("reference run");
+    let ag = records::agreement(cav_rec, &r.records, &r.layout);
+    let run = &r.run;
+    let comparison = Comparison {
+        scenario: sc.name.clone(),
+        scenario_file: sc.path.display().to_string(),
+        sumo_version: sumo.version.clone(),
+        sumo_binary: sumo.sumo.display().to_string(),
+        sumo_compat,
+        update: sc.file.time.update,
+        seed,
+        dt: run.dt,
+        duration: run.duration,
+        vehicles: run.vehicles,
+        sumo_vehicles_min: run.min_vehicles_seen,
+        sumo_vehicles_max: run.vehicles,
+        fcd_precision: FCD_PRECISION,
+        speed_rmse: ag.speed_rmse,
+        position_rmse: ag.position_rmse,
+        speed_max_abs: ag.speed_max_abs,
+        position_max_abs: ag.position_max_abs,
+        records: ag.records,
+        per_vehicle: ag.per_vehicle,
+        cavsim: run.cavsim_only.clone().expect("reference run"),
+        sumo: run.coupled.clone(),
+    };
+    crate::report::write_json(&out.join("comparison.json"), &comparison)?;
+    crate::report::write_atomic(
+        &out.join("sumo_trajectories.csv"),
+        r.records.csv().as_bytes(),
+    )?;
+    if sc.file.output.plots {
+        records::overlay_plot(
+            &out.join("speeds_overlay.svg"),
+            "Speeds: cavsim and SUMO",
+            ("cavsim", cav_rec),
+            ("SUMO", &r.records),
         )?;
     }
     Ok(CompareOutput {

@@ -16,7 +16,7 @@ use super::traci::{Client, Session, SimCounts, VehState};
 use crate::model::{Model, VStarSource};
 use crate::scenario::Scenario;
 use crate::sim::metrics::Summary;
-use crate::sim::{Delay, History, Kind, UpdateRule};
+use crate::sim::{Delay, History, Kind, Topology, UpdateRule};
 use anyhow::{bail, Context};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -93,6 +93,9 @@ pub struct CoupledRun {
 pub struct CoupleOutput {
     pub run: CoupledRun,
     pub out: PathBuf,
+    /// SUMO's states every step, and the cavsim-only run's (references).
+    pub records: Records,
+    pub cavsim_records: Option<Records>,
     pub cfg: PathBuf,
     pub layout: RingLayout,
 }
@@ -146,8 +149,14 @@ pub fn couple(
     let sim = &built.sim;
     let n = sim.n;
     let duration = opt.duration.unwrap_or(built.duration);
+    // on a straight road the platoon's head drives its profile over TraCI
+    let head = match &sim.topology {
+        Topology::Straight { leader } => Some(leader.clone()),
+        Topology::Ring { .. } => None,
+    };
     let drivers: Vec<Driver> = (0..n)
         .map(|i| match sim.kind[i] {
+            _ if i == 0 && head.is_some() => Driver::Traci,
             Kind::Cav => Driver::Traci,
             Kind::Hdv => Driver::Sumo,
         })
@@ -204,7 +213,7 @@ pub fn couple(
             session.call("subscribing", |l| l.subscribe_vehicle(id, false))?;
         }
         session.call("subscribing", |l| l.subscribe_simulation())?;
-        for &i in &cavs {
+        for i in (0..n).filter(|&i| drivers[i] == Driver::Traci) {
             session.call("setting the speed mode", |l| {
                 l.set_speed_mode(&ids[i], SPEED_MODE)
             })?;
@@ -214,6 +223,8 @@ pub fn couple(
         let mut h = vec![0.0; n];
         let mut dv = vec![0.0; n];
         let mut hist: Option<History> = None;
+        // cavsim's position of a straight platoon's head
+        let mut head_x: Option<f64> = None;
         let t0 = Instant::now();
         for k in 0..=total {
             let seen = read_states(
@@ -225,6 +236,30 @@ pub fn couple(
                 &mut v,
             );
             min_seen = min_seen.min(seen);
+            // a straight platoon's head: cavsim moves it by the trapezoid rule
+            // (exact for its piecewise-linear speed), SUMO by v' dt; before
+            // the followers plan the step, the head is put where cavsim has
+            // it (moveTo on its lane), so that they see cavsim's state
+            let mut head_speed = None;
+            if let Some(profile) = &head {
+                let target = *head_x.get_or_insert(x[0]);
+                let err = layout.diff(target, x[0]);
+                if err.abs() > 1e-9 {
+                    let st = match session.link.vehicle(&ids[0]) {
+                        Some(st) => st,
+                        None => first[0].clone(),
+                    };
+                    let pos = st.lane_pos + err;
+                    if (0.0..layout.edge_len).contains(&pos) {
+                        let lane = format!("{}_0", st.road);
+                        session.call("moving the head", |l| l.move_to(&ids[0], &lane, pos))?;
+                        x[0] = target;
+                    }
+                }
+                let v1 = profile.speed((k + 1) as f64 * dt);
+                head_x = Some(target + 0.5 * (profile.speed(k as f64 * dt) + v1) * dt);
+                head_speed = Some(v1);
+            }
             rec.t.push(k as f64 * dt);
             rec.x.push(x.clone());
             rec.v.push(v.clone());
@@ -234,7 +269,7 @@ pub fn couple(
                     .map(|i| ids[i].as_str())
                     .collect();
                 bail!(
-                    "at t = {:.2} s SUMO no longer reports {} on the ring",
+                    "at t = {:.2} s SUMO no longer reports {} on the road",
                     k as f64 * dt,
                     lost.join(", ")
                 );
@@ -243,6 +278,11 @@ pub fn couple(
                 break;
             }
             for i in 0..n {
+                if head.is_some() && i == 0 {
+                    h[0] = f64::INFINITY;
+                    dv[0] = 0.0;
+                    continue;
+                }
                 let l = if i == 0 { n - 1 } else { i - 1 };
                 h[i] = if n == 1 {
                     layout.length
@@ -261,6 +301,9 @@ pub fn couple(
                 VStarSource::Fixed { value } => value,
                 VStarSource::MeanSpeed => v.iter().sum::<f64>() / n as f64,
             };
+            if let Some(v1) = head_speed {
+                session.call("setting the head's speed", |l| l.set_speed(&ids[0], v1))?;
+            }
             for &i in &cavs {
                 let (hi, vi, dvi) = hist.delayed(i, delay);
                 let m = law[i].as_ref().unwrap();
@@ -311,6 +354,7 @@ pub fn couple(
         duration,
     );
     let (mut cavsim_only, mut humans_only, mut rmse) = (None, None, None);
+    let mut cavsim_records = None;
     if opt.references {
         let mut b = sc.build(seed)?;
         let (s, r) = records::run_cavsim(&mut b.sim, duration, built.warmup, built.interval, seed);
@@ -326,6 +370,7 @@ pub fn couple(
             )?;
         }
         cavsim_only = Some(s);
+        cavsim_records = Some(r);
         let mut hs = sc.clone();
         hs.file.cav = None;
         let mut hb = hs.build(seed)?;
@@ -360,6 +405,8 @@ pub fn couple(
     Ok(CoupleOutput {
         run,
         out: out.to_path_buf(),
+        records: rec,
+        cavsim_records,
         cfg: w.cfg.clone(),
         layout,
     })

@@ -204,8 +204,8 @@ pub fn write_ring(
             layout
         }
         Topology::Straight { leader } => {
-            if drivers.contains(&Driver::Sumo) {
-                bail!("on a straight road SUMO cannot drive the platoon's head: only `cavsim sumo mirror` supports straight roads");
+            if drivers.first() == Some(&Driver::Sumo) {
+                bail!("on a straight road SUMO cannot drive the platoon's head: it must be moved over TraCI");
             }
             // the last car's rear at 10 m; the head's distance over the run
             // (its profile integrated) plus room

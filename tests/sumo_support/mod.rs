@@ -38,3 +38,36 @@ pub fn scenario_variant(dir: &Path, from: &str, edit: impl Fn(String) -> String)
     std::fs::write(&p, edit(text)).unwrap();
     p
 }
+
+/// A straight platoon of 10 IDM drivers behind a head that brakes at
+/// 2 m/s^2 for 3 s at t = 20 s and recovers in 5 s; `extra` is appended.
+pub fn straight_idm(dir: &Path, extra: &str) -> PathBuf {
+    let p = dir.join("straight_idm.toml");
+    let text = format!(
+        r#"name = "straight_idm"
+seed = 1
+[road]
+type = "straight"
+[time]
+dt = 0.1
+duration = 120.0
+[vehicles]
+count = 10
+length = 5.0
+[initial]
+spacing = "equilibrium"
+[humans]
+model = "idm"
+params = {{ v0 = 30.0, T = 1.0, a = 1.0, b = 1.5, s0 = 2.0, delta = 4.0 }}
+[leader]
+profile = "brake"
+speed = 10.0
+decel = 2.0
+start = 20.0
+duration = 3.0
+recovery = 5.0
+{extra}"#
+    );
+    std::fs::write(&p, text).unwrap();
+    p
+}

@@ -2,8 +2,8 @@
 //! and CAV controller design for string stability.
 
 pub mod calibrate;
-pub mod data;
 pub mod cli;
+pub mod data;
 pub mod model;
 pub mod report;
 pub mod scenario;

@@ -172,6 +172,9 @@ pub fn calibrate_all(
 ) -> Vec<anyhow::Result<PairOutcome>> {
     pairs
         .par_iter()
+        // one task per pair: pairs differ in length by up to three times, and
+        // work stealing balances single pairs better than rayon's halving
+        .with_max_len(1)
         .map(|(i, p)| {
             let r = calibrate_pair(p, *i, s);
             done();

@@ -171,29 +171,28 @@ impl Objective {
                 .fill(&[self.x_lead[0] - x], &[v], &[self.v_lead[0] - v]);
         }
         let (lo, hi) = (self.accel_min, self.accel_max);
-        let nan_brake = if lo.is_finite() { lo } else { -9.0 };
         // the law's parameter-only constant, once per run as in `Sim`
         let c = law.constant();
+        // slices of the known length, so the loop's indexing needs no checks
+        let (xl, vl) = (&self.x_lead[..n], &self.v_lead[..n]);
         for k in 0..n - 1 {
-            let h = self.x_lead[k] - x;
-            let dv = self.v_lead[k] - v;
+            let h = xl[k] - x;
+            let dv = vl[k] - v;
             // the same order as `Sim::step`: store this step, then read tau back
             let (hp, vp, dvp) = if delayed {
-                ws.hist.push(&[h], &[v], &[dv]);
+                let slot = ws.hist.next_slot();
+                ws.hist.write(slot, 0, h, v, dv);
+                ws.hist.advance();
                 ws.hist.delayed(0, d)
             } else {
                 (h, v, dv)
             };
-            let a = law.accel_with(hp, hp - ll, vp, dvp, 0.0, c);
-            let a = if a.is_nan() {
-                nan_brake
-            } else {
-                a.max(lo).min(hi)
-            };
+            // the engine's clamp (a NaN from the law becomes braking)
+            let a = crate::sim::bound(law.accel_with(hp, hp - ll, vp, dvp, 0.0, c), lo, hi);
             let (x1, v1) = self.rule.apply(x, v, a, dt);
             x = x1;
             v = v1;
-            let s = self.x_lead[k + 1] - x;
+            let s = xl[k + 1] - x;
             // a NaN headway fails the comparison too: treated as a collision
             if s < ll || s.is_nan() {
                 return Some(k + 1);
@@ -234,9 +233,10 @@ impl Objective {
     #[inline]
     pub fn f_mix(&self, law: &Model, tau: f64, ws: &mut Workspace) -> f64 {
         let mut mix = 0.0;
+        let (sd, ia) = (&self.s_data[..self.len()], &self.inv_abs[..self.len()]);
         let hit = self.run(law, tau, ws, |k, s| {
-            let e = s - self.s_data[k];
-            mix += e * e * self.inv_abs[k];
+            let e = s - sd[k];
+            mix += e * e * ia[k];
         });
         if let Some(k) = hit {
             return Errors::penalty(k, self.len()).f_mix;

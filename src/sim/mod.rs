@@ -460,7 +460,7 @@ fn check_collision(
 /// Clamp to the vehicle's bounds; a non-finite law output (only possible from
 /// a degenerate parameter set) becomes the strongest braking, never NaN.
 #[inline(always)]
-fn bound(a: f64, lo: f64, hi: f64) -> f64 {
+pub fn bound(a: f64, lo: f64, hi: f64) -> f64 {
     if a >= lo && a <= hi {
         a
     } else if a < lo {

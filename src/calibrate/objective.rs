@@ -157,16 +157,33 @@ impl Objective {
         law: &Model,
         tau: f64,
         ws: &mut Workspace,
+        each: F,
+    ) -> Option<usize> {
+        let d = Delay::new(tau.max(0.0), self.dt);
+        ws.ensure(d, self.dt);
+        let delayed = d.steps > 0 || d.frac > 0.0;
+        // monomorphised per delay presence and update rule, as `Sim::step`
+        match (delayed, self.rule) {
+            (true, UpdateRule::Ballistic) => self.run_with::<true, true, F>(law, d, ws, each),
+            (true, UpdateRule::Euler) => self.run_with::<true, false, F>(law, d, ws, each),
+            (false, UpdateRule::Ballistic) => self.run_with::<false, true, F>(law, d, ws, each),
+            (false, UpdateRule::Euler) => self.run_with::<false, false, F>(law, d, ws, each),
+        }
+    }
+
+    #[inline(always)]
+    fn run_with<const DELAYED: bool, const BALLISTIC: bool, F: FnMut(usize, f64)>(
+        &self,
+        law: &Model,
+        d: Delay,
+        ws: &mut Workspace,
         mut each: F,
     ) -> Option<usize> {
         let n = self.len();
         let dt = self.dt;
         let ll = self.leader_length;
-        let d = Delay::new(tau.max(0.0), dt);
-        ws.ensure(d, dt);
-        let delayed = d.steps > 0 || d.frac > 0.0;
         let (mut x, mut v) = (self.x0, self.v0);
-        if delayed {
+        if DELAYED {
             ws.hist
                 .fill(&[self.x_lead[0] - x], &[v], &[self.v_lead[0] - v]);
         }
@@ -179,7 +196,7 @@ impl Objective {
             let h = xl[k] - x;
             let dv = vl[k] - v;
             // the same order as `Sim::step`: store this step, then read tau back
-            let (hp, vp, dvp) = if delayed {
+            let (hp, vp, dvp) = if DELAYED {
                 let slot = ws.hist.next_slot();
                 ws.hist.write(slot, 0, h, v, dv);
                 ws.hist.advance();
@@ -189,7 +206,11 @@ impl Objective {
             };
             // the engine's clamp (a NaN from the law becomes braking)
             let a = crate::sim::bound(law.accel_with(hp, hp - ll, vp, dvp, 0.0, c), lo, hi);
-            let (x1, v1) = self.rule.apply(x, v, a, dt);
+            let (x1, v1) = if BALLISTIC {
+                crate::sim::integrate::ballistic(x, v, a, dt)
+            } else {
+                crate::sim::integrate::euler(x, v, a, dt)
+            };
             x = x1;
             v = v1;
             let s = xl[k + 1] - x;

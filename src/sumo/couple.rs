@@ -201,17 +201,7 @@ pub fn couple(
     let version = session.version.clone();
     let api = session.api;
     let res: anyhow::Result<f64> = (|| {
-        // the first step inserts the vehicles at their departure states
-        session.call("inserting the vehicles (first step)", |l| {
-            l.step().map(|_| ())
-        })?;
-        let mut first = Vec::with_capacity(n);
-        for id in &ids {
-            first.push(session.call("reading the initial states", |l| l.query_vehicle(id))?);
-        }
-        for id in &ids {
-            session.call("subscribing", |l| l.subscribe_vehicle(id, false))?;
-        }
+        let first = session.insert_and_subscribe(&ids)?;
         session.call("subscribing", |l| l.subscribe_simulation())?;
         for i in (0..n).filter(|&i| drivers[i] == Driver::Traci) {
             session.call("setting the speed mode", |l| {

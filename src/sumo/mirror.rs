@@ -188,15 +188,8 @@ pub fn mirror(
     let mut moves = 0u64;
     let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout, opt.client)?;
     let res: anyhow::Result<f64> = (|| {
-        session.call("inserting the vehicles (first step)", |l| {
-            l.step().map(|_| ())
-        })?;
-        let mut first = Vec::with_capacity(n);
+        let first = session.insert_and_subscribe(&ids)?;
         for id in &ids {
-            first.push(session.call("reading the initial states", |l| l.query_vehicle(id))?);
-        }
-        for id in &ids {
-            session.call("subscribing", |l| l.subscribe_vehicle(id, false))?;
             session.call("setting the speed mode", |l| {
                 l.set_speed_mode(id, SPEED_MODE)
             })?;

@@ -304,6 +304,23 @@ impl Session {
         }
     }
 
+    /// The first step, which inserts the vehicles at their departure
+    /// states; then each vehicle's state as inserted, and a variable
+    /// subscription on each.
+    pub fn insert_and_subscribe(&mut self, ids: &[String]) -> anyhow::Result<Vec<VehState>> {
+        self.call("inserting the vehicles (first step)", |l| {
+            l.step().map(|_| ())
+        })?;
+        let mut first = Vec::with_capacity(ids.len());
+        for id in ids {
+            first.push(self.call("reading the initial states", |l| l.query_vehicle(id))?);
+        }
+        for id in ids {
+            self.call("subscribing", |l| l.subscribe_vehicle(id, false))?;
+        }
+        Ok(first)
+    }
+
     /// Close the link and let SUMO end (it flushes its output files).
     pub fn finish(mut self) -> anyhow::Result<()> {
         self.call("closing the connection", |l| l.close())?;

@@ -11,7 +11,7 @@ use crate::data::PairTrace;
 use crate::model::Model;
 use crate::sim::UpdateRule;
 use inventory::{Inventory, InventoryEntry, INVENTORY_FORMAT};
-use objective::{Errors, Objective, Workspace};
+use objective::{Errors, LaneWorkspace, Objective, Workspace, LANES};
 use optim::{GaSettings, OptResult, Optimizer};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -75,20 +75,36 @@ pub fn split(n: usize, f: f64) -> usize {
 pub fn optimise(obj: &Objective, s: &Settings, rng: &mut ChaCha8Rng) -> OptResult {
     let sp = &s.space;
     let mut ws = Workspace::new(sp.max_tau(), obj.dt);
+    let mut lanes = LaneWorkspace::new(sp.max_tau(), obj.dt);
     let dim = sp.dim();
     let h_mean = obj.s_data().iter().sum::<f64>() / obj.len() as f64;
+    // candidates waiting for a full set of lanes: (index, law, tau)
+    let mut queue: Vec<(usize, Model, f64)> = Vec::with_capacity(LANES);
     let f = |u: &[f64], out: &mut [f64]| {
-        for (o, g) in out.iter_mut().zip(u.chunks_exact(dim)) {
+        queue.clear();
+        for (i, g) in u.chunks_exact(dim).enumerate() {
             let (law, tau) = sp.decode(g);
-            *o = match s
-                .require_stable
-                .then(|| unstable_excess(&law, tau, h_mean, obj.leader_length))
-            {
-                // worse than any collision penalty, and graded so the search
-                // is led back towards the stable region
-                Some(Some(excess)) => 1e4 * (1.0 + excess),
-                _ => obj.f_mix(&law, tau, &mut ws),
-            };
+            if s.require_stable {
+                if let Some(excess) = unstable_excess(&law, tau, h_mean, obj.leader_length) {
+                    // worse than any collision penalty, and graded so the
+                    // search is led back towards the stable region
+                    out[i] = 1e4 * (1.0 + excess);
+                    continue;
+                }
+            }
+            queue.push((i, law, tau));
+            if queue.len() == LANES {
+                let laws = std::array::from_fn(|l| queue[l].1);
+                let taus = std::array::from_fn(|l| queue[l].2);
+                let got = obj.f_mix_lanes(&laws, &taus, &mut lanes);
+                for (q, f) in queue.iter().zip(got) {
+                    out[q.0] = f;
+                }
+                queue.clear();
+            }
+        }
+        for &(i, law, tau) in &queue {
+            out[i] = obj.f_mix(&law, tau, &mut ws);
         }
     };
     match s.optimizer {

@@ -61,6 +61,34 @@ impl Workspace {
     }
 }
 
+/// Candidates evaluated together by [`Objective::f_mix_lanes`]. Two was
+/// measured fastest (all-pairs calibration: 26 % faster than one at a time;
+/// three about the same, four and eight slower than two).
+pub const LANES: usize = 2;
+
+/// [`Workspace`] for [`Objective::f_mix_lanes`]: one delay line per lane.
+pub struct LaneWorkspace {
+    hist: History,
+    max_delay: Delay,
+}
+
+impl LaneWorkspace {
+    pub fn new(max_tau: f64, dt: f64) -> LaneWorkspace {
+        let max_delay = Delay::new(max_tau.max(0.0), dt);
+        LaneWorkspace {
+            hist: History::new(LANES, max_delay),
+            max_delay,
+        }
+    }
+
+    fn ensure(&mut self, d: &[Delay; LANES], dt: f64) {
+        let steps = d.iter().map(|d| d.steps).max().unwrap_or(0);
+        if steps > self.max_delay.steps {
+            *self = LaneWorkspace::new((steps + 1) as f64 * dt, dt);
+        }
+    }
+}
+
 /// One pair's measured data over frames `[start, end)`, prepared for fast
 /// evaluation.
 #[derive(Debug, Clone)]
@@ -268,6 +296,114 @@ impl Objective {
         } else {
             Errors::penalty(0, self.len()).f_mix
         }
+    }
+
+    /// `F_mix` of `LANES` candidates at once, each exactly as [`Objective::f_mix`]
+    /// gives it (the same operations in the same order per candidate). The
+    /// follower's step is one long chain of dependent operations; running
+    /// independent candidates side by side lets the processor overlap their
+    /// chains, which one candidate alone cannot.
+    pub fn f_mix_lanes(
+        &self,
+        laws: &[Model; LANES],
+        taus: &[f64; LANES],
+        ws: &mut LaneWorkspace,
+    ) -> [f64; LANES] {
+        let d = taus.map(|t| Delay::new(t.max(0.0), self.dt));
+        ws.ensure(&d, self.dt);
+        let delayed = d.iter().any(|d| d.steps > 0 || d.frac > 0.0);
+        let (mix, hit) = match (delayed, self.rule) {
+            (true, UpdateRule::Ballistic) => self.lanes_with::<true, true>(laws, &d, ws),
+            (true, UpdateRule::Euler) => self.lanes_with::<true, false>(laws, &d, ws),
+            (false, UpdateRule::Ballistic) => self.lanes_with::<false, true>(laws, &d, ws),
+            (false, UpdateRule::Euler) => self.lanes_with::<false, false>(laws, &d, ws),
+        };
+        let n = self.len();
+        std::array::from_fn(|l| {
+            if hit[l] != usize::MAX {
+                return Errors::penalty(hit[l], n).f_mix;
+            }
+            let f = (mix[l] / n as f64 / self.mean_abs).sqrt();
+            if f.is_finite() {
+                f
+            } else {
+                Errors::penalty(0, n).f_mix
+            }
+        })
+    }
+
+    /// The lanes' runs of [`Objective::run_with`] interleaved step by step;
+    /// returns the sums of `F_mix` and the frame of each lane's first
+    /// collision (`usize::MAX` for none). A collided lane goes on being
+    /// stepped (its state no longer counts) until every lane has collided.
+    #[inline(always)]
+    fn lanes_with<const DELAYED: bool, const BALLISTIC: bool>(
+        &self,
+        laws: &[Model; LANES],
+        d: &[Delay; LANES],
+        ws: &mut LaneWorkspace,
+    ) -> ([f64; LANES], [usize; LANES]) {
+        let n = self.len();
+        let dt = self.dt;
+        let ll = self.leader_length;
+        let mut x = [self.x0; LANES];
+        let mut v = [self.v0; LANES];
+        if DELAYED {
+            let h0 = self.x_lead[0] - self.x0;
+            let dv0 = self.v_lead[0] - self.v0;
+            ws.hist.fill(&[h0; LANES], &v, &[dv0; LANES]);
+        }
+        let (lo, hi) = (self.accel_min, self.accel_max);
+        let c = laws.map(|m| m.constant());
+        let (xl, vl) = (&self.x_lead[..n], &self.v_lead[..n]);
+        let (sd, ia) = (&self.s_data[..n], &self.inv_abs[..n]);
+        let mut mix = [0.0; LANES];
+        let mut hit = [usize::MAX; LANES];
+        let mut alive = LANES;
+        for k in 0..n - 1 {
+            let (xk, vk, xk1) = (xl[k], vl[k], xl[k + 1]);
+            let mut input = [(0.0, 0.0, 0.0); LANES];
+            if DELAYED {
+                let slot = ws.hist.next_slot();
+                for l in 0..LANES {
+                    ws.hist.write(slot, l, xk - x[l], v[l], vk - v[l]);
+                }
+                ws.hist.advance();
+                for l in 0..LANES {
+                    input[l] = ws.hist.delayed(l, d[l]);
+                }
+            } else {
+                for l in 0..LANES {
+                    input[l] = (xk - x[l], v[l], vk - v[l]);
+                }
+            }
+            for l in 0..LANES {
+                let (hp, vp, dvp) = input[l];
+                let a =
+                    crate::sim::bound(laws[l].accel_with(hp, hp - ll, vp, dvp, 0.0, c[l]), lo, hi);
+                let (x1, v1) = if BALLISTIC {
+                    crate::sim::integrate::ballistic(x[l], v[l], a, dt)
+                } else {
+                    crate::sim::integrate::euler(x[l], v[l], a, dt)
+                };
+                x[l] = x1;
+                v[l] = v1;
+                let s = xk1 - x1;
+                if hit[l] == usize::MAX {
+                    if s < ll || s.is_nan() {
+                        hit[l] = k + 1;
+                        alive -= 1;
+                    } else {
+                        let e = s - sd[k + 1];
+                        mix[l] += e * e * ia[k + 1];
+                    }
+                }
+            }
+            if alive == 0 {
+                break;
+            }
+        }
+        (mix, hit)
     }
 
     /// Simulated headways of every frame (the first is the measured one);

@@ -6,10 +6,12 @@
 mod cav;
 mod fvdm;
 mod idm;
+mod krauss;
 
 pub use cav::{CavController, VStarSource};
 pub use fvdm::Fvdm;
 pub use idm::Idm;
+pub use krauss::{brake_gap_euler, default_emergency_decel, Krauss};
 
 use serde::{Deserialize, Serialize};
 
@@ -22,6 +24,8 @@ pub enum Model {
     Fvdm(Fvdm),
     /// Intelligent driver model (Treiber).
     Idm(Idm),
+    /// SUMO's Krauss model (a speed law of the step `dt`).
+    Krauss(Krauss),
     /// The CAV's linear controller.
     Cav(CavController),
 }
@@ -50,8 +54,26 @@ impl Model {
         match self {
             Model::Fvdm(m) => m.accel_with(h, v, dv, constant),
             Model::Idm(m) => m.accel(s, v, dv),
+            Model::Krauss(m) => m.accel(s, v, dv),
             Model::Cav(m) => m.accel(h, v, dv, v_star),
         }
+    }
+
+    /// The law as vehicle `self` runs it in a simulation of step `dt`
+    /// behind `leader` (none: the head of a platoon). Only the Krauss
+    /// law depends on either: its speed law is one of the step, and it
+    /// assumes its leader brakes as hard as the leader's `decel` (SUMO's
+    /// `apparentDecel`; its own behind a CAV or a platoon's head).
+    pub fn in_context(mut self, dt: f64, leader: Option<&Model>) -> Model {
+        if let Model::Krauss(k) = &mut self {
+            k.dt = dt;
+            k.leader_decel = match leader {
+                Some(Model::Krauss(l)) => l.decel,
+                Some(Model::Idm(l)) => l.b,
+                _ => k.decel,
+            };
+        }
+        self
     }
 
     /// Speed at which a long uniform string of this model is at rest relative
@@ -60,6 +82,7 @@ impl Model {
         match self {
             Model::Fvdm(m) => m.ov(h).max(0.0),
             Model::Idm(m) => m.equilibrium_speed(h - l_leader),
+            Model::Krauss(m) => m.equilibrium_speed(h - l_leader),
             Model::Cav(m) => m.equilibrium_speed(h, v_star),
         }
     }
@@ -69,6 +92,7 @@ impl Model {
         match self {
             Model::Fvdm(m) => m.ov_inverse(v),
             Model::Idm(m) => m.equilibrium_gap(v).map(|s| s + l_leader),
+            Model::Krauss(m) => m.equilibrium_gap(v).map(|s| s + l_leader),
             Model::Cav(m) => m.equilibrium_headway(v, v_star),
         }
     }
@@ -78,6 +102,7 @@ impl Model {
             Model::Fvdm(m) if m.beta == 0.0 => "ovm",
             Model::Fvdm(_) => "fvdm",
             Model::Idm(_) => "idm",
+            Model::Krauss(_) => "krauss",
             Model::Cav(_) => "cav",
         }
     }
@@ -141,5 +166,25 @@ mod tests {
         assert!((exact.k1 - k1).abs() < 1e-7, "{} vs {}", exact.k1, k1);
         assert_eq!(exact.k2, 0.8);
         assert_eq!(exact.k3, 0.3);
+    }
+
+    #[test]
+    fn krauss_gains_are_the_slopes_of_its_speed_law() {
+        // at equilibrium v' = v_safe(gap + brake gap of the leader): with
+        // n = floor(v / (decel dt)) whole braking steps, dv'/dgap =
+        // 1 / (n dt + tau), dv'/dv_leader = n dt / (n dt + tau), dv'/dv = 0;
+        // as an acceleration (v' - v) / dt, and k2 at a fixed dv (the
+        // leader's speed moving with v)
+        let (dt, tau, l) = (0.1, 1.0, 5.0);
+        let k = Model::Krauss(Krauss::new(2.6, 4.5, 9.0, tau, 2.5, 30.0)).in_context(dt, None);
+        let v = 2.9535;
+        let h = k.equilibrium_headway(v, l, 0.0).unwrap();
+        let g = k.gains_at(h, l, v, 0.0);
+        let n = (v / (4.5 * dt)).floor();
+        let d = n * dt + tau;
+        assert!((g.k1 - 1.0 / (d * dt)).abs() < 1e-6, "{g:?}");
+        assert!((g.k2 - (1.0 - n * dt / d) / dt).abs() < 1e-6, "{g:?}");
+        assert!((g.k3 - n * dt / (d * dt)).abs() < 1e-6, "{g:?}");
+        assert!(k.accel(h, h - l, v, 0.0, 0.0).abs() < 1e-8);
     }
 }

@@ -1,7 +1,7 @@
 //! Seeded draws: CAV placement and per-vehicle parameters.
 
 use super::schema::{Dist, ParamSpec, Placement};
-use crate::model::{Fvdm, Idm, Model};
+use crate::model::{Fvdm, Idm, Krauss, Model};
 use rand::Rng;
 use rand_distr::{Distribution, LogNormal, Normal};
 use std::collections::BTreeMap;
@@ -12,8 +12,98 @@ pub fn param_names(model: &str) -> Option<&'static [&'static str]> {
         "fvdm" => Some(&["alpha", "beta", "v0", "m", "bf", "bc"]),
         "ovm" => Some(&["alpha", "v0", "m", "bf", "bc"]),
         "idm" => Some(&["v0", "T", "a", "b", "s0", "delta"]),
+        // SUMO's vType attributes
+        "krauss" => Some(&[
+            "accel",
+            "decel",
+            "emergencyDecel",
+            "tau",
+            "minGap",
+            "maxSpeed",
+            "sigma",
+        ]),
         _ => None,
     }
+}
+
+/// Parameters that may be left out (they have defaults).
+fn optional(model: &str, name: &str) -> bool {
+    matches!(
+        (model, name),
+        ("idm", "delta") | ("krauss", "emergencyDecel") | ("krauss", "sigma")
+    )
+}
+
+/// Smallest and largest value a parameter can be drawn with.
+fn range(spec: &ParamSpec) -> (f64, f64) {
+    match spec {
+        ParamSpec::Fixed(x) => (*x, *x),
+        ParamSpec::Dist(Dist::Normal { min, max, .. }) => (*min, *max),
+        ParamSpec::Dist(Dist::Uniform { low, high }) => (*low, *high),
+        ParamSpec::Dist(Dist::Lognormal { .. }) => (f64::MIN_POSITIVE, f64::INFINITY),
+    }
+}
+
+/// The Krauss law's own constraints: positive `accel`, `decel`, `maxSpeed`,
+/// non-negative `tau`, `minGap`, `emergencyDecel >= decel` for every draw
+/// (checked on a `complete` table only), and `sigma = 0` (cavsim's Krauss is
+/// SUMO's without dawdling).
+fn check_krauss(
+    params: &BTreeMap<String, ParamSpec>,
+    complete: bool,
+) -> Result<(), (String, String)> {
+    if let Some(spec) = params.get("sigma") {
+        if *spec != ParamSpec::Fixed(0.0) {
+            return Err((
+                "sigma".into(),
+                "only sigma = 0 is supported: cavsim's Krauss is SUMO's without random dawdling"
+                    .into(),
+            ));
+        }
+    }
+    for (k, positive) in [
+        ("accel", true),
+        ("decel", true),
+        ("emergencyDecel", true),
+        ("maxSpeed", true),
+        ("tau", false),
+        ("minGap", false),
+    ] {
+        if let Some(spec) = params.get(k) {
+            let lo = range(spec).0;
+            if lo < 0.0 || (positive && lo == 0.0) || lo.is_nan() {
+                let need = if positive { "> 0" } else { ">= 0" };
+                return Err((
+                    k.into(),
+                    format!("must be {need} for every draw, found a lowest value of {lo}"),
+                ));
+            }
+        }
+    }
+    if !complete {
+        return Ok(());
+    }
+    if let (Some(e), Some(d)) = (params.get("emergencyDecel"), params.get("decel")) {
+        let (e_lo, d_hi) = (range(e).0, range(d).1);
+        if e_lo < d_hi {
+            return Err((
+                "emergencyDecel".into(),
+                format!("must be at least decel for every draw ({e_lo} < {d_hi})"),
+            ));
+        }
+    } else if let Some(d) = params.get("decel") {
+        let d_hi = range(d).1;
+        if d_hi > crate::model::default_emergency_decel() {
+            return Err((
+                "decel".into(),
+                format!(
+                    "must not exceed emergencyDecel (default {}), found up to {d_hi}",
+                    crate::model::default_emergency_decel()
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Check a parameter table against a model: every name known and, when
@@ -26,7 +116,7 @@ pub fn check_params(
     let names = param_names(model).ok_or_else(|| {
         (
             String::new(),
-            format!("unknown model `{model}`: expected fvdm, ovm or idm"),
+            format!("unknown model `{model}`: expected fvdm, ovm, idm or krauss"),
         )
     })?;
     for (k, spec) in params {
@@ -41,9 +131,12 @@ pub fn check_params(
         }
         check_spec(spec, f64::NEG_INFINITY).map_err(|m| (k.clone(), m))?;
     }
+    if model == "krauss" {
+        check_krauss(params, complete)?;
+    }
     if complete {
         for n in names {
-            if !(params.contains_key(*n) || model == "idm" && *n == "delta") {
+            if !(params.contains_key(*n) || optional(model, n)) {
                 return Err((n.to_string(), format!("missing parameter `{n}` of {model}")));
             }
         }
@@ -124,6 +217,14 @@ pub fn model(name: &str, params: &BTreeMap<String, ParamSpec>, rng: &mut impl Rn
                 bc: get("bc", 0.0),
             })
         }
+        "krauss" => Model::Krauss(Krauss::new(
+            get("accel", 0.0),
+            get("decel", 0.0),
+            get("emergencyDecel", crate::model::default_emergency_decel()),
+            get("tau", 0.0),
+            get("minGap", 0.0),
+            get("maxSpeed", 0.0),
+        )),
         _ => Model::Idm(Idm {
             v0: get("v0", 0.0),
             t: get("T", 0.0),
@@ -160,6 +261,15 @@ pub fn apply_overrides(
                 "b" => p.b = x,
                 "s0" => p.s0 = x,
                 "delta" => p.delta = x,
+                _ => {}
+            },
+            Model::Krauss(p) => match k.as_str() {
+                "accel" => p.accel = x,
+                "decel" => p.decel = x,
+                "emergencyDecel" => p.emergency_decel = x,
+                "tau" => p.tau = x,
+                "minGap" => p.min_gap = x,
+                "maxSpeed" => p.max_speed = x,
                 _ => {}
             },
             Model::Cav(_) => {}

@@ -323,7 +323,7 @@ impl Scenario {
             let model = h.model.as_deref().ok_or_else(|| {
                 self.err(
                     "humans.model",
-                    "missing: give a model (fvdm, ovm, idm) or an inventory",
+                    "missing: give a model (fvdm, ovm, idm, krauss) or an inventory",
                 )
             })?;
             draw::check_params(model, &h.params, true).map_err(|(k, m)| {

@@ -158,7 +158,7 @@ fn pos_inf() -> f64 {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Humans {
-    /// `fvdm`, `ovm` or `idm`; ignored when `inventory` is given.
+    /// `fvdm`, `ovm`, `idm` or `krauss`; ignored when `inventory` is given.
     pub model: Option<String>,
     #[serde(default)]
     pub params: BTreeMap<String, ParamSpec>,

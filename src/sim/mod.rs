@@ -141,7 +141,16 @@ impl Sim {
             kind: vehicles.iter().map(|s| s.kind).collect(),
             length,
             leader_len,
-            model: vehicles.iter().map(|s| s.model).collect(),
+            model: (0..n)
+                .map(|i| {
+                    let leader = match (&topology, i) {
+                        (Topology::Ring { .. }, 0) => Some(&vehicles[n - 1].model),
+                        (Topology::Straight { .. }, 0) => None,
+                        _ => Some(&vehicles[i - 1].model),
+                    };
+                    vehicles[i].model.in_context(dt, leader)
+                })
+                .collect(),
             law_const: vehicles.iter().map(|s| s.model.constant()).collect(),
             delay,
             a_lo: col(&|s| s.accel_min),

@@ -1,4 +1,4 @@
-//! `cavsim sumo compare`: the scenario's IDM humans run natively in SUMO and
+//! `cavsim sumo compare`: the scenario's IDM or Krauss humans run natively in SUMO and
 //! in cavsim from the same initial state; the two runs are compared.
 
 use super::files::{self, Driver, Options};
@@ -18,11 +18,14 @@ use std::time::Duration;
 pub const FCD_PRECISION: u32 = 8;
 
 /// Make a scenario's humans update as SUMO does: Euler with the new speed,
-/// and the speed change bounded below by SUMO's emergency deceleration
-/// (the upper bound `accel` is never reached by the IDM law itself).
+/// and (IDM) the speed change bounded below by SUMO's emergency deceleration
+/// (the upper bound `accel` is never reached by the IDM law itself). The
+/// Krauss law is SUMO's speed law with its own bounds already
+/// (`model::Krauss`): only the update rule changes.
 pub fn apply_sumo_compat(sc: &mut Scenario) {
     sc.file.time.update = UpdateRule::Euler;
-    if !sc.file.humans.accel_min.is_finite() {
+    let krauss = sc.file.humans.model.as_deref() == Some("krauss");
+    if !sc.file.humans.accel_min.is_finite() && !krauss {
         sc.file.humans.accel_min = -files::DEFAULT_EMERGENCY_DECEL;
     }
     if let Some(c) = sc.file.cav.as_mut() {
@@ -32,12 +35,13 @@ pub fn apply_sumo_compat(sc: &mut Scenario) {
     }
 }
 
-/// Refuse a scenario whose humans SUMO cannot drive natively.
+/// Refuse a scenario whose humans SUMO cannot drive natively, or not as
+/// cavsim would.
 pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> anyhow::Result<()> {
     if let Some(tau) = &sc.file.humans.tau {
         if *tau != crate::scenario::ParamSpec::Fixed(0.0) {
             bail!(
-                "{}: key `humans.tau`: SUMO's IDM has no reaction delay, so `cavsim sumo {mode}` needs \
+                "{}: key `humans.tau`: SUMO's IDM and Krauss have no reaction delay, so `cavsim sumo {mode}` needs \
                  humans.tau = 0 (or no humans.tau); use `cavsim sumo mirror` to push delayed drivers into SUMO",
                 sc.path.display()
             );
@@ -45,18 +49,46 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
     }
     // the head of a straight platoon drives its profile over TraCI
     let first = if sc.is_ring() { 0 } else { 1 };
+    let h = &sc.file.humans;
     for i in first..sim.n {
-        if sim.kind[i] == crate::sim::Kind::Hdv {
-            let m = sim.model(i);
-            if !matches!(m, Model::Idm(_)) {
-                bail!(
-                    "{}: the humans use the {} law, which SUMO does not have (it has IDM and Krauss, no FVDM/OVM): \
-                     `cavsim sumo {mode}` needs `[humans] model = \"idm\"`; use `cavsim sumo mirror` to push cavsim's \
-                     trajectories into SUMO instead",
-                    sc.path.display(),
-                    m.name().to_uppercase()
-                );
+        if sim.kind[i] != crate::sim::Kind::Hdv {
+            continue;
+        }
+        let m = sim.model(i);
+        let v_max = match m {
+            Model::Idm(p) => p.v0,
+            Model::Krauss(k) => {
+                // SUMO bounds a Krauss driver by its own accel and
+                // emergencyDecel only; tighter bounds of cavsim's would differ
+                if h.accel_min > -k.emergency_decel || h.accel_max < k.accel {
+                    bail!(
+                        "{}: key `humans.accel_min`: SUMO bounds Krauss drivers by their own accel and \
+                         emergencyDecel ({} and {} m/s^2), so `cavsim sumo {mode}` needs humans.accel_min \
+                         <= -emergencyDecel and humans.accel_max >= accel (or neither); give the bound as \
+                         params.emergencyDecel / params.accel instead",
+                        sc.path.display(),
+                        k.accel,
+                        k.emergency_decel
+                    );
+                }
+                k.max_speed
             }
+            _ => bail!(
+                "{}: the humans use the {} law, which SUMO does not have (it has IDM and Krauss, no FVDM/OVM): \
+                 `cavsim sumo {mode}` needs `[humans] model = \"idm\"` or `\"krauss\"`; use `cavsim sumo mirror` \
+                 to push cavsim's trajectories into SUMO instead",
+                sc.path.display(),
+                m.name().to_uppercase()
+            ),
+        };
+        // SUMO refuses to insert a vehicle faster than its maximum speed
+        if sim.v[i] > v_max {
+            bail!(
+                "{}: key `initial.speed`: vehicle {i} starts at {} m/s, above its maximum speed {v_max} m/s, \
+                 which SUMO refuses",
+                sc.path.display(),
+                sim.v[i]
+            );
         }
     }
     Ok(())

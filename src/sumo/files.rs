@@ -119,7 +119,7 @@ impl RingLayout {
 /// Who moves a vehicle in SUMO.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Driver {
-    /// SUMO's own car-following model (IDM) drives it.
+    /// SUMO's own car-following model (IDM or Krauss) drives it.
     Sumo,
     /// cavsim sets its speed (or position) over TraCI every step.
     Traci,
@@ -180,10 +180,13 @@ struct VType {
     model: Model,
     length: f64,
     emergency_decel: f64,
+    /// The braking a Krauss follower assumes of a vehicle moved over TraCI.
+    apparent_decel: Option<f64>,
 }
 
 /// Write every SUMO file of a ring scenario into `dir`. `drivers[i]` says
-/// who moves vehicle `i`; vehicles that SUMO drives must have IDM laws.
+/// who moves vehicle `i`; vehicles that SUMO drives must have IDM or Krauss
+/// laws.
 pub fn write_ring(
     dir: &Path,
     name: &str,
@@ -225,6 +228,7 @@ pub fn write_ring(
     let max_speed = (0..n)
         .filter_map(|i| match sim.model(i) {
             Model::Idm(m) => Some(m.v0),
+            Model::Krauss(m) => Some(m.max_speed),
             _ => None,
         })
         .fold(30.0f64, f64::max);
@@ -362,19 +366,32 @@ pub fn write_ring(
     let mut type_of = Vec::with_capacity(n);
     for i in 0..n {
         let m = *sim.model(i);
-        if drivers[i] == Driver::Sumo && !matches!(m, Model::Idm(_)) {
+        if drivers[i] == Driver::Sumo && !matches!(m, Model::Idm(_) | Model::Krauss(_)) {
             bail!(
-                "vehicle {i} is driven by SUMO but its law is {}: SUMO has IDM, not FVDM/OVM (use `cavsim sumo mirror`)",
+                "vehicle {i} is driven by SUMO but its law is {}: SUMO has IDM and Krauss, not FVDM/OVM (use `cavsim sumo mirror`)",
                 m.name()
             );
         }
         let ed = emergency[i];
+        // a Krauss follower assumes its leader brakes as hard as the leader's
+        // apparentDecel; cavsim's Krauss assumes its own decel behind a
+        // vehicle moved over TraCI, so that vehicle shows the follower's
+        let follower = match (&sim.topology, i + 1 == n) {
+            (Topology::Ring { .. }, true) => Some(0),
+            (Topology::Straight { .. }, true) => None,
+            _ => Some(i + 1),
+        };
+        let apparent_decel = match (drivers[i], follower.map(|j| sim.model(j))) {
+            (Driver::Traci, Some(Model::Krauss(k))) => Some(k.decel),
+            _ => None,
+        };
         let t = VType {
             driver: drivers[i],
             kind: sim.kind[i],
             model: m,
             length: sim.length[i],
             emergency_decel: ed,
+            apparent_decel,
         };
         let k = match types.iter().position(|x| *x == t) {
             Some(k) => k,
@@ -418,6 +435,17 @@ pub fn write_ring(
                             ("stepping".into(), num(sim.dt)),
                         ]);
                     }
+                    Model::Krauss(m) => {
+                        attrs.extend([
+                            ("carFollowModel".into(), "Krauss".into()),
+                            ("accel".into(), num(m.accel)),
+                            ("decel".into(), num(m.decel)),
+                            ("apparentDecel".into(), num(m.decel)),
+                            ("tau".into(), num(m.tau)),
+                            ("minGap".into(), num(m.min_gap)),
+                            ("maxSpeed".into(), num(m.max_speed)),
+                        ]);
+                    }
                     _ => {
                         // moved by TraCI: the car-following model is unused,
                         // but keep the limits wide so SUMO's checks stay quiet
@@ -428,6 +456,9 @@ pub fn write_ring(
                             ("maxSpeed".into(), num(lane_speed)),
                         ]);
                     }
+                }
+                if let Some(d) = t.apparent_decel {
+                    attrs.push(("apparentDecel".into(), num(d)));
                 }
                 if t.driver == Driver::Traci {
                     attrs.push(("guiShape".into(), "passenger/sedan".into()));
@@ -514,8 +545,9 @@ pub fn write_ring(
     })
 }
 
-/// The emergency deceleration of each vehicle: minus its lower acceleration
-/// bound in the scenario when finite, else SUMO's default.
+/// The emergency deceleration of each vehicle: a Krauss driver's own
+/// `emergencyDecel`, else minus its lower acceleration bound in the scenario
+/// when finite, else SUMO's default.
 pub fn emergency_decels(sc: &crate::scenario::Scenario, sim: &Sim) -> Vec<f64> {
     let pick = |lo: f64| {
         if lo.is_finite() && lo < 0.0 {
@@ -525,9 +557,10 @@ pub fn emergency_decels(sc: &crate::scenario::Scenario, sim: &Sim) -> Vec<f64> {
         }
     };
     (0..sim.n)
-        .map(|i| match sim.kind[i] {
-            Kind::Hdv => pick(sc.file.humans.accel_min),
-            Kind::Cav => pick(
+        .map(|i| match (sim.kind[i], sim.model(i)) {
+            (Kind::Hdv, Model::Krauss(k)) => k.emergency_decel,
+            (Kind::Hdv, _) => pick(sc.file.humans.accel_min),
+            (Kind::Cav, _) => pick(
                 sc.file
                     .cav
                     .as_ref()

@@ -175,3 +175,80 @@ fn compat_matches_sumo_on_a_straight_platoon() {
     // the braking wave reached the followers
     assert!(c.sumo.min_speed < 6.0, "{}", c.sumo.min_speed);
 }
+
+#[test]
+fn compat_matches_sumo_krauss_on_the_ring() {
+    // SUMO's default model, natively in SUMO: one car pushed to 2.65 m
+    // behind its leader (0.15 m past minGap), so that it brakes beyond decel
+    // by SUMO's emergency rule (1.2 times the deceleration that stops it
+    // behind its leader's stopping point: 4.66 m/s^2 here; with 1.0 the runs
+    // differ by 1.6e-2 m/s), and the ring settles back
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let p = scenario_variant(dir.path(), "krauss_ring.toml", |t| {
+        t.replace("dx = 1.0", "dx = 2.8")
+            .replace("warmup = 150.0", "warmup = 0.0")
+    });
+    let sc = Scenario::load(&p).unwrap();
+    let r = compare(&sc, None, true, &sumo, &dir.path().join("out")).unwrap();
+    let c = &r.comparison;
+    assert_eq!((c.vehicles, c.records), (22, 3001));
+    assert_eq!((c.sumo_vehicles_min, c.sumo_vehicles_max), (22, 22));
+    assert!(
+        c.speed_rmse < TOL && c.speed_max_abs < 2.0 * TOL,
+        "speed {c:?}"
+    );
+    assert!(
+        c.position_rmse < TOL && c.position_max_abs < 2.0 * TOL,
+        "position {c:?}"
+    );
+    // the disturbance was real: someone slowed well below the flow's speed
+    assert!(c.sumo.min_speed < 2.0, "{}", c.sumo.min_speed);
+    assert_eq!(c.cavsim.collisions, 0);
+}
+
+#[test]
+fn compat_matches_sumo_krauss_behind_a_hard_braking_head() {
+    // the head brakes at 6 m/s^2, beyond the followers' decel of 4.5: the
+    // safe speed's emergency branch decides their braking
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("krauss_platoon.toml");
+    std::fs::write(
+        &p,
+        r#"name = "krauss_platoon"
+seed = 3
+[road]
+type = "straight"
+[time]
+dt = 0.1
+duration = 120.0
+[vehicles]
+count = 10
+length = 5.0
+[initial]
+spacing = "equilibrium"
+[leader]
+profile = "brake"
+speed = 14.0
+decel = 6.0
+start = 20.0
+duration = 2.0
+recovery = 1.0
+[humans]
+model = "krauss"
+params = { accel = 2.6, decel = 4.5, tau = 1.0, minGap = 2.5, maxSpeed = 30.0 }
+accel_min = -9.0
+"#,
+    )
+    .unwrap();
+    let sc = Scenario::load(&p).unwrap();
+    let r = compare(&sc, None, true, &sumo, &dir.path().join("out")).unwrap();
+    let c = &r.comparison;
+    assert_eq!((c.vehicles, c.records), (11, 1201));
+    assert!(c.speed_rmse < 1e-9 && c.position_rmse < 1e-8, "{c:?}");
+    assert!(c.sumo.min_speed < 3.0, "{}", c.sumo.min_speed);
+    // without SUMO's update the difference shows
+    let b = compare(&sc, None, false, &sumo, &dir.path().join("ballistic")).unwrap();
+    assert!(b.comparison.speed_rmse > 1e-4, "{:?}", b.comparison);
+}

@@ -8,18 +8,18 @@ const EMERGENCY_DECEL_AMPLIFIER: f64 = 1.2;
 /// SUMO's Krauss model (`carFollowModel="Krauss"`, SUMO's default) with
 /// `sigma = 0` (no dawdling, so deterministic) and SUMO's default Euler
 /// update. A speed law: the speed after one step of `dt` is
-/// `v' = max(v_min, min(v_safe, v + accel dt, maxSpeed))`, where `v_safe` is
-/// the largest speed from which the driver, after `tau` at that speed and
-/// then braking at `decel` step by step, stops behind where its leader would
-/// stop when braking at full strength from now on, and `v_min` is the
-/// comfortable (`decel`) or, when safety requires it, the emergency
-/// (`emergencyDecel`) deceleration bound. The gap is bumper to bumper minus
-/// `minGap`. Checked against SUMO 1.28's output step by step
-/// (results/sumo.md).
+/// `v' = max(v - decel dt, min(v_safe, v + accel dt, maxSpeed))`, except that
+/// it falls below `v - decel dt` when `v_safe` does, where `v_safe` is the
+/// largest speed from which the driver, after `tau` at that speed and then
+/// braking at `decel` step by step, stops behind where its leader would stop
+/// when braking from now on. The gap is bumper to bumper minus `minGap`.
+/// SUMO's emergency deceleration (`emergencyDecel`), the bound of braking
+/// beyond `decel`, is not part of the law: it is the engine's lower
+/// acceleration bound (`humans.accel_min`), as for the IDM. With it and the
+/// Euler update the law is SUMO 1.28's step for step (results/sumo.md).
 ///
-/// Field names are SUMO's vType attributes. `dt` and `leader_decel` are not
-/// parameters but context that the engine fills in (`Sim::new`, through
-/// [`super::Model::in_context`]).
+/// Field names are SUMO's vType attributes. `dt` is not a parameter: the
+/// engine sets it (`Sim::new`, through [`super::Model::with_step`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Krauss {
@@ -27,10 +27,7 @@ pub struct Krauss {
     pub accel: f64,
     /// Comfortable (maximum regular) deceleration (m/s^2).
     pub decel: f64,
-    /// Deceleration allowed when safety requires more than `decel` (m/s^2).
-    #[serde(rename = "emergencyDecel", default = "default_emergency_decel")]
-    pub emergency_decel: f64,
-    /// Desired time headway (s), SUMO's `tau`; not the reaction delay.
+    /// Desired time headway (s), SUMO's `tau`; not a reaction delay.
     pub tau: f64,
     /// Gap kept at standstill (m).
     #[serde(rename = "minGap")]
@@ -41,15 +38,6 @@ pub struct Krauss {
     /// The step of the speed law (s).
     #[serde(skip, default = "nan")]
     pub dt: f64,
-    /// The deceleration the driver assumes its leader capable of (SUMO: the
-    /// leader's `apparentDecel`, by default its `decel`); NaN = its own.
-    #[serde(skip, default = "nan")]
-    pub leader_decel: f64,
-}
-
-/// SUMO's default emergency deceleration of a passenger car (m/s^2).
-pub fn default_emergency_decel() -> f64 {
-    9.0
 }
 
 fn nan() -> f64 {
@@ -57,83 +45,60 @@ fn nan() -> f64 {
 }
 
 impl Krauss {
-    /// A law with its parameters; no step and an own-like leader until the
-    /// engine sets them.
-    pub fn new(
-        accel: f64,
-        decel: f64,
-        emergency_decel: f64,
-        tau: f64,
-        min_gap: f64,
-        max_speed: f64,
-    ) -> Krauss {
+    /// A law with its parameters and no step until the engine sets it.
+    pub fn new(accel: f64, decel: f64, tau: f64, min_gap: f64, max_speed: f64) -> Krauss {
         Krauss {
             accel,
             decel,
-            emergency_decel,
             tau,
             min_gap,
             max_speed,
             dt: f64::NAN,
-            leader_decel: f64::NAN,
         }
     }
 
-    /// The deceleration assumed for the leader.
+    /// Acceleration that the engine's Euler step turns into the law's speed,
+    /// `(v' - v) / dt`, for gap `s` (bumper to bumper), speed `v`, speed
+    /// difference `dv` (leader minus own) and the deceleration
+    /// `leader_decel` the driver assumes its leader capable of (SUMO: the
+    /// leader's `apparentDecel`, by default its `decel`). Not inlined into
+    /// the engine's loop, whose other laws it would slow down.
     #[inline(always)]
-    fn leader_b(&self) -> f64 {
-        if self.leader_decel > 0.0 {
-            self.leader_decel
-        } else {
-            self.decel
-        }
+    pub fn accel(&self, s: f64, v: f64, dv: f64, leader_decel: f64) -> f64 {
+        (self.next_speed(s - self.min_gap, v, v + dv, leader_decel) - v) / self.dt
     }
 
-    /// Acceleration that the engine's Euler step turns into the law's speed:
-    /// `(v' - v) / dt` for gap `s` (bumper to bumper), speed `v` and speed
-    /// difference `dv` (leader minus own).
+    /// Speed after one step for `gap` = bumper-to-bumper gap minus `minGap`:
+    /// SUMO's `followSpeed`. (Its `finalizeSpeed` keeps that speed between
+    /// `v - emergencyDecel dt` and the speed bounds already applied here; the
+    /// first is the engine's bound.)
     #[inline(always)]
-    pub fn accel(&self, s: f64, v: f64, dv: f64) -> f64 {
-        (self.next_speed(s - self.min_gap, v, v + dv) - v) / self.dt
-    }
-
-    /// Speed after one step (SUMO's `followSpeed` then `finalizeSpeed`) for
-    /// `gap` = bumper-to-bumper gap minus `minGap`.
-    #[inline(always)]
-    pub fn next_speed(&self, gap: f64, v: f64, v_leader: f64) -> f64 {
-        let dt = self.dt;
-        let v_safe = self.safe_follow_speed(gap, v, v_leader);
-        let v_max = (v + self.accel * dt).min(self.max_speed);
-        let v_pos = v_safe.min(v_max);
-        // braking beyond `decel` only where the safe speed asks for it, and
-        // never beyond `emergencyDecel`
-        let v_min_comfort = (v - self.decel * dt).max(0.0);
-        let v_min_emergency = (v - self.emergency_decel * dt).max(0.0);
-        let v_min = v_min_comfort.min(v_pos.max(v_min_emergency));
-        v_min.max(v_pos)
+    pub fn next_speed(&self, gap: f64, v: f64, v_leader: f64, leader_decel: f64) -> f64 {
+        let v_safe = self.safe_follow_speed(gap, v, v_leader, leader_decel);
+        v_safe.min(v + self.accel * self.dt).min(self.max_speed)
     }
 
     /// SUMO's `maximumSafeFollowSpeed` (Euler): the safe stopping speed for
     /// the gap plus the leader's braking distance, and the emergency
-    /// correction when that would need more than `decel`.
+    /// correction when that would need more than `decel`. (SUMO skips the
+    /// correction when `decel == emergencyDecel`; the emergency bound then
+    /// gives the same speed.)
     #[inline(always)]
-    pub fn safe_follow_speed(&self, gap: f64, v: f64, v_leader: f64) -> f64 {
+    pub fn safe_follow_speed(&self, gap: f64, v: f64, v_leader: f64, leader_decel: f64) -> f64 {
         let dt = self.dt;
-        let bl = self.leader_b();
-        let mut x = if gap >= 0.0 {
-            self.safe_stop_speed(gap + brake_gap_euler(v_leader, self.decel.max(bl), dt))
+        let x = if gap >= 0.0 {
+            self.safe_stop_speed(gap + brake_gap_euler(v_leader, self.decel.max(leader_decel), dt))
         } else {
-            (v - self.emergency_decel * dt).max(0.0)
+            // overlapping: SUMO brakes by emergencyDecel, which the bound does
+            0.0
         };
-        if self.decel != self.emergency_decel {
-            let wanted = (v - x) / dt;
-            if wanted > self.decel + NUMERICAL_EPS {
-                let needed = self.emergency_deceleration(gap, v, v_leader, bl);
-                let decel = (EMERGENCY_DECEL_AMPLIFIER * needed)
-                    .max(self.decel)
-                    .min(wanted);
-                x = (v - decel * dt).max(0.0);
-            }
+        let wanted = (v - x) / dt;
+        if wanted > self.decel + NUMERICAL_EPS {
+            let needed = emergency_deceleration(gap, v, v_leader, leader_decel);
+            let decel = (EMERGENCY_DECEL_AMPLIFIER * needed)
+                .max(self.decel)
+                .min(wanted);
+            return (v - decel * dt).max(0.0);
         }
         x
     }
@@ -159,21 +124,6 @@ impl Krauss {
         n * b + r
     }
 
-    /// SUMO's `calculateEmergencyDeceleration`: the deceleration that stops
-    /// behind a leader braking at `bl`, or, if even that needs more than
-    /// `bl`, the one that only matches the leader's stopping distance.
-    fn emergency_deceleration(&self, gap: f64, v: f64, vl: f64, bl: f64) -> f64 {
-        if gap <= 0.0 {
-            return self.emergency_decel;
-        }
-        let b1 = 0.5 * v * v / (gap + 0.5 * vl * vl / bl);
-        if b1 <= bl {
-            b1
-        } else {
-            0.5 * (v * v - vl * vl) / gap
-        }
-    }
-
     /// Equilibrium gap (bumper to bumper) at speed `v` behind a leader of the
     /// same kind: `minGap + tau v + NUMERICAL_EPS`, for `0 <= v <= maxSpeed`.
     pub fn equilibrium_gap(&self, v: f64) -> Option<f64> {
@@ -193,6 +143,23 @@ impl Krauss {
     }
 }
 
+/// SUMO's `calculateEmergencyDeceleration`: the deceleration that stops
+/// behind a leader braking at `bl`, or, if even that needs more than `bl`,
+/// the one that only matches the leader's stopping distance; overlapping,
+/// any (the emergency bound decides).
+#[inline(always)]
+fn emergency_deceleration(gap: f64, v: f64, vl: f64, bl: f64) -> f64 {
+    if gap <= 0.0 {
+        return f64::INFINITY;
+    }
+    let b1 = 0.5 * v * v / (gap + 0.5 * vl * vl / bl);
+    if b1 <= bl {
+        b1
+    } else {
+        0.5 * (v * v - vl * vl) / gap
+    }
+}
+
 /// SUMO's `brakeGapEuler` without reaction time: the distance covered while
 /// braking from `v` by `decel dt` per step to a stop.
 #[inline(always)]
@@ -209,7 +176,7 @@ mod tests {
     fn law() -> Krauss {
         Krauss {
             dt: 0.1,
-            ..Krauss::new(2.6, 4.5, 9.0, 1.0, 2.5, 30.0)
+            ..Krauss::new(2.6, 4.5, 1.0, 2.5, 30.0)
         }
     }
 
@@ -224,14 +191,15 @@ mod tests {
                 ..law()
             },
         ] {
+            let b = m.decel;
             for v in [0.0, 0.3, 2.9535, 7.0, 13.9, 29.0] {
                 let s = m.equilibrium_gap(v).unwrap();
-                let v1 = m.next_speed(s - m.min_gap, v, v);
+                let v1 = m.next_speed(s - m.min_gap, v, v, b);
                 assert!((v1 - v).abs() < 1e-9, "v {v}: {v1}");
                 assert!((m.equilibrium_speed(s) - v).abs() < 1e-12);
                 // a little closer: slower; a little farther: faster
-                assert!(m.next_speed(s - m.min_gap - 0.01, v, v) < v || v == 0.0);
-                assert!(m.next_speed(s - m.min_gap + 0.01, v, v) > v);
+                assert!(m.next_speed(s - m.min_gap - 0.01, v, v, b) < v || v == 0.0);
+                assert!(m.next_speed(s - m.min_gap + 0.01, v, v, b) > v);
             }
         }
     }
@@ -257,29 +225,45 @@ mod tests {
             let d = stopping_distance(&m, x);
             assert!((d - (g - NUMERICAL_EPS)).abs() < 1e-9, "gap {g}: {d}");
         }
-        // behind a leader braking at full strength: the follower stops
-        // behind the leader's stopping point
-        for (g, vl) in [(3.0, 5.0), (12.0, 0.0), (8.0, 14.2)] {
-            let x = m.safe_follow_speed(g, 0.0, vl);
-            let leader = brake_gap_euler(vl, m.decel, m.dt);
+        // behind a leader that brakes from now on (at decel, or harder:
+        // the follower assumes the harder of the two), the follower stops
+        // just behind the leader's stopping point
+        for (g, vl, bl) in [
+            (3.0, 5.0, 4.5),
+            (12.0, 0.0, 4.5),
+            (8.0, 14.2, 4.5),
+            (8.0, 14.2, 7.5),
+        ] {
+            let x = m.safe_follow_speed(g, 0.0, vl, bl);
+            let leader = brake_gap_euler(vl, bl, m.dt);
             let d = stopping_distance(&m, x);
-            assert!(d <= g + leader - NUMERICAL_EPS + 1e-9, "{g} {vl}: {d}");
-            assert!(d > g + leader - NUMERICAL_EPS - 1e-9, "{g} {vl}: {d}");
+            assert!(
+                (d - (g + leader - NUMERICAL_EPS)).abs() < 1e-9,
+                "{g} {vl}: {d}"
+            );
         }
     }
 
     #[test]
-    fn emergency_braking_is_bounded() {
+    fn emergency_braking_and_speed_bounds() {
         let m = law();
-        // far too fast for the gap: brakes harder than decel, at most emergencyDecel
-        let v1 = m.next_speed(0.5, 12.0, 0.0);
-        assert!(v1 < 12.0 - m.decel * m.dt - 1e-9);
-        assert!(v1 >= 12.0 - m.emergency_decel * m.dt - 1e-12);
-        // overlapping the leader: emergencyDecel
-        assert!((m.next_speed(-0.2, 4.4, 1.0) - 3.5).abs() < 1e-12);
+        let b = m.decel;
+        // too fast for the gap behind an equally fast leader: harder than
+        // decel, by 1.2 times the deceleration that stops it behind the
+        // leader's stopping point
+        let (gap, v) = (0.05, 8.0);
+        let needed = 0.5 * v * v / (gap + 0.5 * v * v / b);
+        let v1 = m.next_speed(gap, v, v, b);
+        assert!((v1 - (v - 1.2 * needed * m.dt)).abs() < 1e-12, "{v1}");
+        assert!(v1 < v - b * m.dt);
+        // never below the safe speed itself
+        let v1 = m.next_speed(0.5, 12.0, 0.0, b);
+        assert!((v1 - m.safe_stop_speed(0.5)).abs() < 1e-12, "{v1}");
+        // overlapping the leader: as hard as the engine's bound allows
+        assert_eq!(m.next_speed(-0.2, 4.4, 1.0, b), 0.0);
         // free road: accel, then maxSpeed
-        assert!((m.next_speed(1e3, 5.0, 5.0) - 5.26).abs() < 1e-12);
-        assert_eq!(m.next_speed(1e3, 29.9, 29.9), 30.0);
-        assert_eq!(m.next_speed(0.0, 0.0, 0.0), 0.0);
+        assert!((m.next_speed(1e3, 5.0, 5.0, b) - 5.26).abs() < 1e-12);
+        assert_eq!(m.next_speed(1e3, 29.9, 29.9, b), 30.0);
+        assert_eq!(m.next_speed(0.0, 0.0, 0.0, b), 0.0);
     }
 }

@@ -11,7 +11,7 @@ mod krauss;
 pub use cav::{CavController, VStarSource};
 pub use fvdm::Fvdm;
 pub use idm::Idm;
-pub use krauss::{brake_gap_euler, default_emergency_decel, Krauss};
+pub use krauss::{brake_gap_euler, Krauss};
 
 use serde::{Deserialize, Serialize};
 
@@ -39,39 +39,56 @@ impl Model {
         self.accel_with(h, s, v, dv, v_star, self.constant())
     }
 
-    /// The law's parameter-only constant (FVDM: `tanh(m (bc - bf))`), which
-    /// the engine computes once per vehicle instead of once per step.
+    /// The law's per-vehicle constant, which the engine computes once per
+    /// vehicle instead of once per step: FVDM `tanh(m (bc - bf))`; Krauss
+    /// the deceleration it assumes its leader capable of, here its own (a
+    /// leader of its kind; see [`Model::constant_behind`]).
     pub fn constant(&self) -> f64 {
         match self {
             Model::Fvdm(m) => m.offset(),
+            Model::Krauss(m) => m.decel,
             _ => 0.0,
         }
     }
 
-    /// [`Model::accel`] with `constant = self.constant()` given by the caller.
+    /// [`Model::constant`] of the law behind `leader` (none: the head of a
+    /// platoon). A Krauss driver assumes its leader brakes as hard as the
+    /// leader's `decel` (SUMO's `apparentDecel`): a Krauss or IDM leader's
+    /// own, else (a CAV, the head) its own.
+    pub fn constant_behind(&self, leader: Option<&Model>) -> f64 {
+        match (self, leader) {
+            (Model::Krauss(_), Some(Model::Krauss(l))) => l.decel,
+            (Model::Krauss(_), Some(Model::Idm(l))) => l.b,
+            _ => self.constant(),
+        }
+    }
+
+    /// [`Model::accel`] with `constant` given by the caller.
     #[inline(always)]
     pub fn accel_with(&self, h: f64, s: f64, v: f64, dv: f64, v_star: f64, constant: f64) -> f64 {
         match self {
             Model::Fvdm(m) => m.accel_with(h, v, dv, constant),
-            Model::Idm(m) => m.accel(s, v, dv),
-            Model::Krauss(m) => m.accel(s, v, dv),
             Model::Cav(m) => m.accel(h, v, dv, v_star),
+            // the laws of the gap in one arm, so that the FVDM's path does
+            // not compute the gap
+            _ => self.accel_of_gap(s, v, dv, constant),
         }
     }
 
-    /// The law as vehicle `self` runs it in a simulation of step `dt`
-    /// behind `leader` (none: the head of a platoon). Only the Krauss
-    /// law depends on either: its speed law is one of the step, and it
-    /// assumes its leader brakes as hard as the leader's `decel` (SUMO's
-    /// `apparentDecel`; its own behind a CAV or a platoon's head).
-    pub fn in_context(mut self, dt: f64, leader: Option<&Model>) -> Model {
+    #[inline(always)]
+    fn accel_of_gap(&self, s: f64, v: f64, dv: f64, constant: f64) -> f64 {
+        match self {
+            Model::Idm(m) => m.accel(s, v, dv),
+            Model::Krauss(m) => m.accel(s, v, dv, constant),
+            _ => unreachable!("a law of the headway"),
+        }
+    }
+
+    /// The law as it runs in a simulation of step `dt`: only the Krauss
+    /// law, a speed law of the step, depends on it.
+    pub fn with_step(mut self, dt: f64) -> Model {
         if let Model::Krauss(k) = &mut self {
             k.dt = dt;
-            k.leader_decel = match leader {
-                Some(Model::Krauss(l)) => l.decel,
-                Some(Model::Idm(l)) => l.b,
-                _ => k.decel,
-            };
         }
         self
     }
@@ -169,6 +186,13 @@ mod tests {
     }
 
     #[test]
+    fn a_law_stays_seven_words() {
+        // the stepping loop reads one Model per vehicle and step; a larger
+        // variant would widen every vehicle's stride (measurably at 1e5)
+        assert_eq!(std::mem::size_of::<Model>(), 56);
+    }
+
+    #[test]
     fn krauss_gains_are_the_slopes_of_its_speed_law() {
         // at equilibrium v' = v_safe(gap + brake gap of the leader): with
         // n = floor(v / (decel dt)) whole braking steps, dv'/dgap =
@@ -176,7 +200,7 @@ mod tests {
         // as an acceleration (v' - v) / dt, and k2 at a fixed dv (the
         // leader's speed moving with v)
         let (dt, tau, l) = (0.1, 1.0, 5.0);
-        let k = Model::Krauss(Krauss::new(2.6, 4.5, 9.0, tau, 2.5, 30.0)).in_context(dt, None);
+        let k = Model::Krauss(Krauss::new(2.6, 4.5, tau, 2.5, 30.0)).with_step(dt);
         let v = 2.9535;
         let h = k.equilibrium_headway(v, l, 0.0).unwrap();
         let g = k.gains_at(h, l, v, 0.0);

@@ -13,25 +13,14 @@ pub fn param_names(model: &str) -> Option<&'static [&'static str]> {
         "ovm" => Some(&["alpha", "v0", "m", "bf", "bc"]),
         "idm" => Some(&["v0", "T", "a", "b", "s0", "delta"]),
         // SUMO's vType attributes
-        "krauss" => Some(&[
-            "accel",
-            "decel",
-            "emergencyDecel",
-            "tau",
-            "minGap",
-            "maxSpeed",
-            "sigma",
-        ]),
+        "krauss" => Some(&["accel", "decel", "tau", "minGap", "maxSpeed", "sigma"]),
         _ => None,
     }
 }
 
 /// Parameters that may be left out (they have defaults).
 fn optional(model: &str, name: &str) -> bool {
-    matches!(
-        (model, name),
-        ("idm", "delta") | ("krauss", "emergencyDecel") | ("krauss", "sigma")
-    )
+    matches!((model, name), ("idm", "delta") | ("krauss", "sigma"))
 }
 
 /// Smallest and largest value a parameter can be drawn with.
@@ -44,14 +33,10 @@ fn range(spec: &ParamSpec) -> (f64, f64) {
     }
 }
 
-/// The Krauss law's own constraints: positive `accel`, `decel`, `maxSpeed`,
-/// non-negative `tau`, `minGap`, `emergencyDecel >= decel` for every draw
-/// (checked on a `complete` table only), and `sigma = 0` (cavsim's Krauss is
-/// SUMO's without dawdling).
-fn check_krauss(
-    params: &BTreeMap<String, ParamSpec>,
-    complete: bool,
-) -> Result<(), (String, String)> {
+/// The Krauss law's own constraints: positive `accel`, `decel`, `maxSpeed`
+/// and non-negative `tau`, `minGap` for every draw, and `sigma = 0`
+/// (cavsim's Krauss is SUMO's without dawdling).
+fn check_krauss(params: &BTreeMap<String, ParamSpec>) -> Result<(), (String, String)> {
     if let Some(spec) = params.get("sigma") {
         if *spec != ParamSpec::Fixed(0.0) {
             return Err((
@@ -64,7 +49,6 @@ fn check_krauss(
     for (k, positive) in [
         ("accel", true),
         ("decel", true),
-        ("emergencyDecel", true),
         ("maxSpeed", true),
         ("tau", false),
         ("minGap", false),
@@ -80,30 +64,12 @@ fn check_krauss(
             }
         }
     }
-    if !complete {
-        return Ok(());
-    }
-    if let (Some(e), Some(d)) = (params.get("emergencyDecel"), params.get("decel")) {
-        let (e_lo, d_hi) = (range(e).0, range(d).1);
-        if e_lo < d_hi {
-            return Err((
-                "emergencyDecel".into(),
-                format!("must be at least decel for every draw ({e_lo} < {d_hi})"),
-            ));
-        }
-    } else if let Some(d) = params.get("decel") {
-        let d_hi = range(d).1;
-        if d_hi > crate::model::default_emergency_decel() {
-            return Err((
-                "decel".into(),
-                format!(
-                    "must not exceed emergencyDecel (default {}), found up to {d_hi}",
-                    crate::model::default_emergency_decel()
-                ),
-            ));
-        }
-    }
     Ok(())
+}
+
+/// The largest value a parameter of the table can be drawn with.
+pub fn largest(params: &BTreeMap<String, ParamSpec>, name: &str) -> Option<f64> {
+    params.get(name).map(|p| range(p).1)
 }
 
 /// Check a parameter table against a model: every name known and, when
@@ -132,7 +98,7 @@ pub fn check_params(
         check_spec(spec, f64::NEG_INFINITY).map_err(|m| (k.clone(), m))?;
     }
     if model == "krauss" {
-        check_krauss(params, complete)?;
+        check_krauss(params)?;
     }
     if complete {
         for n in names {
@@ -220,7 +186,6 @@ pub fn model(name: &str, params: &BTreeMap<String, ParamSpec>, rng: &mut impl Rn
         "krauss" => Model::Krauss(Krauss::new(
             get("accel", 0.0),
             get("decel", 0.0),
-            get("emergencyDecel", crate::model::default_emergency_decel()),
             get("tau", 0.0),
             get("minGap", 0.0),
             get("maxSpeed", 0.0),
@@ -266,7 +231,6 @@ pub fn apply_overrides(
             Model::Krauss(p) => match k.as_str() {
                 "accel" => p.accel = x,
                 "decel" => p.decel = x,
-                "emergencyDecel" => p.emergency_decel = x,
                 "tau" => p.tau = x,
                 "minGap" => p.min_gap = x,
                 "maxSpeed" => p.max_speed = x,

@@ -334,6 +334,21 @@ impl Scenario {
                 };
                 self.err(&key, m)
             })?;
+            // the emergency deceleration must allow the law's own braking
+            if model == "krauss" {
+                if let Some(d) = draw::largest(&h.params, "decel") {
+                    if h.accel_min > -d {
+                        return Err(self.err(
+                            "humans.accel_min",
+                            format!(
+                                "a Krauss driver brakes at up to decel = {d} m/s^2 in normal driving, so the \
+                                 emergency bound accel_min must be at most -{d}, found {}",
+                                h.accel_min
+                            ),
+                        ));
+                    }
+                }
+            }
         }
         let f = &self.file;
         if let Some(tau) = &f.humans.tau {

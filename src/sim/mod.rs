@@ -87,7 +87,7 @@ pub struct Sim {
     pub length: Vec<f64>,
     leader_len: Vec<f64>,
     model: Vec<Model>,
-    /// `Model::constant` of each vehicle, computed once.
+    /// `Model::constant_behind` of each vehicle, computed once.
     law_const: Vec<f64>,
     delay: Vec<Delay>,
     a_lo: Vec<f64>,
@@ -141,17 +141,17 @@ impl Sim {
             kind: vehicles.iter().map(|s| s.kind).collect(),
             length,
             leader_len,
-            model: (0..n)
+            model: vehicles.iter().map(|s| s.model.with_step(dt)).collect(),
+            law_const: (0..n)
                 .map(|i| {
                     let leader = match (&topology, i) {
                         (Topology::Ring { .. }, 0) => Some(&vehicles[n - 1].model),
                         (Topology::Straight { .. }, 0) => None,
                         _ => Some(&vehicles[i - 1].model),
                     };
-                    vehicles[i].model.in_context(dt, leader)
+                    vehicles[i].model.constant_behind(leader)
                 })
                 .collect(),
-            law_const: vehicles.iter().map(|s| s.model.constant()).collect(),
             delay,
             a_lo: col(&|s| s.accel_min),
             a_hi: col(&|s| s.accel_max),

@@ -18,14 +18,12 @@ use std::time::Duration;
 pub const FCD_PRECISION: u32 = 8;
 
 /// Make a scenario's humans update as SUMO does: Euler with the new speed,
-/// and (IDM) the speed change bounded below by SUMO's emergency deceleration
-/// (the upper bound `accel` is never reached by the IDM law itself). The
-/// Krauss law is SUMO's speed law with its own bounds already
-/// (`model::Krauss`): only the update rule changes.
+/// and the speed change bounded below by SUMO's emergency deceleration (the
+/// upper bound `accel` is never exceeded by the IDM law itself, and the
+/// Krauss law, SUMO's speed law, holds every other bound of SUMO's).
 pub fn apply_sumo_compat(sc: &mut Scenario) {
     sc.file.time.update = UpdateRule::Euler;
-    let krauss = sc.file.humans.model.as_deref() == Some("krauss");
-    if !sc.file.humans.accel_min.is_finite() && !krauss {
+    if !sc.file.humans.accel_min.is_finite() {
         sc.file.humans.accel_min = -files::DEFAULT_EMERGENCY_DECEL;
     }
     if let Some(c) = sc.file.cav.as_mut() {
@@ -49,7 +47,6 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
     }
     // the head of a straight platoon drives its profile over TraCI
     let first = if sc.is_ring() { 0 } else { 1 };
-    let h = &sc.file.humans;
     for i in first..sim.n {
         if sim.kind[i] != crate::sim::Kind::Hdv {
             continue;
@@ -57,22 +54,7 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
         let m = sim.model(i);
         let v_max = match m {
             Model::Idm(p) => p.v0,
-            Model::Krauss(k) => {
-                // SUMO bounds a Krauss driver by its own accel and
-                // emergencyDecel only; tighter bounds of cavsim's would differ
-                if h.accel_min > -k.emergency_decel || h.accel_max < k.accel {
-                    bail!(
-                        "{}: key `humans.accel_min`: SUMO bounds Krauss drivers by their own accel and \
-                         emergencyDecel ({} and {} m/s^2), so `cavsim sumo {mode}` needs humans.accel_min \
-                         <= -emergencyDecel and humans.accel_max >= accel (or neither); give the bound as \
-                         params.emergencyDecel / params.accel instead",
-                        sc.path.display(),
-                        k.accel,
-                        k.emergency_decel
-                    );
-                }
-                k.max_speed
-            }
+            Model::Krauss(k) => k.max_speed,
             _ => bail!(
                 "{}: the humans use the {} law, which SUMO does not have (it has IDM and Krauss, no FVDM/OVM): \
                  `cavsim sumo {mode}` needs `[humans] model = \"idm\"` or `\"krauss\"`; use `cavsim sumo mirror` \

@@ -440,7 +440,6 @@ pub fn write_ring(
                             ("carFollowModel".into(), "Krauss".into()),
                             ("accel".into(), num(m.accel)),
                             ("decel".into(), num(m.decel)),
-                            ("apparentDecel".into(), num(m.decel)),
                             ("tau".into(), num(m.tau)),
                             ("minGap".into(), num(m.min_gap)),
                             ("maxSpeed".into(), num(m.max_speed)),
@@ -457,7 +456,13 @@ pub fn write_ring(
                         ]);
                     }
                 }
-                if let Some(d) = t.apparent_decel {
+                // what a Krauss follower assumes of this vehicle (it is its
+                // own decel, stated because SUMO's default may change)
+                let apparent = match t.model {
+                    Model::Krauss(m) => t.apparent_decel.or(Some(m.decel)),
+                    _ => t.apparent_decel,
+                };
+                if let Some(d) = apparent {
                     attrs.push(("apparentDecel".into(), num(d)));
                 }
                 if t.driver == Driver::Traci {
@@ -545,9 +550,8 @@ pub fn write_ring(
     })
 }
 
-/// The emergency deceleration of each vehicle: a Krauss driver's own
-/// `emergencyDecel`, else minus its lower acceleration bound in the scenario
-/// when finite, else SUMO's default.
+/// The emergency deceleration of each vehicle: minus its lower acceleration
+/// bound in the scenario when finite, else SUMO's default.
 pub fn emergency_decels(sc: &crate::scenario::Scenario, sim: &Sim) -> Vec<f64> {
     let pick = |lo: f64| {
         if lo.is_finite() && lo < 0.0 {
@@ -557,10 +561,9 @@ pub fn emergency_decels(sc: &crate::scenario::Scenario, sim: &Sim) -> Vec<f64> {
         }
     };
     (0..sim.n)
-        .map(|i| match (sim.kind[i], sim.model(i)) {
-            (Kind::Hdv, Model::Krauss(k)) => k.emergency_decel,
-            (Kind::Hdv, _) => pick(sc.file.humans.accel_min),
-            (Kind::Cav, _) => pick(
+        .map(|i| match sim.kind[i] {
+            Kind::Hdv => pick(sc.file.humans.accel_min),
+            Kind::Cav => pick(
                 sc.file
                     .cav
                     .as_ref()

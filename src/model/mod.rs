@@ -6,10 +6,12 @@
 mod cav;
 mod fvdm;
 mod idm;
+mod krauss;
 
 pub use cav::{CavController, VStarSource};
 pub use fvdm::Fvdm;
 pub use idm::Idm;
+pub use krauss::{brake_gap_euler, Krauss};
 
 use serde::{Deserialize, Serialize};
 
@@ -22,6 +24,8 @@ pub enum Model {
     Fvdm(Fvdm),
     /// Intelligent driver model (Treiber).
     Idm(Idm),
+    /// SUMO's Krauss model (a speed law of the step `dt`).
+    Krauss(Krauss),
     /// The CAV's linear controller.
     Cav(CavController),
 }
@@ -35,23 +39,58 @@ impl Model {
         self.accel_with(h, s, v, dv, v_star, self.constant())
     }
 
-    /// The law's parameter-only constant (FVDM: `tanh(m (bc - bf))`), which
-    /// the engine computes once per vehicle instead of once per step.
+    /// The law's per-vehicle constant, which the engine computes once per
+    /// vehicle instead of once per step: FVDM `tanh(m (bc - bf))`; Krauss
+    /// the deceleration it assumes its leader capable of, here its own (a
+    /// leader of its kind; see [`Model::constant_behind`]).
     pub fn constant(&self) -> f64 {
         match self {
             Model::Fvdm(m) => m.offset(),
+            Model::Krauss(m) => m.decel,
             _ => 0.0,
         }
     }
 
-    /// [`Model::accel`] with `constant = self.constant()` given by the caller.
+    /// [`Model::constant`] of the law behind `leader` (none: the head of a
+    /// platoon). A Krauss driver assumes its leader brakes as hard as the
+    /// leader's `decel` (SUMO's `apparentDecel`): a Krauss or IDM leader's
+    /// own, else (a CAV, the head) its own.
+    pub fn constant_behind(&self, leader: Option<&Model>) -> f64 {
+        match (self, leader) {
+            (Model::Krauss(_), Some(Model::Krauss(l))) => l.decel,
+            (Model::Krauss(_), Some(Model::Idm(l))) => l.b,
+            _ => self.constant(),
+        }
+    }
+
+    /// [`Model::accel`] with `constant` given by the caller.
     #[inline(always)]
     pub fn accel_with(&self, h: f64, s: f64, v: f64, dv: f64, v_star: f64, constant: f64) -> f64 {
         match self {
             Model::Fvdm(m) => m.accel_with(h, v, dv, constant),
-            Model::Idm(m) => m.accel(s, v, dv),
             Model::Cav(m) => m.accel(h, v, dv, v_star),
+            // the laws of the gap in one arm, so that the FVDM's path does
+            // not compute the gap
+            _ => self.accel_of_gap(s, v, dv, constant),
         }
+    }
+
+    #[inline(always)]
+    fn accel_of_gap(&self, s: f64, v: f64, dv: f64, constant: f64) -> f64 {
+        match self {
+            Model::Idm(m) => m.accel(s, v, dv),
+            Model::Krauss(m) => m.accel(s, v, dv, constant),
+            _ => unreachable!("a law of the headway"),
+        }
+    }
+
+    /// The law as it runs in a simulation of step `dt`: only the Krauss
+    /// law, a speed law of the step, depends on it.
+    pub fn with_step(mut self, dt: f64) -> Model {
+        if let Model::Krauss(k) = &mut self {
+            k.dt = dt;
+        }
+        self
     }
 
     /// Speed at which a long uniform string of this model is at rest relative
@@ -60,6 +99,7 @@ impl Model {
         match self {
             Model::Fvdm(m) => m.ov(h).max(0.0),
             Model::Idm(m) => m.equilibrium_speed(h - l_leader),
+            Model::Krauss(m) => m.equilibrium_speed(h - l_leader),
             Model::Cav(m) => m.equilibrium_speed(h, v_star),
         }
     }
@@ -69,6 +109,7 @@ impl Model {
         match self {
             Model::Fvdm(m) => m.ov_inverse(v),
             Model::Idm(m) => m.equilibrium_gap(v).map(|s| s + l_leader),
+            Model::Krauss(m) => m.equilibrium_gap(v).map(|s| s + l_leader),
             Model::Cav(m) => m.equilibrium_headway(v, v_star),
         }
     }
@@ -78,6 +119,7 @@ impl Model {
             Model::Fvdm(m) if m.beta == 0.0 => "ovm",
             Model::Fvdm(_) => "fvdm",
             Model::Idm(_) => "idm",
+            Model::Krauss(_) => "krauss",
             Model::Cav(_) => "cav",
         }
     }
@@ -141,5 +183,32 @@ mod tests {
         assert!((exact.k1 - k1).abs() < 1e-7, "{} vs {}", exact.k1, k1);
         assert_eq!(exact.k2, 0.8);
         assert_eq!(exact.k3, 0.3);
+    }
+
+    #[test]
+    fn a_law_stays_seven_words() {
+        // the stepping loop reads one Model per vehicle and step; a larger
+        // variant would widen every vehicle's stride (measurably at 1e5)
+        assert_eq!(std::mem::size_of::<Model>(), 56);
+    }
+
+    #[test]
+    fn krauss_gains_are_the_slopes_of_its_speed_law() {
+        // at equilibrium v' = v_safe(gap + brake gap of the leader): with
+        // n = floor(v / (decel dt)) whole braking steps, dv'/dgap =
+        // 1 / (n dt + tau), dv'/dv_leader = n dt / (n dt + tau), dv'/dv = 0;
+        // as an acceleration (v' - v) / dt, and k2 at a fixed dv (the
+        // leader's speed moving with v)
+        let (dt, tau, l) = (0.1, 1.0, 5.0);
+        let k = Model::Krauss(Krauss::new(2.6, 4.5, tau, 2.5, 30.0)).with_step(dt);
+        let v = 2.9535;
+        let h = k.equilibrium_headway(v, l, 0.0).unwrap();
+        let g = k.gains_at(h, l, v, 0.0);
+        let n = (v / (4.5 * dt)).floor();
+        let d = n * dt + tau;
+        assert!((g.k1 - 1.0 / (d * dt)).abs() < 1e-6, "{g:?}");
+        assert!((g.k2 - (1.0 - n * dt / d) / dt).abs() < 1e-6, "{g:?}");
+        assert!((g.k3 - n * dt / (d * dt)).abs() < 1e-6, "{g:?}");
+        assert!(k.accel(h, h - l, v, 0.0, 0.0).abs() < 1e-8);
     }
 }

@@ -121,13 +121,17 @@ fn unwrap_python_wrapper(p: &Path) -> PathBuf {
     }
 }
 
-/// `SUMO_HOME` for a binary at `<home>/bin/sumo` when `<home>/data` exists.
+/// `SUMO_HOME` for a binary at `<home>/bin/sumo` when `<home>/data` exists
+/// (the pip package), or at `<prefix>/bin/sumo` with `<prefix>/share/sumo/data`
+/// (Debian's package, a CMake install): the Python tools live under it.
 fn home_of(bin: &Path) -> Option<PathBuf> {
     if let Some(h) = std::env::var_os("SUMO_HOME") {
         return Some(PathBuf::from(h));
     }
-    let home = bin.parent()?.parent()?;
-    home.join("data").is_dir().then(|| home.to_path_buf())
+    let prefix = bin.parent()?.parent()?;
+    [prefix.to_path_buf(), prefix.join("share").join("sumo")]
+        .into_iter()
+        .find(|home| home.join("data").is_dir())
 }
 
 /// Ask a binary for its version (`Eclipse SUMO sumo 1.28.0`).

@@ -14,7 +14,15 @@ pub fn sumo() -> Option<SumoInstall> {
         return None;
     }
     static FOUND: OnceLock<Result<SumoInstall, String>> = OnceLock::new();
-    match FOUND.get_or_init(|| locate::find_or_install(None).map_err(|e| format!("{e:#}"))) {
+    let found = FOUND.get_or_init(|| {
+        let r = locate::find_or_install(None).map_err(|e| format!("{e:#}"));
+        // which SUMO the tests ran against ($SUMO_BINARY selects another)
+        if let Ok(s) = &r {
+            eprintln!("SUMO tests use {}", s.describe());
+        }
+        r
+    });
+    match found {
         Ok(s) => Some(s.clone()),
         Err(e) => panic!(
             "this test needs SUMO, which is missing and could not be installed: {e}\n\

@@ -9,12 +9,14 @@
 
 mod history;
 pub mod integrate;
+mod lanes;
 pub mod leader;
 pub mod metrics;
 pub mod run;
 
 pub use history::{Delay, History};
 pub use integrate::UpdateRule;
+pub use lanes::LaneView;
 pub use leader::LeaderProfile;
 
 use crate::model::{Model, VStarSource};
@@ -99,6 +101,8 @@ pub struct Sim {
     pub v_star: f64,
     in_collision: Vec<bool>,
     pub collisions: Vec<Collision>,
+    /// SUMO's lane look-ahead (`--sumo-compat` runs only; see `lanes`).
+    view: Option<LaneView>,
 }
 
 impl Sim {
@@ -156,6 +160,7 @@ impl Sim {
             v_star: 0.0,
             in_collision: vec![false; n],
             collisions: Vec::with_capacity(64),
+            view: None,
             topology,
         };
         sim.perceive();
@@ -163,6 +168,13 @@ impl Sim {
             hist.fill(&sim.h, &sim.v, &sim.dv);
         }
         sim
+    }
+
+    /// Make the humans react to the vehicles SUMO's drivers see (its lane
+    /// look-ahead, `lanes`) instead of their leader alone; `None` restores the
+    /// normal law. For reproducing SUMO only.
+    pub fn set_lane_view(&mut self, view: Option<LaneView>) {
+        self.view = view;
     }
 
     pub fn model(&self, i: usize) -> &Model {
@@ -259,6 +271,9 @@ impl Sim {
             topology,
             rule,
             v_star,
+            length,
+            kind,
+            view,
             ..
         } = self;
         let (x, v, a, h, dv) = (
@@ -272,6 +287,7 @@ impl Sim {
             (&leader_len[..n], &model[..n], &law_const[..n], &delay[..n]);
         let (a_lo, a_hi) = (&a_lo[..n], &a_hi[..n]);
         let in_collision = &mut in_collision[..n];
+        let (length, kind) = (&length[..n], &kind[..n]);
         let rule = *rule;
         let v_star = *v_star;
         let first = match topology {
@@ -305,13 +321,21 @@ impl Sim {
             dt,
             t_new,
         };
-        // monomorphised per delay presence and update rule, so the loop
-        // carries no per-vehicle branch on either
-        match (hist.as_mut(), rule) {
-            (Some(hs), UpdateRule::Ballistic) => pass.run::<true, true>(first, Some(hs)),
-            (Some(hs), UpdateRule::Euler) => pass.run::<true, false>(first, Some(hs)),
-            (None, UpdateRule::Ballistic) => pass.run::<false, true>(first, None),
-            (None, UpdateRule::Euler) => pass.run::<false, false>(first, None),
+        // monomorphised per delay presence, update rule and SUMO view, so the
+        // loop carries no per-vehicle branch on any; without a view the hook
+        // is an empty closure and the code that of an engine without views
+        use UpdateRule::{Ballistic, Euler};
+        let none = |_: lanes::ViewIn<'_>| {};
+        match (hist.as_mut(), rule, view.as_ref()) {
+            (Some(hs), Ballistic, None) => pass.run::<true, true>(first, Some(hs), none),
+            (Some(hs), Euler, None) => pass.run::<true, false>(first, Some(hs), none),
+            (None, Ballistic, None) => pass.run::<false, true>(first, None, none),
+            (None, Euler, None) => pass.run::<false, false>(first, None, none),
+            (hs, rule, Some(view)) => {
+                pass = pass.run_viewed(first, hs, rule, |st| {
+                    view.constrain(st, length, kind, first)
+                })
+            }
         }
         let Pass {
             x,
@@ -364,6 +388,25 @@ struct Pass<'a> {
 }
 
 impl Pass<'_> {
+    /// [`Pass::run`] with SUMO's look-ahead between laws and updates, out of
+    /// line so that the normal runs' code does not change.
+    #[inline(never)]
+    fn run_viewed(
+        mut self,
+        first: usize,
+        hist: Option<&mut History>,
+        rule: UpdateRule,
+        see: impl Fn(lanes::ViewIn<'_>),
+    ) -> Self {
+        match (hist, rule) {
+            (Some(hs), UpdateRule::Ballistic) => self.run::<true, true>(first, Some(hs), &see),
+            (Some(hs), UpdateRule::Euler) => self.run::<true, false>(first, Some(hs), &see),
+            (None, UpdateRule::Ballistic) => self.run::<false, true>(first, None, &see),
+            (None, UpdateRule::Euler) => self.run::<false, false>(first, None, &see),
+        }
+        self
+    }
+
     /// The law of vehicle `i` from its (delayed) inputs.
     #[inline(always)]
     fn law<const DELAYED: bool>(&self, i: usize, hist: Option<&History>) -> f64 {
@@ -397,11 +440,24 @@ impl Pass<'_> {
         &mut self,
         first: usize,
         mut hist: Option<&mut History>,
+        between: impl FnOnce(lanes::ViewIn<'_>),
     ) {
         let n = self.x.len();
         for i in first..n {
             self.a[i] = self.law::<DELAYED>(i, hist.as_deref());
         }
+        // between the laws and the updates: SUMO's look-ahead, if any (slices
+        // only, so the pass itself does not escape the loops)
+        between(lanes::ViewIn {
+            x: self.x,
+            v: self.v,
+            h: self.h,
+            model: self.model,
+            a_lo: self.a_lo,
+            a_hi: self.a_hi,
+            dt: self.dt,
+            a: self.a,
+        });
         let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
         if first == 0 {
             self.update::<BALLISTIC>(0);

@@ -32,6 +32,19 @@ pub fn apply_sumo_compat(sc: &mut Scenario) {
     }
 }
 
+/// SUMO's lanes as the engine's look-ahead (`--sumo-compat`): SUMO's drivers
+/// react to the rear-most vehicle of every lane in view, not to their leader
+/// alone (`sim::LaneView`, results/sumo.md).
+pub fn lane_view(layout: &files::RingLayout) -> crate::sim::LaneView {
+    crate::sim::LaneView {
+        ring: layout.ring,
+        length: layout.length,
+        edges: layout.edges,
+        edge_len: layout.edge_len,
+        phi: layout.phi,
+    }
+}
+
 /// Refuse a scenario whose humans SUMO cannot drive natively.
 pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> anyhow::Result<()> {
     if let Some(tau) = &sc.file.humans.tau {
@@ -146,6 +159,9 @@ pub fn compare(
     let dir = out.join("sumo");
     let w = files::write_ring(&dir, &sc.name, &built.sim, &drivers, &emergency, sumo, &opt)?;
     let mut template = sc.build(seed)?.sim;
+    if sumo_compat {
+        built.sim.set_lane_view(Some(lane_view(&w.layout)));
+    }
 
     process::run_plain(sumo, &w.cfg, Duration::from_secs(3600))
         .with_context(|| format!("running SUMO on {}", w.cfg.display()))?;

@@ -8,7 +8,7 @@
 //! lags the measured state by exactly one step, as in cavsim's own Euler
 //! update: no extra delay.
 
-use super::compare::{apply_sumo_compat, check_sumo_humans};
+use super::compare::{apply_sumo_compat, check_sumo_humans, lane_view};
 use super::files::{self, Driver, Options, RingLayout};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
@@ -347,6 +347,8 @@ pub fn couple(
     let mut cavsim_records = None;
     if opt.references {
         let mut b = sc.build(seed)?;
+        let view = opt.sumo_compat.then(|| lane_view(&layout));
+        b.sim.set_lane_view(view.clone());
         let (s, r) = records::run_cavsim(&mut b.sim, duration, built.warmup, built.interval, seed);
         let ag = records::agreement(&rec, &r, &layout);
         rmse = Some((ag.speed_rmse, ag.position_rmse));
@@ -364,6 +366,7 @@ pub fn couple(
         let mut hs = sc.clone();
         hs.file.cav = None;
         let mut hb = hs.build(seed)?;
+        hb.sim.set_lane_view(view);
         humans_only =
             Some(records::run_cavsim(&mut hb.sim, duration, built.warmup, built.interval, seed).0);
     }

@@ -175,3 +175,92 @@ fn compat_matches_sumo_on_a_straight_platoon() {
     // the braking wave reached the followers
     assert!(c.sumo.min_speed < 6.0, "{}", c.sumo.min_speed);
 }
+
+/// The largest speed difference over the run between SUMO's records and
+/// cavsim's compat update *without* SUMO's lane look-ahead (leader only).
+fn leader_only_gap(p: &std::path::Path, dir: &std::path::Path) -> f64 {
+    let mut sc = Scenario::load(p).unwrap();
+    cavsim::sumo::compare::apply_sumo_compat(&mut sc);
+    let mut b = sc.build(sc.file.seed).unwrap();
+    let n = b.sim.n;
+    let text = std::fs::read_to_string(dir.join("sumo_trajectories.csv")).unwrap();
+    let speeds: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(speeds.len() % n, 0);
+    let mut worst = 0.0f64;
+    for rec in speeds.chunks(n) {
+        for (vc, vs) in b.sim.v.iter().zip(rec) {
+            worst = worst.max((vc - vs).abs());
+        }
+        b.sim.step();
+    }
+    worst
+}
+
+#[test]
+fn compat_sees_past_the_leader_as_sumo_does() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    // T and a both drawn per vehicle: from t = 267 s one driver reacts to the
+    // rear-most car of the next lane rather than to its own leader
+    let p = scenario_variant(dir.path(), "idm_ring.toml", |t| {
+        t.replace(
+            "T = 1.0,",
+            "T = { dist = \"normal\", mean = 1.0, std = 0.2, min = 0.6, max = 1.5 },",
+        )
+        .replace(
+            "a = 1.0,",
+            "a = { dist = \"uniform\", low = 0.8, high = 1.5 },",
+        )
+    });
+    let sc = Scenario::load(&p).unwrap();
+    let r = compare(&sc, None, true, &sumo, dir.path()).unwrap();
+    let c = &r.comparison;
+    assert!(
+        c.speed_rmse < TOL && c.speed_max_abs < 2.0 * TOL,
+        "speed {c:?}"
+    );
+    assert!(c.position_rmse < TOL && c.position_max_abs < 2.0 * TOL);
+    // the leader-only law is off by more than SUMO's rounding here
+    let gap = leader_only_gap(&p, dir.path());
+    assert!(gap > 1e-5, "leader-only differs by only {gap}");
+}
+
+#[test]
+fn compat_matches_sumo_in_a_fast_stop_and_go_ring() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    // 30 vehicles on 400 m (7 edges), weak accelerations and short time
+    // gaps, 600 s: vehicles leave the jam at up to 12 m/s and see past their
+    // leader, sometimes two lanes on; leaders drop out of view; stopped cars
+    // start only above SUMO's 1e-5 m/s threshold
+    let p = scenario_variant(dir.path(), "idm_ring.toml", |t| {
+        t.replace("length = 230.0", "length = 400.0")
+            .replace("count = 22", "count = 30")
+            .replace("duration = 300.0", "duration = 600.0")
+            .replace("dx = 1.0", "dx = 5.0")
+            .replace(
+                "T = 1.0,",
+                "T = { dist = \"normal\", mean = 1.0, std = 0.3, min = 0.4, max = 2.0 },",
+            )
+            .replace(
+                "a = 1.0,",
+                "a = { dist = \"uniform\", low = 0.3, high = 0.8 },",
+            )
+    });
+    let sc = Scenario::load(&p).unwrap();
+    let r = compare(&sc, None, true, &sumo, dir.path()).unwrap();
+    let c = &r.comparison;
+    assert_eq!((c.records, c.sumo_vehicles_min), (6001, 30));
+    assert!(c.sumo.stops > 100, "{}", c.sumo.stops);
+    assert!(
+        c.speed_rmse < TOL && c.speed_max_abs < 2.0 * TOL,
+        "speed {c:?}"
+    );
+    assert!(c.position_rmse < TOL && c.position_max_abs < 4.0 * TOL);
+    let gap = leader_only_gap(&p, dir.path());
+    assert!(gap > 1e-2, "leader-only differs by only {gap}");
+}

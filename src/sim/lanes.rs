@@ -39,6 +39,7 @@ pub(super) struct ViewIn<'b> {
     pub x: &'b [f64],
     pub v: &'b [f64],
     pub h: &'b [f64],
+    pub dv: &'b [f64],
     pub model: &'b [Model],
     pub a_lo: &'b [f64],
     pub a_hi: &'b [f64],
@@ -101,8 +102,11 @@ impl LaneView {
                     _ => Some(j - 1),
                 }
             };
+            // speeds relative to i by the speed differences of the current
+            // state (a straight road's head has already moved on in `v`)
             let mut j = leader(i);
             let mut d = p.h[i];
+            let mut rel = p.dv[i];
             let mut best = f64::INFINITY;
             'lanes: for k in 0..=lanes_ahead {
                 let start = if k == 0 {
@@ -116,6 +120,7 @@ impl LaneView {
                     match j {
                         Some(jj) if jj != i && d <= start => {
                             d += p.h[jj];
+                            rel += p.dv[jj];
                             j = leader(jj);
                         }
                         Some(jj) if jj != i => break jj,
@@ -124,7 +129,7 @@ impl LaneView {
                 };
                 let back = d - length[jj];
                 if back < end {
-                    let acc = m.accel(back, vi, p.v[jj] - vi);
+                    let acc = m.accel(back, vi, rel);
                     best = best.min(acc);
                 }
                 let planned = (vi + best * dt).max(0.0);

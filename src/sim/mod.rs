@@ -452,6 +452,7 @@ impl Pass<'_> {
             x: self.x,
             v: self.v,
             h: self.h,
+            dv: self.dv,
             model: self.model,
             a_lo: self.a_lo,
             a_hi: self.a_hi,

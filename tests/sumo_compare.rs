@@ -213,35 +213,20 @@ fn compat_matches_sumo_krauss_behind_a_hard_braking_head() {
     // safe speed's emergency branch decides their braking
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("krauss_platoon.toml");
-    std::fs::write(
-        &p,
-        r#"name = "krauss_platoon"
-seed = 3
-[road]
-type = "straight"
-[time]
-dt = 0.1
-duration = 120.0
-[vehicles]
-count = 10
-length = 5.0
-[initial]
-spacing = "equilibrium"
-[leader]
-profile = "brake"
+    let p = straight_platoon(
+        dir.path(),
+        "krauss_platoon",
+        r#"model = "krauss"
+params = { accel = 2.6, decel = 4.5, tau = 1.0, minGap = 2.5, maxSpeed = 30.0 }
+accel_min = -9.0"#,
+        r#"profile = "brake"
 speed = 14.0
 decel = 6.0
 start = 20.0
 duration = 2.0
-recovery = 1.0
-[humans]
-model = "krauss"
-params = { accel = 2.6, decel = 4.5, tau = 1.0, minGap = 2.5, maxSpeed = 30.0 }
-accel_min = -9.0
-"#,
-    )
-    .unwrap();
+recovery = 1.0"#,
+        "",
+    );
     let sc = Scenario::load(&p).unwrap();
     let r = compare(&sc, None, true, &sumo, &dir.path().join("out")).unwrap();
     let c = &r.comparison;

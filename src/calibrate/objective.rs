@@ -287,14 +287,22 @@ impl Objective {
             let e = s - sd[k];
             mix += e * e * ia[k];
         });
+        self.mix_score(mix, hit)
+    }
+
+    /// `F_mix` from the sum of a run's weighted squared errors, or the
+    /// penalty of its first collision (a non-finite score counts as one at
+    /// the start).
+    fn mix_score(&self, mix: f64, hit: Option<usize>) -> f64 {
+        let n = self.len();
         if let Some(k) = hit {
-            return Errors::penalty(k, self.len()).f_mix;
+            return Errors::penalty(k, n).f_mix;
         }
-        let f = (mix / self.len() as f64 / self.mean_abs).sqrt();
+        let f = (mix / n as f64 / self.mean_abs).sqrt();
         if f.is_finite() {
             f
         } else {
-            Errors::penalty(0, self.len()).f_mix
+            Errors::penalty(0, n).f_mix
         }
     }
 
@@ -318,18 +326,7 @@ impl Objective {
             (false, UpdateRule::Ballistic) => self.lanes_with::<false, true>(laws, &d, ws),
             (false, UpdateRule::Euler) => self.lanes_with::<false, false>(laws, &d, ws),
         };
-        let n = self.len();
-        std::array::from_fn(|l| {
-            if hit[l] != usize::MAX {
-                return Errors::penalty(hit[l], n).f_mix;
-            }
-            let f = (mix[l] / n as f64 / self.mean_abs).sqrt();
-            if f.is_finite() {
-                f
-            } else {
-                Errors::penalty(0, n).f_mix
-            }
-        })
+        std::array::from_fn(|l| self.mix_score(mix[l], (hit[l] != usize::MAX).then_some(hit[l])))
     }
 
     /// The lanes' runs of [`Objective::run_with`] interleaved step by step;

@@ -20,7 +20,7 @@
 //! than the view is not seen at all.
 
 use super::{bound, Kind};
-use crate::model::Model;
+use crate::model::{brake_gap_euler, Model};
 
 /// How SUMO's road is cut into lanes in cavsim's coordinates.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,14 +50,6 @@ pub(super) struct ViewIn<'b> {
 
 /// Gap that stands for "nothing ahead" (m): SUMO's free-road IDM uses 1e6.
 const FREE_GAP: f64 = 1e6;
-
-/// SUMO's `brakeGap` for the Euler update: the distance covered while braking
-/// at `decel` in whole steps, plus `speed * headway`.
-fn brake_gap_euler(speed: f64, decel: f64, headway: f64, dt: f64) -> f64 {
-    let red = decel * dt;
-    let steps = (speed / red).floor();
-    dt * (steps * speed - red * steps * (steps + 1.0) / 2.0) + speed * headway
-}
 
 impl LaneView {
     /// Edge index and front-bumper position on it of cavsim position `x`.
@@ -92,7 +84,8 @@ impl LaneView {
                 self.edges - 1 - e
             };
             let vmax = (vi + m.a * dt).min(m.v0);
-            let dist = vmax * dt + brake_gap_euler(vmax, m.b, m.t, dt);
+            // SUMO's `brakeGap`: the Euler braking distance plus `maxV T`
+            let dist = vmax * dt + (brake_gap_euler(vmax, m.b, dt) + vmax * m.t);
             let look_min = 5.0 * length[i];
             // the walk ahead: vehicle j at front distance d from i's front
             let leader = |j: usize| -> Option<usize> {
@@ -212,7 +205,7 @@ mod tests {
         // 1 m/s braking at 1.5 m/s^2 in steps of 0.1 s: speeds 0.85, 0.7, ...,
         // 0.1 over 6 steps, plus v T
         let direct: f64 = (1..=6).map(|k| (1.0 - 0.15 * k as f64) * 0.1).sum();
-        assert!((brake_gap_euler(1.0, 1.5, 0.5, 0.1) - (direct + 0.5)).abs() < 1e-12);
+        assert!((brake_gap_euler(1.0, 1.5, 0.1) + 0.5 * 1.0 - (direct + 0.5)).abs() < 1e-12);
     }
 
     #[test]

@@ -105,6 +105,16 @@ pub struct Sim {
     view: Option<LaneView>,
 }
 
+/// Index of the vehicle that `i` of `n` follows: `i - 1`; vehicle 0 follows
+/// the last on a ring and nobody on a straight road.
+fn leader_index(topology: &Topology, n: usize, i: usize) -> Option<usize> {
+    match (topology, i) {
+        (Topology::Ring { .. }, 0) => Some(n - 1),
+        (Topology::Straight { .. }, 0) => None,
+        _ => Some(i - 1),
+    }
+}
+
 impl Sim {
     pub fn new(
         topology: Topology,
@@ -118,11 +128,7 @@ impl Sim {
         let col = |f: &dyn Fn(&VehicleSpec) -> f64| vehicles.iter().map(f).collect::<Vec<f64>>();
         let length = col(&|s| s.length);
         let leader_len = (0..n)
-            .map(|i| match (&topology, i) {
-                (Topology::Ring { .. }, 0) => length[n - 1],
-                (Topology::Straight { .. }, 0) => 0.0,
-                _ => length[i - 1],
-            })
+            .map(|i| leader_index(&topology, n, i).map_or(0.0, |j| length[j]))
             .collect();
         let delay: Vec<Delay> = vehicles.iter().map(|s| Delay::new(s.tau, dt)).collect();
         let max_delay = delay
@@ -148,11 +154,7 @@ impl Sim {
             model: vehicles.iter().map(|s| s.model.with_step(dt)).collect(),
             law_const: (0..n)
                 .map(|i| {
-                    let leader = match (&topology, i) {
-                        (Topology::Ring { .. }, 0) => Some(&vehicles[n - 1].model),
-                        (Topology::Straight { .. }, 0) => None,
-                        _ => Some(&vehicles[i - 1].model),
-                    };
+                    let leader = leader_index(&topology, n, i).map(|j| &vehicles[j].model);
                     vehicles[i].model.constant_behind(leader)
                 })
                 .collect(),
@@ -202,11 +204,7 @@ impl Sim {
 
     /// Index of the vehicle that `i` follows, if any.
     pub fn leader_of(&self, i: usize) -> Option<usize> {
-        match (&self.topology, i) {
-            (Topology::Ring { .. }, 0) => Some(self.n - 1),
-            (Topology::Straight { .. }, 0) => None,
-            _ => Some(i - 1),
-        }
+        leader_index(&self.topology, self.n, i)
     }
 
     /// Position for output: reduced onto `[0, L)` on a ring.

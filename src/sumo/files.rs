@@ -180,7 +180,8 @@ struct VType {
     model: Model,
     length: f64,
     emergency_decel: f64,
-    /// The braking a Krauss follower assumes of a vehicle moved over TraCI.
+    /// The braking a Krauss follower assumes of this vehicle (SUMO's
+    /// `apparentDecel`), when one may follow it.
     apparent_decel: Option<f64>,
 }
 
@@ -375,14 +376,16 @@ pub fn write_ring(
         let ed = emergency[i];
         // a Krauss follower assumes its leader brakes as hard as the leader's
         // apparentDecel; cavsim's Krauss assumes its own decel behind a
-        // vehicle moved over TraCI, so that vehicle shows the follower's
-        let follower = match (&sim.topology, i + 1 == n) {
-            (Topology::Ring { .. }, true) => Some(0),
-            (Topology::Straight { .. }, true) => None,
-            _ => Some(i + 1),
+        // vehicle moved over TraCI, so that vehicle shows the follower's, and
+        // a Krauss driver its own
+        let follower = if i + 1 < n {
+            Some(i + 1)
+        } else {
+            (sim.leader_of(0) == Some(i)).then_some(0)
         };
-        let apparent_decel = match (drivers[i], follower.map(|j| sim.model(j))) {
-            (Driver::Traci, Some(Model::Krauss(k))) => Some(k.decel),
+        let apparent_decel = match (drivers[i], m, follower.map(|j| sim.model(j))) {
+            (Driver::Traci, _, Some(Model::Krauss(k))) => Some(k.decel),
+            (_, Model::Krauss(k), _) => Some(k.decel),
             _ => None,
         };
         let t = VType {
@@ -456,13 +459,7 @@ pub fn write_ring(
                         ]);
                     }
                 }
-                // what a Krauss follower assumes of this vehicle (it is its
-                // own decel, stated because SUMO's default may change)
-                let apparent = match t.model {
-                    Model::Krauss(m) => t.apparent_decel.or(Some(m.decel)),
-                    _ => t.apparent_decel,
-                };
-                if let Some(d) = apparent {
+                if let Some(d) = t.apparent_decel {
                     attrs.push(("apparentDecel".into(), num(d)));
                 }
                 if t.driver == Driver::Traci {

@@ -50,9 +50,33 @@ pub fn scenario_variant(dir: &Path, from: &str, edit: impl Fn(String) -> String)
 /// A straight platoon of 10 IDM drivers behind a head that brakes at
 /// 2 m/s^2 for 3 s at t = 20 s and recovers in 5 s; `extra` is appended.
 pub fn straight_idm(dir: &Path, extra: &str) -> PathBuf {
-    let p = dir.join("straight_idm.toml");
+    straight_platoon(
+        dir,
+        "straight_idm",
+        r#"model = "idm"
+params = { v0 = 30.0, T = 1.0, a = 1.0, b = 1.5, s0 = 2.0, delta = 4.0 }"#,
+        r#"profile = "brake"
+speed = 10.0
+decel = 2.0
+start = 20.0
+duration = 3.0
+recovery = 5.0"#,
+        extra,
+    )
+}
+
+/// A straight platoon of 10 cars of 5 m at equilibrium, 120 s at dt = 0.1 s,
+/// with the given `[humans]` and `[leader]` tables; `extra` is appended.
+pub fn straight_platoon(
+    dir: &Path,
+    name: &str,
+    humans: &str,
+    leader: &str,
+    extra: &str,
+) -> PathBuf {
+    let p = dir.join(format!("{name}.toml"));
     let text = format!(
-        r#"name = "straight_idm"
+        r#"name = "{name}"
 seed = 1
 [road]
 type = "straight"
@@ -65,15 +89,9 @@ length = 5.0
 [initial]
 spacing = "equilibrium"
 [humans]
-model = "idm"
-params = {{ v0 = 30.0, T = 1.0, a = 1.0, b = 1.5, s0 = 2.0, delta = 4.0 }}
+{humans}
 [leader]
-profile = "brake"
-speed = 10.0
-decel = 2.0
-start = 20.0
-duration = 3.0
-recovery = 5.0
+{leader}
 {extra}"#
     );
     std::fs::write(&p, text).unwrap();

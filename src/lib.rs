@@ -8,6 +8,7 @@ pub mod model;
 pub mod report;
 pub mod scenario;
 pub mod sim;
+pub mod spectra;
 pub mod stability;
 pub mod sumo;
 pub mod sweep;

@@ -23,6 +23,9 @@ pub struct PairTrace {
     pub leader_id: i64,
     /// `-1` when unknown.
     pub lane: i64,
+    /// Recording period (pair files' `period` column; empty when unknown).
+    /// Vehicle ids are unique within a period only.
+    pub period: String,
     pub first_frame: i64,
     /// Frame interval (s), 0.1 for NGSIM.
     pub dt: f64,

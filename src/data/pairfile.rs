@@ -180,6 +180,9 @@ pub fn read_pairs_from<R: BufRead>(
                             follower_id: follower,
                             leader_id: leader,
                             lane,
+                            period: period_col
+                                .map(|c| fields[c].to_string())
+                                .unwrap_or_default(),
                             first_frame: (t / NGSIM_DT).round() as i64,
                             dt: NGSIM_DT,
                             t: Vec::new(),

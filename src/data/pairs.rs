@@ -123,6 +123,7 @@ fn finish(trajs: &[Trajectory], r: Run, min_frames: usize, dt: f64, out: &mut Ve
         follower_id: f.vehicle,
         leader_id: l.vehicle,
         lane: r.lane,
+        period: String::new(),
         first_frame,
         dt,
         t: (0..n).map(|k| fr(k).frame as f64 * dt).collect(),

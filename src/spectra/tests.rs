@@ -111,7 +111,7 @@ fn long_records_recover_the_gain_within_five_percent_in_every_band() {
 
 #[test]
 fn the_pooled_interval_covers_the_true_gain_at_least_nine_times_in_ten() {
-    // 40 studies of 20 pairs of 10 min each: per band, how often the 95 %
+    // 60 studies of 20 pairs of 10 min each: per band, how often the 95 %
     // interval holds the true band gain (docs/spectra.md gives the bias on
     // records as short and noisy as the data's, where coverage is lower)
     let f = filter();
@@ -126,7 +126,7 @@ fn the_pooled_interval_covers_the_true_gain_at_least_nine_times_in_ten() {
     let truth: Vec<f64> = s.bands.iter().map(|b| f.band_gain(b, &seg, DT)).collect();
     let mut rng = stream(11, 0);
     let mut hits = vec![0; s.bands.len()];
-    let studies = 40;
+    let studies = 60;
     for _ in 0..studies {
         let recs: Vec<RecordStats> = (0..20)
             .map(|_| {

@@ -35,6 +35,8 @@ enum Cmd {
     Smooth(cli::smooth::SmoothArgs),
     /// Calibrate one human-driver model per leader-follower pair (GA) into an inventory.
     Calibrate(cli::calibrate::CalibrateArgs),
+    /// Band-limited gains of followers over leaders, pooled, with a null and platoon chains.
+    Spectra(cli::spectra::SpectraArgs),
     /// List leader-follower pairs of NGSIM trajectories or a pair file.
     Pairs(cli::pairs::PairsArgs),
     /// Co-simulation with SUMO: compare, couple, mirror, bench.
@@ -58,6 +60,7 @@ fn main() -> ExitCode {
         Cmd::Merge(a) => cli::sweep::merge(a),
         Cmd::Smooth(a) => cli::smooth::execute(a),
         Cmd::Pairs(a) => cli::pairs::execute(a),
+        Cmd::Spectra(a) => cli::spectra::execute(a),
         Cmd::Calibrate(a) => cli::calibrate::execute(a),
         Cmd::Sumo(a) => cli::sumo::execute(a),
     };

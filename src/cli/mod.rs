@@ -7,6 +7,7 @@ pub mod pairs;
 pub mod progress;
 pub mod run;
 pub mod smooth;
+pub mod spectra;
 pub mod stability;
 pub mod sumo;
 pub mod sweep;

@@ -70,6 +70,10 @@ pub struct InventoryEntry {
     /// the validation part.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration_frames: Option<usize>,
+    /// The fit's band dynamics against its pair's (docs/calibrate.md,
+    /// "Dynamics"); absent in inventories written before it was measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamics: Option<super::dynamics::Dynamics>,
 }
 
 fn default_len() -> f64 {
@@ -137,5 +141,6 @@ pub fn fvdm_entry(id: &str, p: Fvdm, tau: f64, mean_headway: f64) -> InventoryEn
         f_rel_validation: None,
         f_abs_validation: None,
         calibration_frames: None,
+        dynamics: None,
     }
 }

@@ -2,6 +2,7 @@
 //! leader-follower pair, fitted by a genetic algorithm to the measured
 //! headways, collected into a model inventory (`inventory.json`).
 
+pub mod dynamics;
 pub mod inventory;
 pub mod objective;
 pub mod optim;
@@ -31,9 +32,12 @@ pub struct Settings {
     /// on the rest (`None`: calibrate on the whole pair).
     pub validate: Option<f64>,
     /// Reject fits whose delay is at or beyond their delay margin
-    /// (`stability::critical::delay_margin` at the mean measured headway).
+    /// (`Gains::delay_margin` at the mean measured headway).
     #[serde(default)]
     pub require_stable: bool,
+    /// How each fit's dynamics are measured against its pair's.
+    #[serde(default)]
+    pub spectra: crate::spectra::Settings,
 }
 
 impl Settings {
@@ -46,6 +50,7 @@ impl Settings {
             seed,
             validate: None,
             require_stable: false,
+            spectra: crate::spectra::Settings::default(),
         }
     }
 }
@@ -117,7 +122,7 @@ pub fn optimise(obj: &Objective, s: &Settings, rng: &mut ChaCha8Rng) -> OptResul
 /// headway `h` (s), or `None` when the driver is locally stable there.
 pub fn unstable_excess(law: &Model, tau: f64, h: f64, leader_length: f64) -> Option<f64> {
     let g = InventoryEntry::gains_for(law, h, leader_length);
-    let margin = crate::stability::critical::delay_margin(g);
+    let margin = g.delay_margin();
     (tau >= margin).then_some(tau - margin)
 }
 
@@ -171,6 +176,7 @@ pub fn calibrate_pair(pair: &PairTrace, index: usize, s: &Settings) -> anyhow::R
         f_rel_validation: val.map(|e| e.f_rel),
         f_abs_validation: val.map(|e| e.f_abs),
         calibration_frames: s.validate.map(|_| n_cal),
+        dynamics: dynamics::dynamics(pair, &law, tau, s.rule, &s.spectra)?,
     };
     Ok(PairOutcome {
         entry,

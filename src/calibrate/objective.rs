@@ -177,10 +177,10 @@ impl Objective {
     }
 
     /// Simulate the follower with `law` and reaction delay `tau`, calling
-    /// `each(k, s_sim)` for every frame `k >= 1`; returns the frame of the
+    /// `each(k, s_sim, v_sim)` for every frame `k >= 1`; returns the frame of the
     /// first collision, if any (the run stops there).
     #[inline(always)]
-    fn run<F: FnMut(usize, f64)>(
+    fn run<F: FnMut(usize, f64, f64)>(
         &self,
         law: &Model,
         tau: f64,
@@ -200,7 +200,7 @@ impl Objective {
     }
 
     #[inline(always)]
-    fn run_with<const DELAYED: bool, const BALLISTIC: bool, F: FnMut(usize, f64)>(
+    fn run_with<const DELAYED: bool, const BALLISTIC: bool, F: FnMut(usize, f64, f64)>(
         &self,
         law: &Model,
         d: Delay,
@@ -246,7 +246,7 @@ impl Objective {
             if s < ll || s.is_nan() {
                 return Some(k + 1);
             }
-            each(k + 1, s);
+            each(k + 1, s, v);
         }
         None
     }
@@ -254,7 +254,7 @@ impl Objective {
     /// The three error measures of the simulated follower.
     pub fn evaluate(&self, law: &Model, tau: f64, ws: &mut Workspace) -> Errors {
         let (mut mix, mut rel, mut sq) = (0.0, 0.0, 0.0);
-        let hit = self.run(law, tau, ws, |k, s| {
+        let hit = self.run(law, tau, ws, |k, s, _| {
             let e = s - self.s_data[k];
             let e2 = e * e;
             mix += e2 * self.inv_abs[k];
@@ -283,7 +283,7 @@ impl Objective {
     pub fn f_mix(&self, law: &Model, tau: f64, ws: &mut Workspace) -> f64 {
         let mut mix = 0.0;
         let (sd, ia) = (&self.s_data[..self.len()], &self.inv_abs[..self.len()]);
-        let hit = self.run(law, tau, ws, |k, s| {
+        let hit = self.run(law, tau, ws, |k, s, _| {
             let e = s - sd[k];
             mix += e * e * ia[k];
         });
@@ -403,13 +403,25 @@ impl Objective {
         (mix, hit)
     }
 
+    /// Simulated follower speeds of every frame (the first is the
+    /// measured one); frames after a collision are NaN. This is the
+    /// calibration's own run, so a fit's dynamics are judged on the follower
+    /// it was scored on.
+    pub fn replay_speeds(&self, law: &Model, tau: f64) -> Vec<f64> {
+        let mut ws = Workspace::new(tau, self.dt);
+        let mut out = vec![f64::NAN; self.len()];
+        out[0] = self.v0;
+        self.run(law, tau, &mut ws, |k, _, v| out[k] = v);
+        out
+    }
+
     /// Simulated headways of every frame (the first is the measured one);
     /// frames after a collision are NaN. For plots and tests.
     pub fn simulate(&self, law: &Model, tau: f64) -> Vec<f64> {
         let mut ws = Workspace::new(tau, self.dt);
         let mut out = vec![f64::NAN; self.len()];
         out[0] = self.x_lead[0] - self.x0;
-        self.run(law, tau, &mut ws, |k, s| out[k] = s);
+        self.run(law, tau, &mut ws, |k, s, _| out[k] = s);
         out
     }
 }

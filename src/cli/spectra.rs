@@ -55,6 +55,11 @@ pub struct SpectraArgs {
     /// Output folder (spectra.csv, spectra.json, plots).
     #[arg(long, default_value = "spectra")]
     pub out: PathBuf,
+    /// Compare an inventory's fitted drivers with the data instead: each
+    /// driver is replayed behind its pair's leader (found by pair id in the
+    /// inputs) and the same band figures are pooled, data beside model.
+    #[arg(long)]
+    pub inventory: Option<PathBuf>,
     /// Do not draw the plots.
     #[arg(long)]
     pub no_plots: bool,
@@ -121,6 +126,9 @@ pub fn read_all(inputs: &[PathBuf], read: &ReadArgs, no_smooth: bool) -> anyhow:
 pub fn execute(a: &SpectraArgs) -> anyhow::Result<()> {
     let s = settings(a)?;
     let pairs = read_all(&a.input, &a.read, a.no_smooth)?;
+    if let Some(inv) = &a.inventory {
+        return inventory(inv, &pairs, &s, &a.out);
+    }
     let sv = survey(&pairs, &s)?;
     if sv.rows.is_empty() {
         bail!(
@@ -294,4 +302,59 @@ fn plot_chains(path: &Path, sv: &Survey) -> anyhow::Result<()> {
         "std ratio",
         &series,
     )
+}
+
+/// `--inventory`: every driver's replayed dynamics against its pair's.
+fn inventory(path: &Path, pairs: &[PairTrace], s: &Settings, out: &Path) -> anyhow::Result<()> {
+    use crate::calibrate::dynamics::{compare, dynamics};
+    let inv = crate::calibrate::inventory::Inventory::read(path)?;
+    let rule: crate::sim::UpdateRule = inv
+        .settings
+        .get("rule")
+        .map(|r| serde_json::from_value(r.clone()))
+        .transpose()
+        .with_context(|| format!("{}: key `settings.rule`: not an update rule", path.display()))?
+        .unwrap_or(crate::sim::UpdateRule::Ballistic);
+    let by_id: std::collections::HashMap<&str, &PairTrace> =
+        pairs.iter().map(|p| (p.pair_id.as_str(), p)).collect();
+    let mut missing = Vec::new();
+    let mut rows = Vec::new();
+    for e in &inv.entries {
+        let Some(p) = by_id.get(e.pair_id.as_str()) else {
+            missing.push(e.pair_id.as_str());
+            continue;
+        };
+        if let Some(d) = dynamics(p, &e.params, e.tau, rule, s)? {
+            rows.push((e.pair_id.clone(), d));
+        }
+    }
+    if !missing.is_empty() {
+        bail!(
+            "{}: {} of its {} drivers have no pair in the inputs (first: {}); give the files it was calibrated from",
+            path.display(),
+            missing.len(),
+            inv.entries.len(),
+            missing[0]
+        );
+    }
+    let ds: Vec<_> = rows.iter().map(|r| &r.1).collect();
+    let c = compare(&ds, s);
+    emit!(
+        "{}: {} drivers, {} with a segment of {} s\n{c}",
+        path.display(),
+        inv.entries.len(),
+        ds.len(),
+        s.segment
+    );
+    let json = serde_json::json!({
+        "format": "cavsim-spectra-inventory/1",
+        "inventory": path.display().to_string(),
+        "settings": s,
+        "comparison": c,
+        "drivers": rows.iter().map(|(id, d)| serde_json::json!({"pair_id": id, "dynamics": d})).collect::<Vec<_>>(),
+    });
+    let text = serde_json::to_string_pretty(&json).context("cannot encode the comparison")? + "\n";
+    crate::report::write_atomic(&out.join("spectra_inventory.json"), text.as_bytes())?;
+    emit!("wrote {}", out.join("spectra_inventory.json").display());
+    Ok(())
 }

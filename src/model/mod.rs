@@ -7,6 +7,7 @@ mod cav;
 mod fvdm;
 mod idm;
 mod krauss;
+mod linear;
 
 pub use cav::{CavController, VStarSource};
 pub use fvdm::Fvdm;

@@ -307,7 +307,7 @@ impl Scenario {
             if h.stable_only {
                 let all = inv.entries.len();
                 inv.entries
-                    .retain(|e| e.tau < crate::stability::critical::delay_margin(e.gains));
+                    .retain(|e| e.tau < e.gains.delay_margin());
                 if inv.entries.is_empty() {
                     return Err(self.err(
                         "humans.stable_only",

@@ -66,20 +66,9 @@ pub fn w0_exact(g: Gains, tau: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// The largest reaction delay for which the human alone is asymptotically
-/// stable behind a steady leader: roots of `s^2 + (K s + k1) e^{-s tau}`
-/// cross the imaginary axis first at `w_c^2 = (K^2 + sqrt(K^4 + 4 k1^2)) / 2`
-/// when `tau = atan2(K w_c, k1) / w_c` (for `K, k1 > 0`; every crossing of
-/// this retarded equation is destabilising). Beyond it the frequency
-/// response describes no steady state. 0 when `k1 <= 0` or `K <= 0`: then
-/// even the delay-free system is not asymptotically stable.
+/// The delay margin of a human alone ([`Gains::delay_margin`]).
 pub fn delay_margin(g: Gains) -> f64 {
-    let kk = g.k2 + g.k3;
-    if g.k1 <= 0.0 || kk <= 0.0 {
-        return 0.0;
-    }
-    let wc = ((kk * kk + (kk.powi(4) + 4.0 * g.k1 * g.k1).sqrt()) / 2.0).sqrt();
-    (kk * wc).atan2(g.k1) / wc
+    g.delay_margin()
 }
 
 #[cfg(test)]

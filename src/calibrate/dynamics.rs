@@ -1,0 +1,133 @@
+//! A fitted driver checked against its own pair: the pair's measured leader
+//! is replayed through the fitted law (the calibration's own simulation),
+//! and the band statistics of `spectra` are taken of the simulated follower
+//! beside the measured one (docs/calibrate.md, "Dynamics").
+
+use super::inventory::InventoryEntry;
+use super::objective::Objective;
+use crate::data::PairTrace;
+use crate::model::Model;
+use crate::sim::UpdateRule;
+use crate::spectra::pool::Interval;
+use crate::spectra::survey::{pool_bands, Pooled};
+use crate::spectra::{self, RecordStats};
+use serde::{Deserialize, Serialize};
+
+/// A driver's dynamics, data against model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Dynamics {
+    pub bands: Vec<spectra::Band>,
+    /// The measured follower against its leader.
+    pub data: RecordStats,
+    /// The replayed follower against the same leader; `None` when it
+    /// collided or the record holds no segment.
+    pub model: Option<RecordStats>,
+    /// The law's linearisation at the pair's mean headway amplifies long
+    /// waves (`Gains::long_wave_unstable`).
+    pub long_wave_unstable: bool,
+    /// `Gains::delay_margin` there (s), and whether the fitted delay is below it.
+    pub delay_margin: f64,
+    pub within_delay_margin: bool,
+}
+
+/// The follower speeds of `law` with delay `tau` behind the whole of
+/// `pair`'s measured leader.
+pub fn replay(pair: &PairTrace, law: &Model, tau: f64, rule: UpdateRule) -> Vec<f64> {
+    Objective::new(pair, 0, pair.len(), rule).replay_speeds(law, tau)
+}
+
+/// The dynamics of a fitted driver on its pair; `None` when the pair is
+/// shorter than one segment.
+pub fn dynamics(
+    pair: &PairTrace,
+    law: &Model,
+    tau: f64,
+    rule: UpdateRule,
+    s: &spectra::Settings,
+) -> anyhow::Result<Option<Dynamics>> {
+    let seg = s.segments(pair.dt)?;
+    let Some(data) = spectra::analyse(&pair.v_leader, &pair.v_follower, pair.dt, s, &seg) else {
+        return Ok(None);
+    };
+    let v = replay(pair, law, tau, rule);
+    let model = if v.iter().all(|v| v.is_finite()) {
+        spectra::analyse(&pair.v_leader, &v, pair.dt, s, &seg)
+    } else {
+        None
+    };
+    let n = pair.len() as f64;
+    let h = (0..pair.len()).map(|k| pair.headway(k)).sum::<f64>() / n;
+    let g = InventoryEntry::gains_for(law, h, pair.leader_length);
+    Ok(Some(Dynamics {
+        bands: s.bands.clone(),
+        data,
+        model,
+        long_wave_unstable: g.long_wave_unstable(),
+        delay_margin: g.delay_margin(),
+        within_delay_margin: tau < g.delay_margin(),
+    }))
+}
+
+/// Data and models pooled per band over drivers, and the share of
+/// long-wave-unstable fits with its interval.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    pub data: Vec<Pooled>,
+    pub model: Vec<Pooled>,
+    /// Drivers whose replay collided (left out of `model`).
+    pub collided: usize,
+    pub long_wave_unstable: Interval,
+    pub beyond_delay_margin: usize,
+}
+
+/// Pool the dynamics of `ds` (drivers with dynamics only).
+pub fn compare(ds: &[&Dynamics], s: &spectra::Settings) -> Comparison {
+    let data: Vec<&RecordStats> = ds.iter().map(|d| &d.data).collect();
+    let model: Vec<&RecordStats> = ds.iter().filter_map(|d| d.model.as_ref()).collect();
+    let unstable: Vec<f64> = ds.iter().map(|d| f64::from(u8::from(d.long_wave_unstable))).collect();
+    let mut rng = spectra::pool::stream(s.seed, 3_000_000);
+    Comparison {
+        data: pool_bands(&data, s, 0),
+        model: pool_bands(&model, s, 4),
+        collided: ds.len() - model.len(),
+        long_wave_unstable: spectra::pool::pooled(
+            &unstable,
+            spectra::pool::Mean::Arithmetic,
+            s.bootstrap,
+            &mut rng,
+        ),
+        beyond_delay_margin: ds.iter().filter(|d| !d.within_delay_margin).count(),
+    }
+}
+
+impl std::fmt::Display for Comparison {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{:<12} {:>5}  {:<22} {:<22} {:<22} {:<22}",
+            "band rad/s", "pairs", "data gain H1", "model gain H1", "data std ratio", "model std ratio"
+        )?;
+        for (d, m) in self.data.iter().zip(&self.model) {
+            writeln!(
+                f,
+                "{:<12} {:>5}  {:<22} {:<22} {:<22} {:<22}",
+                d.band.label(),
+                d.gain.n,
+                d.gain.to_string(),
+                m.gain.to_string(),
+                d.ratio.to_string(),
+                m.ratio.to_string()
+            )?;
+        }
+        write!(
+            f,
+            "long-wave unstable fits: {:.1} % [{:.1}, {:.1}] of {}; beyond their delay margin: {}; replay collided: {}",
+            100.0 * self.long_wave_unstable.estimate,
+            100.0 * self.long_wave_unstable.lo,
+            100.0 * self.long_wave_unstable.hi,
+            self.long_wave_unstable.n,
+            self.beyond_delay_margin,
+            self.collided
+        )
+    }
+}

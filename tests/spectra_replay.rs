@@ -82,7 +82,11 @@ plots = false
         .current_dir(tmp.path())
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     let [(xl, vl), (xf, vf)] = read_run(&out.join("trajectories.csv"));
     assert_eq!(vf.len(), n);
     // the run as a pair: its leader, and its follower as the "measured" one
@@ -100,18 +104,30 @@ plots = false
     };
     let law = Model::Fvdm(LAW);
     let v = replay(&pair, &law, TAU, UpdateRule::Ballistic);
-    let worst = v.iter().zip(&vf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let worst = v
+        .iter()
+        .zip(&vf)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     // the trajectories are printed to 1e-6; the follower really moves
     assert!(worst < 1e-4, "replay and engine differ by {worst} m/s");
-    assert!(vf.iter().cloned().fold(0.0, f64::max) - vf.iter().cloned().fold(f64::INFINITY, f64::min) > 3.0);
+    assert!(
+        vf.iter().cloned().fold(0.0, f64::max) - vf.iter().cloned().fold(f64::INFINITY, f64::min)
+            > 3.0
+    );
     // so its band figures are the engine run's
     let s = Settings::default();
-    let d = dynamics(&pair, &law, TAU, UpdateRule::Ballistic, &s).unwrap().unwrap();
+    let d = dynamics(&pair, &law, TAU, UpdateRule::Ballistic, &s)
+        .unwrap()
+        .unwrap();
     let seg = s.segments(0.1).unwrap();
     let engine = spectra::analyse(&vl, &vf, 0.1, &s, &seg).unwrap();
     let model = d.model.unwrap();
     for (m, e) in model.bands.iter().zip(&engine.bands) {
-        assert!((m.gain - e.gain).abs() < 1e-4 && (m.ratio - e.ratio).abs() < 1e-4, "{m:?} vs {e:?}");
+        assert!(
+            (m.gain - e.gain).abs() < 1e-4 && (m.ratio - e.ratio).abs() < 1e-4,
+            "{m:?} vs {e:?}"
+        );
     }
     // and equal to the data's here, since the data are that same run
     assert_eq!(d.data, engine);

@@ -84,7 +84,10 @@ pub struct Comparison {
 pub fn compare(ds: &[&Dynamics], s: &spectra::Settings) -> Comparison {
     let data: Vec<&RecordStats> = ds.iter().map(|d| &d.data).collect();
     let model: Vec<&RecordStats> = ds.iter().filter_map(|d| d.model.as_ref()).collect();
-    let unstable: Vec<f64> = ds.iter().map(|d| f64::from(u8::from(d.long_wave_unstable))).collect();
+    let unstable: Vec<f64> = ds
+        .iter()
+        .map(|d| f64::from(u8::from(d.long_wave_unstable)))
+        .collect();
     let mut rng = spectra::pool::stream(s.seed, 3_000_000);
     Comparison {
         data: pool_bands(&data, s, 0),
@@ -105,7 +108,12 @@ impl std::fmt::Display for Comparison {
         writeln!(
             f,
             "{:<12} {:>5}  {:<22} {:<22} {:<22} {:<22}",
-            "band rad/s", "pairs", "data gain H1", "model gain H1", "data std ratio", "model std ratio"
+            "band rad/s",
+            "pairs",
+            "data gain H1",
+            "model gain H1",
+            "data std ratio",
+            "model std ratio"
         )?;
         for (d, m) in self.data.iter().zip(&self.model) {
             writeln!(

@@ -253,7 +253,11 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
         )?;
     }
     println!("{}", summary(&outcomes, &settings, elapsed, &args.out));
-    let ds: Vec<_> = inv.entries.iter().filter_map(|e| e.dynamics.as_ref()).collect();
+    let ds: Vec<_> = inv
+        .entries
+        .iter()
+        .filter_map(|e| e.dynamics.as_ref())
+        .collect();
     if !ds.is_empty() {
         println!(
             "dynamics, data against the fitted drivers replayed behind their leaders (95 % intervals over drivers):\n{}",

@@ -74,7 +74,11 @@ pub struct SpectraArgs {
 pub fn parse_bands(s: &str) -> anyhow::Result<Vec<Band>> {
     s.split(',')
         .map(|b| {
-            let err = || anyhow::anyhow!("--bands {s}: expected LO-HI,LO-HI (rad/s), e.g. 0.05-0.2,0.2-0.5; found `{b}`");
+            let err = || {
+                anyhow::anyhow!(
+                    "--bands {s}: expected LO-HI,LO-HI (rad/s), e.g. 0.05-0.2,0.2-0.5; found `{b}`"
+                )
+            };
             let (lo, hi) = b.trim().split_once('-').ok_or_else(err)?;
             Ok(Band {
                 lo: lo.trim().parse().map_err(|_| err())?,
@@ -104,7 +108,11 @@ pub fn settings(a: &SpectraArgs) -> anyhow::Result<Settings> {
 
 /// Every pair of `inputs`, in order (no length filter: the analysis counts
 /// the pairs too short for its segments).
-pub fn read_all(inputs: &[PathBuf], read: &ReadArgs, no_smooth: bool) -> anyhow::Result<Vec<PairTrace>> {
+pub fn read_all(
+    inputs: &[PathBuf],
+    read: &ReadArgs,
+    no_smooth: bool,
+) -> anyhow::Result<Vec<PairTrace>> {
     let opts = PairOptions {
         format: read.format,
         min_frames: 1,
@@ -171,7 +179,12 @@ pub fn pooled_table(data: &[Pooled], null: Option<&[Pooled]>) -> String {
             p.coherence.to_string()
         );
         if let Some(n) = null.and_then(|n| n.get(i)) {
-            let _ = write!(t, "  {:<22} {:<22}", n.gain.to_string(), n.ratio.to_string());
+            let _ = write!(
+                t,
+                "  {:<22} {:<22}",
+                n.gain.to_string(),
+                n.ratio.to_string()
+            );
         }
     }
     t
@@ -232,7 +245,12 @@ fn rows_csv(sv: &Survey) -> String {
         "pair_id,band_lo,band_hi,frames,segments,lag_s,leader_std,follower_std,gain,ratio,coherence,null_gain,null_ratio,null_coherence\n",
     );
     for r in &sv.rows {
-        for (b, (d, n)) in sv.settings.bands.iter().zip(r.stats.bands.iter().zip(&r.null.bands)) {
+        for (b, (d, n)) in sv
+            .settings
+            .bands
+            .iter()
+            .zip(r.stats.bands.iter().zip(&r.null.bands))
+        {
             let _ = writeln!(
                 s,
                 "{},{},{},{},{},{:.1},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5}",
@@ -260,9 +278,21 @@ fn centre(b: &Band) -> f64 {
     (b.lo * b.hi).sqrt()
 }
 
-fn with_band(name: &str, ps: &[Pooled], f: fn(&Pooled) -> crate::spectra::pool::Interval) -> Series {
-    let mut s = Series::new(name, ps.iter().map(|p| (centre(&p.band), f(p).estimate)).collect());
-    s.band = ps.iter().map(|p| (centre(&p.band), f(p).lo, f(p).hi)).collect();
+fn with_band(
+    name: &str,
+    ps: &[Pooled],
+    f: fn(&Pooled) -> crate::spectra::pool::Interval,
+) -> Series {
+    let mut s = Series::new(
+        name,
+        ps.iter()
+            .map(|p| (centre(&p.band), f(p).estimate))
+            .collect(),
+    );
+    s.band = ps
+        .iter()
+        .map(|p| (centre(&p.band), f(p).lo, f(p).hi))
+        .collect();
     s
 }
 
@@ -276,7 +306,10 @@ fn plot_gains(path: &Path, data: &[Pooled], null: &[Pooled]) -> anyhow::Result<(
             with_band("coherent gain H1", data, |p| p.gain),
             with_band("std ratio R", data, |p| p.ratio),
             with_band("null (leader delayed): gain", null, |p| p.gain),
-            Series::new("neutral", data.iter().map(|p| (centre(&p.band), 1.0)).collect()),
+            Series::new(
+                "neutral",
+                data.iter().map(|p| (centre(&p.band), 1.0)).collect(),
+            ),
         ],
     )
 }
@@ -287,10 +320,18 @@ fn plot_chains(path: &Path, sv: &Survey) -> anyhow::Result<()> {
         .iter()
         .map(|g| {
             let pts = std::iter::once((0.0, 1.0, 1.0, 1.0))
-                .chain(g.along.iter().enumerate().map(|(i, a)| ((i + 1) as f64, a.estimate, a.lo, a.hi)))
+                .chain(
+                    g.along
+                        .iter()
+                        .enumerate()
+                        .map(|(i, a)| ((i + 1) as f64, a.estimate, a.lo, a.hi)),
+                )
                 .filter(|p| p.1.is_finite());
             let pts: Vec<_> = pts.collect();
-            let mut s = Series::new(format!("{} rad/s", g.band.label()), pts.iter().map(|p| (p.0, p.1)).collect());
+            let mut s = Series::new(
+                format!("{} rad/s", g.band.label()),
+                pts.iter().map(|p| (p.0, p.1)).collect(),
+            );
             s.band = pts.iter().map(|p| (p.0, p.2, p.3)).collect();
             s
         })
@@ -313,7 +354,12 @@ fn inventory(path: &Path, pairs: &[PairTrace], s: &Settings, out: &Path) -> anyh
         .get("rule")
         .map(|r| serde_json::from_value(r.clone()))
         .transpose()
-        .with_context(|| format!("{}: key `settings.rule`: not an update rule", path.display()))?
+        .with_context(|| {
+            format!(
+                "{}: key `settings.rule`: not an update rule",
+                path.display()
+            )
+        })?
         .unwrap_or(crate::sim::UpdateRule::Ballistic);
     let by_id: std::collections::HashMap<&str, &PairTrace> =
         pairs.iter().map(|p| (p.pair_id.as_str(), p)).collect();

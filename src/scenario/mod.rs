@@ -306,8 +306,7 @@ impl Scenario {
                 Inventory::read(&path).map_err(|e| self.err("humans.inventory", e.to_string()))?;
             if h.stable_only {
                 let all = inv.entries.len();
-                inv.entries
-                    .retain(|e| e.tau < e.gains.delay_margin());
+                inv.entries.retain(|e| e.tau < e.gains.delay_margin());
                 if inv.entries.is_empty() {
                     return Err(self.err(
                         "humans.stable_only",

@@ -109,7 +109,11 @@ pub fn speeds<'a>(pairs: &'a [PairTrace], c: &Chain) -> Vec<&'a [f64]> {
     };
     let head = &pairs[c.pairs[0]];
     let mut out = vec![cut(head, &head.v_leader)];
-    out.extend(c.pairs.iter().map(|&i| cut(&pairs[i], &pairs[i].v_follower)));
+    out.extend(
+        c.pairs
+            .iter()
+            .map(|&i| cut(&pairs[i], &pairs[i].v_follower)),
+    );
     out
 }
 
@@ -126,7 +130,11 @@ mod tests {
 
     fn pair(leader: i64, follower: i64, first: i64, n: usize, lane: i64) -> PairTrace {
         let t: Vec<f64> = (0..n).map(|k| (first + k as i64) as f64 * 0.1).collect();
-        let v = |id: i64| (0..n).map(|k| id as f64 * 1000.0 + (first + k as i64) as f64).collect();
+        let v = |id: i64| {
+            (0..n)
+                .map(|k| id as f64 * 1000.0 + (first + k as i64) as f64)
+                .collect()
+        };
         PairTrace {
             pair_id: format!("f{follower}_l{leader}"),
             follower_id: follower,

@@ -82,13 +82,19 @@ impl Settings {
     /// each band must hold at least one frequency bin.
     pub fn segments(&self, dt: f64) -> anyhow::Result<Segments> {
         if !(self.segment.is_finite() && self.segment > 0.0) {
-            bail!("--segment: must be a positive duration (s), found {}", self.segment);
+            bail!(
+                "--segment: must be a positive duration (s), found {}",
+                self.segment
+            );
         }
         if !(0.0..1.0).contains(&self.overlap) {
             bail!("--overlap: must be in [0, 1), found {}", self.overlap);
         }
         if !(self.null_delay.is_finite() && self.null_delay >= 0.0) {
-            bail!("--null-delay: must be a delay >= 0 s, found {}", self.null_delay);
+            bail!(
+                "--null-delay: must be a delay >= 0 s, found {}",
+                self.null_delay
+            );
         }
         if !(self.align.is_finite() && self.align >= 0.0) {
             bail!("--align: must be a lag >= 0 s, found {}", self.align);
@@ -98,7 +104,10 @@ impl Settings {
         }
         let len = (self.segment / dt).round() as usize;
         if len < 4 {
-            bail!("--segment: {} s is shorter than four frames of {dt} s", self.segment);
+            bail!(
+                "--segment: {} s is shorter than four frames of {dt} s",
+                self.segment
+            );
         }
         let step = ((len as f64 * (1.0 - self.overlap)).round() as usize).max(1);
         let seg = Segments {
@@ -113,7 +122,10 @@ impl Settings {
                 bail!("--bands: band {}: need 0 < lo < hi (rad/s)", b.label());
             }
             if b.hi > nyquist {
-                bail!("--bands: band {} is above the Nyquist frequency {nyquist:.3} rad/s", b.label());
+                bail!(
+                    "--bands: band {} is above the Nyquist frequency {nyquist:.3} rad/s",
+                    b.label()
+                );
             }
             if bins_of(b, &seg, dt).is_empty() {
                 bail!(
@@ -187,7 +199,10 @@ pub fn analyse(
         frames: x.len(),
         lag: lag as f64 * dt,
         segments: c.segments,
-        bands: ranges.iter().map(|r| band_stats(&c, r.clone(), s.debias)).collect(),
+        bands: ranges
+            .iter()
+            .map(|r| band_stats(&c, r.clone(), s.debias))
+            .collect(),
     })
 }
 
@@ -253,7 +268,9 @@ pub fn best_lag(x: &[f64], y: &[f64], max: usize) -> usize {
 /// driven at its first speed, as the engine takes the road before `t = 0`.
 pub fn null_follower(leader: &[f64], dt: f64, delay: f64) -> Vec<f64> {
     let d = (delay / dt).round() as usize;
-    (0..leader.len()).map(|k| leader[k.saturating_sub(d)]).collect()
+    (0..leader.len())
+        .map(|k| leader[k.saturating_sub(d)])
+        .collect()
 }
 
 #[cfg(test)]

@@ -116,7 +116,12 @@ mod tests {
 
     #[test]
     fn geometric_mean_skips_what_has_no_logarithm() {
-        let i = pooled(&[1.0, 4.0, 0.0, f64::NAN], Mean::Geometric, 10, &mut stream(1, 0));
+        let i = pooled(
+            &[1.0, 4.0, 0.0, f64::NAN],
+            Mean::Geometric,
+            10,
+            &mut stream(1, 0),
+        );
         assert_eq!(i.n, 2);
         assert!((i.estimate - 2.0).abs() < 1e-12);
     }

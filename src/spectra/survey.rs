@@ -69,7 +69,11 @@ pub struct Survey {
 pub fn survey(pairs: &[PairTrace], s: &Settings) -> anyhow::Result<Survey> {
     let dt = pairs.first().map_or(0.1, |p| p.dt);
     if let Some(p) = pairs.iter().find(|p| (p.dt - dt).abs() > 1e-9) {
-        anyhow::bail!("pair {}: frame interval {} s differs from the others' {dt} s", p.pair_id, p.dt);
+        anyhow::bail!(
+            "pair {}: frame interval {} s differs from the others' {dt} s",
+            p.pair_id,
+            p.dt
+        );
     }
     let seg = s.segments(dt)?;
     let rows: Vec<PairRow> = pairs
@@ -115,7 +119,12 @@ pub fn pool_bands(records: &[&RecordStats], s: &Settings, group: u64) -> Vec<Poo
                 band: *band,
                 gain: pooled(&col(|x| x.gain), Mean::Geometric, s.bootstrap, &mut id(0)),
                 ratio: pooled(&col(|x| x.ratio), Mean::Geometric, s.bootstrap, &mut id(1)),
-                coherence: pooled(&col(|x| x.coherence), Mean::Arithmetic, s.bootstrap, &mut id(2)),
+                coherence: pooled(
+                    &col(|x| x.coherence),
+                    Mean::Arithmetic,
+                    s.bootstrap,
+                    &mut id(2),
+                ),
             }
         })
         .collect()
@@ -136,9 +145,15 @@ fn chain_rows(pairs: &[PairTrace], s: &Settings, seg: &super::Segments, dt: f64)
             Some(ChainRow {
                 pair_ids: c.pairs.iter().map(|&i| pairs[i].pair_id.clone()).collect(),
                 vehicles: chain::vehicles(pairs, &c),
-                links: (0..nb).map(|b| link.iter().map(|r| r.bands[b]).collect()).collect(),
+                links: (0..nb)
+                    .map(|b| link.iter().map(|r| r.bands[b]).collect())
+                    .collect(),
                 along: (0..nb)
-                    .map(|b| std::iter::once(1.0).chain(head.iter().map(|r| r.bands[b].ratio)).collect())
+                    .map(|b| {
+                        std::iter::once(1.0)
+                            .chain(head.iter().map(|r| r.bands[b].ratio))
+                            .collect()
+                    })
                     .collect(),
                 chain: c,
             })
@@ -155,11 +170,17 @@ fn growth(chains: &[ChainRow], s: &Settings) -> Vec<Growth> {
             let id = |k: u64| stream(s.seed, 2_000_000 + b as u64 * 1000 + k);
             let along = (1..longest)
                 .map(|p| {
-                    let xs: Vec<f64> = chains.iter().filter_map(|c| c.along[b].get(p).copied()).collect();
+                    let xs: Vec<f64> = chains
+                        .iter()
+                        .filter_map(|c| c.along[b].get(p).copied())
+                        .collect();
                     pooled(&xs, Mean::Geometric, s.bootstrap, &mut id(p as u64))
                 })
                 .collect();
-            let links: Vec<f64> = chains.iter().flat_map(|c| c.links[b].iter().map(|l| l.ratio)).collect();
+            let links: Vec<f64> = chains
+                .iter()
+                .flat_map(|c| c.links[b].iter().map(|l| l.ratio))
+                .collect();
             Growth {
                 band: *band,
                 along,

@@ -22,7 +22,10 @@ impl Filter {
         let w2 = wn * wn / d0;
         Filter {
             b: [w2, 2.0 * w2, w2],
-            a: [(2.0 * wn * wn - 2.0 * k * k) / d0, (k * k - 2.0 * zeta * wn * k + wn * wn) / d0],
+            a: [
+                (2.0 * wn * wn - 2.0 * k * k) / d0,
+                (k * k - 2.0 * zeta * wn * k + wn * wn) / d0,
+            ],
             d,
         }
     }
@@ -32,12 +35,12 @@ impl Filter {
         let xin = |k: isize| if k >= 0 { x[k as usize] } else { x[0] };
         let mut y1 = x[0];
         let mut y2 = x[0];
-        for k in 0..x.len() {
+        for (k, yk) in y.iter_mut().enumerate() {
             let j = k as isize - self.d as isize;
             let v = self.b[0] * xin(j) + self.b[1] * xin(j - 1) + self.b[2] * xin(j - 2)
                 - self.a[0] * y1
                 - self.a[1] * y2;
-            y[k] = v;
+            *yk = v;
             y2 = y1;
             y1 = v;
         }
@@ -57,7 +60,10 @@ impl Filter {
     fn band_gain(&self, b: &Band, seg: &Segments, dt: f64) -> f64 {
         let r = bins_of(b, seg, dt);
         let n = r.len() as f64;
-        (r.map(|k| self.gain(seg.omega(k, dt), dt).powi(2)).sum::<f64>() / n).sqrt()
+        (r.map(|k| self.gain(seg.omega(k, dt), dt).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt()
     }
 }
 
@@ -102,7 +108,12 @@ fn long_records_recover_the_gain_within_five_percent_in_every_band() {
     assert_eq!(r.segments, 118);
     for (b, st) in s.bands.iter().zip(&r.bands) {
         let truth = f.band_gain(b, &seg, DT);
-        assert!((st.gain / truth - 1.0).abs() < 0.05, "band {}: {} vs {truth}", b.label(), st.gain);
+        assert!(
+            (st.gain / truth - 1.0).abs() < 0.05,
+            "band {}: {} vs {truth}",
+            b.label(),
+            st.gain
+        );
         // the noise adds band variance the leader does not explain
         assert!(st.ratio > st.gain && st.coherence < 1.0);
         assert!((st.coherence - (st.gain / st.ratio).powi(2)).abs() < 1e-12);
@@ -166,8 +177,18 @@ fn the_null_reference_has_gain_and_ratio_one() {
         .collect();
     let refs: Vec<&RecordStats> = recs.iter().collect();
     for p in survey::pool_bands(&refs, &s, 0) {
-        assert!(p.ratio.lo <= 1.0 && 1.0 <= p.ratio.hi, "{}: ratio {}", p.band.label(), p.ratio);
-        assert!(p.gain.lo <= 1.0 && 1.0 <= p.gain.hi, "{}: gain {}", p.band.label(), p.gain);
+        assert!(
+            p.ratio.lo <= 1.0 && 1.0 <= p.ratio.hi,
+            "{}: ratio {}",
+            p.band.label(),
+            p.ratio
+        );
+        assert!(
+            p.gain.lo <= 1.0 && 1.0 <= p.gain.hi,
+            "{}: gain {}",
+            p.band.label(),
+            p.gain
+        );
     }
 }
 
@@ -178,12 +199,18 @@ fn settings_that_cannot_work_are_refused_with_the_option_named() {
         segment: 20.0,
         ..Settings::default()
     });
-    assert!(e.starts_with("--bands: band 0.05-0.2 holds no frequency bin"), "{e}");
-    assert!(bad(Settings { overlap: 1.0, ..Settings::default() }).starts_with("--overlap"));
+    assert!(
+        e.starts_with("--bands: band 0.05-0.2 holds no frequency bin"),
+        "{e}"
+    );
+    assert!(bad(Settings {
+        overlap: 1.0,
+        ..Settings::default()
+    })
+    .starts_with("--overlap"));
     let e = bad(Settings {
         bands: vec![Band { lo: 1.0, hi: 40.0 }],
         ..Settings::default()
     });
     assert!(e.contains("Nyquist"), "{e}");
 }
-

@@ -222,6 +222,12 @@ mod tests {
         let x: Vec<f64> = (0..300).map(|i| 3.0 + 0.01 * i as f64).collect();
         let c = cross_spectra(&x, &x, &seg(300, Window::Hann, Detrend::Linear), 4).unwrap();
         assert!(c.sxx.iter().all(|s| s.abs() < 1e-18));
-        assert!(cross_spectra(&x[..299], &x[..299], &seg(300, Window::Hann, Detrend::Linear), 4).is_none());
+        assert!(cross_spectra(
+            &x[..299],
+            &x[..299],
+            &seg(300, Window::Hann, Detrend::Linear),
+            4
+        )
+        .is_none());
     }
 }

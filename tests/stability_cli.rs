@@ -145,3 +145,56 @@ fn bad_input_fails_cleanly() {
     );
     assert!(!Path::new(outs).exists(), "no output on error");
 }
+
+#[test]
+fn drivers_that_cannot_reach_the_common_speed_are_left_out_and_counted() {
+    use cavsim::calibrate::inventory::{fvdm_entry, Inventory, INVENTORY_FORMAT};
+    use cavsim::model::Fvdm;
+    let law = |v0| Fvdm {
+        alpha: 2.0,
+        beta: 0.5,
+        v0,
+        m: 0.15,
+        bf: 10.0,
+        bc: 7.0,
+    };
+    // V(h) = v0 (tanh(m (h - bf)) - tanh(m (bc - bf))) < v0 (1 + 0.42): with
+    // v0 = 3 m/s no headway gives 5 m/s, with v0 = 10 m/s one does
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("inv.json");
+    let inv = Inventory {
+        format: INVENTORY_FORMAT.into(),
+        seed: 0,
+        settings: serde_json::Value::Null,
+        entries: vec![
+            fvdm_entry("slow", law(3.0), 0.0, 12.0),
+            fvdm_entry("fast", law(10.0), 0.0, 12.0),
+        ],
+    };
+    std::fs::write(&path, serde_json::to_string(&inv).unwrap()).unwrap();
+    let r = cavsim(&[
+        "stability",
+        "--inventory",
+        path.to_str().unwrap(),
+        "--speed",
+        "5",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(
+        err.contains("1 of 2 drivers have no equilibrium at 5 m/s"),
+        "{err}"
+    );
+    assert!(err.contains("first slow"), "{err}");
+    // when nobody reaches it, an error that says so
+    let r = cavsim(&[
+        "stability",
+        "--inventory",
+        path.to_str().unwrap(),
+        "--speed",
+        "30",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success());
+    assert!(err.contains("no driver has an equilibrium"), "{err}");
+}

@@ -28,6 +28,43 @@ pub struct Dynamics {
     /// `Gains::delay_margin` there (s), and whether the fitted delay is below it.
     pub delay_margin: f64,
     pub within_delay_margin: bool,
+    /// The law linearised at its own equilibrium for the 10th, 50th and
+    /// 90th percentiles of the follower's measured speed.
+    #[serde(default)]
+    pub operating_points: Vec<OperatingPoint>,
+}
+
+/// A driver's linear verdict at one speed of its own record.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OperatingPoint {
+    pub speed: f64,
+    /// Equilibrium headway (m); `None` when the law never reaches the speed.
+    pub headway: Option<f64>,
+    pub long_wave_unstable: Option<bool>,
+    pub within_delay_margin: Option<bool>,
+}
+
+/// [`OperatingPoint`]s of `law` at the speed percentiles of `v`.
+pub fn operating_points(
+    law: &Model,
+    tau: f64,
+    v: &[f64],
+    leader_length: f64,
+) -> Vec<OperatingPoint> {
+    [0.1, 0.5, 0.9]
+        .iter()
+        .map(|&q| {
+            let speed = super::quantile(v, q);
+            let headway = law.equilibrium_headway(speed, leader_length, speed);
+            let g = headway.map(|h| law.gains_at(h, leader_length, speed, speed));
+            OperatingPoint {
+                speed,
+                headway,
+                long_wave_unstable: g.map(|g| g.long_wave_unstable()),
+                within_delay_margin: g.map(|g| tau < g.delay_margin()),
+            }
+        })
+        .collect()
 }
 
 /// The follower speeds of `law` with delay `tau` behind the whole of
@@ -65,6 +102,7 @@ pub fn dynamics(
         long_wave_unstable: g.long_wave_unstable(),
         delay_margin: g.delay_margin(),
         within_delay_margin: tau < g.delay_margin(),
+        operating_points: operating_points(law, tau, &pair.v_follower, pair.leader_length),
     }))
 }
 
@@ -78,6 +116,10 @@ pub struct Comparison {
     pub collided: usize,
     pub long_wave_unstable: Interval,
     pub beyond_delay_margin: usize,
+    /// Drivers long-wave unstable at one or more of their own record's
+    /// speed percentiles, and drivers with no equilibrium at one of them.
+    pub unstable_at_own_speeds: usize,
+    pub unreachable_own_speeds: usize,
 }
 
 /// Pool the dynamics of `ds` (drivers with dynamics only).
@@ -100,6 +142,18 @@ pub fn compare(ds: &[&Dynamics], s: &spectra::Settings) -> Comparison {
             &mut rng,
         ),
         beyond_delay_margin: ds.iter().filter(|d| !d.within_delay_margin).count(),
+        unstable_at_own_speeds: ds
+            .iter()
+            .filter(|d| {
+                d.operating_points
+                    .iter()
+                    .any(|o| o.long_wave_unstable == Some(true))
+            })
+            .count(),
+        unreachable_own_speeds: ds
+            .iter()
+            .filter(|d| d.operating_points.iter().any(|o| o.headway.is_none()))
+            .count(),
     }
 }
 
@@ -129,11 +183,13 @@ impl std::fmt::Display for Comparison {
         }
         write!(
             f,
-            "long-wave unstable fits: {:.1} % [{:.1}, {:.1}] of {}; beyond their delay margin: {}; replay collided: {}",
+            "long-wave unstable fits at their mean headway: {:.1} % [{:.1}, {:.1}] of {}; at one of their own record's speed percentiles (10/50/90): {} (no equilibrium at one: {}); beyond their delay margin: {}; replay collided: {}",
             100.0 * self.long_wave_unstable.estimate,
             100.0 * self.long_wave_unstable.lo,
             100.0 * self.long_wave_unstable.hi,
             self.long_wave_unstable.n,
+            self.unstable_at_own_speeds,
+            self.unreachable_own_speeds,
             self.beyond_delay_margin,
             self.collided
         )

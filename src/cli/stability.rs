@@ -2,7 +2,7 @@
 //! CAV condition (Eq. 33) and `n*_stable`, `n*_s/e` of one drawn sequence.
 
 use crate::calibrate::inventory::Inventory;
-use crate::stability::humans::{draw_many, humans_from_inventory};
+use crate::stability::humans::{draw_many, humans_or_skipped};
 use crate::stability::platoon::{Band, FreqGrid, PlatoonTable, PoolTable};
 use crate::stability::{delay_margin, w0_exact, w0_no_delay, CavGains, GainSource, Human};
 use anyhow::Context;
@@ -49,8 +49,23 @@ impl GainArgs {
     /// and its frequency response describes no steady state.
     pub fn pool(&self) -> anyhow::Result<(Vec<Human>, Vec<String>)> {
         let inv = Inventory::read(&self.inventory)?;
-        let all = humans_from_inventory(&inv, self.source()?)
+        let (all, skipped) = humans_or_skipped(&inv, self.source()?)
             .with_context(|| format!("{}", self.inventory.display()))?;
+        if let (false, GainSource::Speed { speed }) = (skipped.is_empty(), self.source()?) {
+            eprintln!(
+                "{}: {} of {} drivers have no equilibrium at {speed} m/s (their equilibrium speed never reaches it) and are left out, first {}",
+                self.inventory.display(),
+                skipped.len(),
+                inv.entries.len(),
+                skipped[0].pair_id
+            );
+        }
+        if all.is_empty() {
+            anyhow::bail!(
+                "{}: no driver has an equilibrium at these gains' operating point; nothing to analyse",
+                self.inventory.display()
+            );
+        }
         let (pool, out): (Vec<Human>, Vec<Human>) =
             all.into_iter().partition(|h| h.tau < delay_margin(h.gains));
         let excluded: Vec<String> = out.into_iter().map(|h| h.pair_id).collect();

@@ -41,11 +41,45 @@ pub fn humans_from_inventory(inv: &Inventory, source: GainSource) -> anyhow::Res
     inv.entries
         .iter()
         .enumerate()
-        .map(|(i, e)| human_from_entry(i, e, source))
+        .map(|(i, e)| human_from_entry(i, e, source)?.map_err(anyhow::Error::msg))
         .collect()
 }
 
-fn human_from_entry(i: usize, e: &InventoryEntry, source: GainSource) -> anyhow::Result<Human> {
+/// A driver left out of an analysis at a common speed, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Skipped {
+    pub pair_id: String,
+    pub reason: String,
+}
+
+/// [`humans_from_inventory`], but a driver with no equilibrium at the
+/// common speed (its optimal velocity never reaches it) is left out and
+/// returned apart instead of failing the whole analysis
+/// (docs/stability.md, "Operating points").
+pub fn humans_or_skipped(
+    inv: &Inventory,
+    source: GainSource,
+) -> anyhow::Result<(Vec<Human>, Vec<Skipped>)> {
+    let (mut humans, mut skipped) = (Vec::new(), Vec::new());
+    for (i, e) in inv.entries.iter().enumerate() {
+        match human_from_entry(i, e, source)? {
+            Ok(h) => humans.push(h),
+            Err(reason) => skipped.push(Skipped {
+                pair_id: e.pair_id.clone(),
+                reason,
+            }),
+        }
+    }
+    Ok((humans, skipped))
+}
+
+/// The human of entry `i`; the inner error is a missing equilibrium (a
+/// property of the law at that speed), the outer one a broken entry.
+fn human_from_entry(
+    i: usize,
+    e: &InventoryEntry,
+    source: GainSource,
+) -> anyhow::Result<Result<Human, String>> {
     if e.params.is_cav() {
         anyhow::bail!(
             "entries[{i}] ({}): key `params`: a CAV law is not a human driver",
@@ -66,32 +100,29 @@ fn human_from_entry(i: usize, e: &InventoryEntry, source: GainSource) -> anyhow:
             let v = e.params.equilibrium_speed(headway, l, 0.0);
             (headway, e.params.gains_at(headway, l, v, v))
         }
-        GainSource::Speed { speed } => {
-            let h = e
-                .params
-                .equilibrium_headway(speed, l, speed)
-                .ok_or_else(|| {
-                    anyhow::anyhow!(
-                        "entries[{i}] ({}): no equilibrium headway at {speed} m/s for this law",
-                        e.pair_id
-                    )
-                })?;
-            (h, e.params.gains_at(h, l, speed, speed))
-        }
+        GainSource::Speed { speed } => match e.params.equilibrium_headway(speed, l, speed) {
+            Some(h) => (h, e.params.gains_at(h, l, speed, speed)),
+            None => {
+                return Ok(Err(format!(
+                    "entries[{i}] ({}): no equilibrium headway at {speed} m/s for this law (its equilibrium speed never reaches it)",
+                    e.pair_id
+                )))
+            }
+        },
     };
     for (k, x) in [("k1", gains.k1), ("k2", gains.k2), ("k3", gains.k3)] {
         if !x.is_finite() {
             anyhow::bail!("entries[{i}] ({}): key `gains.{k}`: not finite", e.pair_id);
         }
     }
-    Ok(Human {
+    Ok(Ok(Human {
         entry: i,
         pair_id: e.pair_id.clone(),
         gains,
         tau: e.tau,
         headway,
         model: e.params,
-    })
+    }))
 }
 
 /// An ordered sequence of `n` humans drawn uniformly with replacement from

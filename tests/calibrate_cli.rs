@@ -279,3 +279,52 @@ fn require_stable_keeps_every_fit_within_its_delay_margin() {
         serde_json::Value::Bool(true)
     );
 }
+
+#[test]
+fn the_gain_term_pulls_the_fits_dynamics_towards_the_datas() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &[&str]| -> Inventory {
+        let p = dir.path().join(name);
+        // the helper's 15 generations, on wide bounds where the gains can move
+        let mut args = vec!["--bound", "alpha=0.05,10", "--bound", "beta=0,10"];
+        args.extend_from_slice(extra);
+        let r = calibrate(&p, &args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        Inventory::read(&p).unwrap()
+    };
+    let mix = run("mix.json", &[]);
+    // weight 0: the same search, candidate for candidate
+    let zero = run(
+        "zero.json",
+        &["--objective", "mix+gain", "--gain-weight", "0"],
+    );
+    for (a, b) in mix.entries.iter().zip(&zero.entries) {
+        assert_eq!((a.params, a.tau, a.f_mix), (b.params, b.tau, b.f_mix));
+    }
+    // a heavy weight: the replayed band gains move towards the measured ones
+    let gain = run(
+        "gain.json",
+        &["--objective", "mix+gain", "--gain-weight", "2"],
+    );
+    let mismatch = |inv: &Inventory| -> f64 {
+        inv.entries
+            .iter()
+            .filter_map(|e| e.dynamics.as_ref())
+            .map(|d| {
+                let m = d.model.as_ref().unwrap();
+                d.data
+                    .bands
+                    .iter()
+                    .zip(&m.bands)
+                    .map(|(a, b)| (a.gain.ln() - b.gain.ln()).powi(2))
+                    .sum::<f64>()
+            })
+            .sum()
+    };
+    let (before, after) = (mismatch(&mix), mismatch(&gain));
+    assert!(
+        after < 0.5 * before,
+        "log-gain mismatch {before} with mix, {after} with mix+gain"
+    );
+    assert_eq!(gain.settings["objective"], "mix+gain");
+}

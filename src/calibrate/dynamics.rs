@@ -195,3 +195,56 @@ impl std::fmt::Display for Comparison {
         )
     }
 }
+
+/// The dynamics term of the `mix+gain` objective (docs/calibrate.md,
+/// "Objective"): `weight * sqrt(mean_b (ln G_model,b - ln G_data,b)^2)`, the
+/// RMS mismatch of the band log-gains of the replayed follower against the
+/// measured one's, on the calibration frames.
+#[derive(Debug, Clone)]
+pub struct GainMatch {
+    analyser: spectra::Analyser,
+    target: Vec<f64>,
+    weight: f64,
+}
+
+/// The term of a follower whose band gain has no logarithm (it does not
+/// respond at all): as bad as a gain `e^10` times off.
+const NO_GAIN: f64 = 10.0;
+
+impl GainMatch {
+    /// `None` when `obj`'s frames hold no segment (the fit then scores
+    /// `F_mix` alone).
+    pub fn new(
+        obj: &Objective,
+        measured: &[f64],
+        s: &spectra::Settings,
+        weight: f64,
+    ) -> anyhow::Result<Option<GainMatch>> {
+        let analyser = spectra::Analyser::new(s, s.segments(obj.dt)?, obj.dt);
+        let Some(data) = analyser.analyse(obj.v_leader(), measured) else {
+            return Ok(None);
+        };
+        Ok(Some(GainMatch {
+            analyser,
+            target: data.bands.iter().map(|b| b.gain.ln()).collect(),
+            weight,
+        }))
+    }
+
+    /// The term for a replayed follower `v` behind `leader`.
+    pub fn penalty(&self, leader: &[f64], v: &[f64]) -> f64 {
+        let Some(r) = self.analyser.analyse(leader, v) else {
+            return self.weight * NO_GAIN;
+        };
+        let mut sum = 0.0;
+        for (b, t) in r.bands.iter().zip(&self.target) {
+            let d = b.gain.ln() - t;
+            sum += if d.is_finite() {
+                d * d
+            } else {
+                NO_GAIN * NO_GAIN
+            };
+        }
+        self.weight * (sum / self.target.len() as f64).sqrt()
+    }
+}

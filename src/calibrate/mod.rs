@@ -20,6 +20,21 @@ use rayon::prelude::*;
 use serde::Serialize;
 use space::ParamSpace;
 
+/// What a fit minimises (docs/calibrate.md, "Objective").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+pub enum ObjectiveKind {
+    /// The paper's mixed headway error `F_mix`.
+    #[default]
+    #[serde(rename = "mix")]
+    #[value(name = "mix")]
+    Mix,
+    /// `F_mix` plus the weighted band log-gain mismatch of the replayed
+    /// follower against the measured one (`dynamics::GainMatch`).
+    #[serde(rename = "mix+gain")]
+    #[value(name = "mix+gain")]
+    MixGain,
+}
+
 /// Everything that determines a calibration run's result.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Settings {
@@ -36,8 +51,10 @@ pub struct Settings {
     #[serde(default)]
     pub require_stable: bool,
     /// How each fit's dynamics are measured against its pair's.
-    #[serde(default)]
     pub spectra: crate::spectra::Settings,
+    pub objective: ObjectiveKind,
+    /// Weight of the gain term of `mix+gain`.
+    pub gain_weight: f64,
 }
 
 impl Settings {
@@ -51,6 +68,8 @@ impl Settings {
             validate: None,
             require_stable: false,
             spectra: crate::spectra::Settings::default(),
+            objective: ObjectiveKind::Mix,
+            gain_weight: 0.1,
         }
     }
 }
@@ -78,6 +97,19 @@ pub fn split(n: usize, f: f64) -> usize {
 
 /// Run the configured optimiser on one objective.
 pub fn optimise(obj: &Objective, s: &Settings, rng: &mut ChaCha8Rng) -> OptResult {
+    optimise_with(obj, s, None, rng)
+}
+
+/// [`optimise`], adding the `mix+gain` term when `gain` is given.
+pub fn optimise_with(
+    obj: &Objective,
+    s: &Settings,
+    gain: Option<&dynamics::GainMatch>,
+    rng: &mut ChaCha8Rng,
+) -> OptResult {
+    if let Some(gm) = gain {
+        return optimise_gain(obj, s, gm, rng);
+    }
     let sp = &s.space;
     let mut ws = Workspace::new(sp.max_tau(), obj.dt);
     let mut lanes = LaneWorkspace::new(sp.max_tau(), obj.dt);
@@ -118,6 +150,43 @@ pub fn optimise(obj: &Objective, s: &Settings, rng: &mut ChaCha8Rng) -> OptResul
     }
 }
 
+/// The `mix+gain` search: one candidate at a time, `F_mix` and then, for a
+/// collision-free follower, its band gains.
+fn optimise_gain(
+    obj: &Objective,
+    s: &Settings,
+    gm: &dynamics::GainMatch,
+    rng: &mut ChaCha8Rng,
+) -> OptResult {
+    let sp = &s.space;
+    let mut ws = Workspace::new(sp.max_tau(), obj.dt);
+    let mut v = vec![0.0; obj.len()];
+    let h_mean = obj.s_data().iter().sum::<f64>() / obj.len() as f64;
+    let dim = sp.dim();
+    let f = |u: &[f64], out: &mut [f64]| {
+        for (i, g) in u.chunks_exact(dim).enumerate() {
+            let (law, tau) = sp.decode(g);
+            if s.require_stable {
+                if let Some(excess) = unstable_excess(&law, tau, h_mean, obj.leader_length) {
+                    out[i] = 1e4 * (1.0 + excess);
+                    continue;
+                }
+            }
+            let mix = obj.f_mix(&law, tau, &mut ws);
+            out[i] = if mix >= objective::COLLISION_PENALTY {
+                mix
+            } else {
+                obj.replay_into(&law, tau, &mut ws, &mut v);
+                mix + gm.penalty(obj.v_leader(), &v)
+            };
+        }
+    };
+    match s.optimizer {
+        Optimizer::Ga => optim::ga(sp.dim(), f, &s.ga, rng),
+        Optimizer::De => optim::de(sp.dim(), f, &s.ga, rng),
+    }
+}
+
 /// How far `tau` is at or beyond the delay margin of `law` linearised at
 /// headway `h` (s), or `None` when the driver is locally stable there.
 pub fn unstable_excess(law: &Model, tau: f64, h: f64, leader_length: f64) -> Option<f64> {
@@ -146,7 +215,13 @@ pub fn calibrate_pair(pair: &PairTrace, index: usize, s: &Settings) -> anyhow::R
     }
     let obj = Objective::new(pair, 0, n_cal, s.rule);
     let mut rng = pair_rng(s.seed, index);
-    let r = optimise(&obj, s, &mut rng);
+    let gain = match s.objective {
+        ObjectiveKind::Mix => None,
+        ObjectiveKind::MixGain => {
+            dynamics::GainMatch::new(&obj, &pair.v_follower[..n_cal], &s.spectra, s.gain_weight)?
+        }
+    };
+    let r = optimise_with(&obj, s, gain.as_ref(), &mut rng);
     let (law, tau) = s.space.decode(&r.best);
     let mut ws = Workspace::new(tau, pair.dt);
     let fit = obj.evaluate(&law, tau, &mut ws);

@@ -403,6 +403,19 @@ impl Objective {
         (mix, hit)
     }
 
+    /// [`Objective::replay_speeds`] into `out` (length [`Objective::len`]),
+    /// with the caller's workspace.
+    pub fn replay_into(&self, law: &Model, tau: f64, ws: &mut Workspace, out: &mut [f64]) {
+        out.fill(f64::NAN);
+        out[0] = self.v0;
+        self.run(law, tau, ws, |k, _, v| out[k] = v);
+    }
+
+    /// The measured leader's speeds of the segment.
+    pub fn v_leader(&self) -> &[f64] {
+        &self.v_lead
+    }
+
     /// Simulated follower speeds of every frame (the first is the
     /// measured one); frames after a collision are NaN. This is the
     /// calibration's own run, so a fit's dynamics are judged on the follower

@@ -4,7 +4,7 @@
 use crate::calibrate::objective::Objective;
 use crate::calibrate::optim::Optimizer;
 use crate::calibrate::space::{Bound, ModelKind, ParamSpace, Tau};
-use crate::calibrate::{self, PairOutcome, Settings};
+use crate::calibrate::{self, ObjectiveKind, PairOutcome, Settings};
 use crate::cli::progress::Progress;
 use crate::data::{load_pairs, Format, PairOptions, Sema};
 use crate::report::plot::{self, Series};
@@ -65,6 +65,13 @@ pub struct CalibrateArgs {
     /// Optimiser.
     #[arg(long, value_enum, default_value_t = Optimizer::Ga)]
     pub optimizer: Optimizer,
+    /// What a fit minimises: the paper's F_mix, or F_mix plus the weighted
+    /// band log-gain mismatch of the replayed follower (docs/calibrate.md).
+    #[arg(long, value_enum, default_value_t = ObjectiveKind::Mix)]
+    pub objective: ObjectiveKind,
+    /// Weight of the gain term of --objective mix+gain.
+    #[arg(long, default_value_t = 0.25)]
+    pub gain_weight: f64,
     /// Update rule of the simulated follower.
     #[arg(long, value_enum, default_value_t = Rule::Ballistic)]
     pub update: Rule,
@@ -158,6 +165,14 @@ pub fn settings(args: &CalibrateArgs) -> anyhow::Result<Settings> {
     };
     s.validate = args.validate.then_some(args.validate_fraction);
     s.require_stable = args.require_stable;
+    if !(args.gain_weight.is_finite() && args.gain_weight >= 0.0) {
+        bail!(
+            "--gain-weight: must be a weight >= 0, found {}",
+            args.gain_weight
+        );
+    }
+    s.objective = args.objective;
+    s.gain_weight = args.gain_weight;
     Ok(s)
 }
 

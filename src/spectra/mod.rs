@@ -189,21 +189,51 @@ pub fn analyse(
     s: &Settings,
     seg: &Segments,
 ) -> Option<RecordStats> {
-    let max = ((s.align / dt).round() as usize).min(leader.len().saturating_sub(seg.len));
-    let lag = best_lag(leader, follower, max);
-    let (x, y) = (&leader[..leader.len() - lag], &follower[lag..]);
-    let ranges: Vec<_> = s.bands.iter().map(|b| bins_of(b, seg, dt)).collect();
-    let bins = ranges.iter().map(|r| r.end - 1).max().unwrap_or(0);
-    let c = welch::cross_spectra(x, y, seg, bins)?;
-    Some(RecordStats {
-        frames: x.len(),
-        lag: lag as f64 * dt,
-        segments: c.segments,
-        bands: ranges
-            .iter()
-            .map(|r| band_stats(&c, r.clone(), s.debias))
-            .collect(),
-    })
+    Analyser::new(s, *seg, dt).analyse(leader, follower)
+}
+
+/// [`analyse`] with its bins and DFT coefficients prepared once, for many
+/// records at the same settings.
+#[derive(Debug, Clone)]
+pub struct Analyser {
+    dft: welch::Dft,
+    ranges: Vec<std::ops::Range<usize>>,
+    align: usize,
+    debias: bool,
+    dt: f64,
+}
+
+impl Analyser {
+    pub fn new(s: &Settings, seg: Segments, dt: f64) -> Analyser {
+        let ranges: Vec<_> = s.bands.iter().map(|b| bins_of(b, &seg, dt)).collect();
+        let bins = ranges.iter().map(|r| r.end - 1).max().unwrap_or(0);
+        Analyser {
+            dft: welch::Dft::new(seg, bins),
+            ranges,
+            align: (s.align / dt).round() as usize,
+            debias: s.debias,
+            dt,
+        }
+    }
+
+    pub fn analyse(&self, leader: &[f64], follower: &[f64]) -> Option<RecordStats> {
+        let max = self
+            .align
+            .min(leader.len().saturating_sub(self.dft.seg.len));
+        let lag = best_lag(leader, follower, max);
+        let (x, y) = (&leader[..leader.len() - lag], &follower[lag..]);
+        let c = self.dft.cross_spectra(x, y)?;
+        Some(RecordStats {
+            frames: x.len(),
+            lag: lag as f64 * self.dt,
+            segments: c.segments,
+            bands: self
+                .ranges
+                .iter()
+                .map(|r| band_stats(&c, r.clone(), self.debias))
+                .collect(),
+        })
+    }
 }
 
 /// Band figures from the bins' spectra. The coherent power of a bin,

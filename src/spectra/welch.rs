@@ -78,43 +78,71 @@ pub struct CrossSpectra {
     pub scale: f64,
 }
 
-/// Welch estimates of `x` against `y` (equal lengths) at bins `1..=bins`;
-/// `None` when the record is shorter than one segment.
-pub fn cross_spectra(x: &[f64], y: &[f64], seg: &Segments, bins: usize) -> Option<CrossSpectra> {
-    assert_eq!(x.len(), y.len(), "input and output of unequal length");
-    let m = seg.count(x.len());
-    if m == 0 || seg.len < 2 {
-        return None;
-    }
-    let w = seg.taper();
-    let (cos, sin) = twiddles(seg.len, bins);
-    let mut out = CrossSpectra {
-        sxx: vec![0.0; bins],
-        syy: vec![0.0; bins],
-        sxy: vec![(0.0, 0.0); bins],
-        segments: m,
-        scale: 0.0,
-    };
-    let (mut xs, mut ys) = (vec![0.0; seg.len], vec![0.0; seg.len]);
-    for j in 0..m {
-        let r = j * seg.step..j * seg.step + seg.len;
-        prepare(&x[r.clone()], &w, seg.detrend, &mut xs);
-        prepare(&y[r], &w, seg.detrend, &mut ys);
-        for k in 0..bins {
-            let (xr, xi) = dft_bin(&xs, &cos[k], &sin[k]);
-            let (yr, yi) = dft_bin(&ys, &cos[k], &sin[k]);
-            out.sxx[k] += xr * xr + xi * xi;
-            out.syy[k] += yr * yr + yi * yi;
-            // conj(X) Y
-            out.sxy[k].0 += xr * yr + xi * yi;
-            out.sxy[k].1 += xr * yi - xi * yr;
+/// A segmenting with its taper and DFT coefficients, computed once and
+/// reused for every record (the calibration scores thousands).
+#[derive(Debug, Clone)]
+pub struct Dft {
+    pub seg: Segments,
+    pub bins: usize,
+    taper: Vec<f64>,
+    cos: Vec<Vec<f64>>,
+    sin: Vec<Vec<f64>>,
+}
+
+impl Dft {
+    pub fn new(seg: Segments, bins: usize) -> Dft {
+        let (cos, sin) = twiddles(seg.len, bins);
+        Dft {
+            taper: seg.taper(),
+            seg,
+            bins,
+            cos,
+            sin,
         }
     }
-    let u: f64 = w.iter().map(|w| w * w).sum();
-    // Parseval, one-sided: a bin and its mirror carry 2 |X|^2 / (N U) of the
-    // variance of a segment tapered by w (U = sum w^2); averaged over segments
-    out.scale = 2.0 / (seg.len as f64 * u * m as f64);
-    Some(out)
+
+    /// Welch estimates of `x` against `y` (equal lengths) at bins
+    /// `1..=bins`; `None` when the record is shorter than one segment.
+    pub fn cross_spectra(&self, x: &[f64], y: &[f64]) -> Option<CrossSpectra> {
+        assert_eq!(x.len(), y.len(), "input and output of unequal length");
+        let (seg, bins) = (&self.seg, self.bins);
+        let m = seg.count(x.len());
+        if m == 0 || seg.len < 2 {
+            return None;
+        }
+        let mut out = CrossSpectra {
+            sxx: vec![0.0; bins],
+            syy: vec![0.0; bins],
+            sxy: vec![(0.0, 0.0); bins],
+            segments: m,
+            scale: 0.0,
+        };
+        let (mut xs, mut ys) = (vec![0.0; seg.len], vec![0.0; seg.len]);
+        for j in 0..m {
+            let r = j * seg.step..j * seg.step + seg.len;
+            prepare(&x[r.clone()], &self.taper, seg.detrend, &mut xs);
+            prepare(&y[r], &self.taper, seg.detrend, &mut ys);
+            for k in 0..bins {
+                let (xr, xi) = dft_bin(&xs, &self.cos[k], &self.sin[k]);
+                let (yr, yi) = dft_bin(&ys, &self.cos[k], &self.sin[k]);
+                out.sxx[k] += xr * xr + xi * xi;
+                out.syy[k] += yr * yr + yi * yi;
+                // conj(X) Y
+                out.sxy[k].0 += xr * yr + xi * yi;
+                out.sxy[k].1 += xr * yi - xi * yr;
+            }
+        }
+        let u: f64 = self.taper.iter().map(|w| w * w).sum();
+        // Parseval, one-sided: a bin and its mirror carry 2 |X|^2 / (N U) of the
+        // variance of a segment tapered by w (U = sum w^2); averaged over segments
+        out.scale = 2.0 / (seg.len as f64 * u * m as f64);
+        Some(out)
+    }
+}
+
+/// Welch estimates of `x` against `y` at bins `1..=bins` ([`Dft::cross_spectra`]).
+pub fn cross_spectra(x: &[f64], y: &[f64], seg: &Segments, bins: usize) -> Option<CrossSpectra> {
+    Dft::new(*seg, bins).cross_spectra(x, y)
 }
 
 /// cos and sin of bins `1..=bins` at every sample of a segment.

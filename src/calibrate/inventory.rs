@@ -74,6 +74,10 @@ pub struct InventoryEntry {
     /// "Dynamics"); absent in inventories written before it was measured.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamics: Option<super::dynamics::Dynamics>,
+    /// With `--restarts K > 1`: every restart's fit within the tolerance of
+    /// the best (the best among them), in restart order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ensemble: Vec<super::ensemble::Member>,
 }
 
 fn default_len() -> f64 {
@@ -142,5 +146,6 @@ pub fn fvdm_entry(id: &str, p: Fvdm, tau: f64, mean_headway: f64) -> InventoryEn
         f_abs_validation: None,
         calibration_frames: None,
         dynamics: None,
+        ensemble: Vec::new(),
     }
 }

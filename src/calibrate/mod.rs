@@ -3,6 +3,7 @@
 //! headways, collected into a model inventory (`inventory.json`).
 
 pub mod dynamics;
+pub mod ensemble;
 pub mod inventory;
 pub mod objective;
 pub mod optim;
@@ -55,6 +56,10 @@ pub struct Settings {
     pub objective: ObjectiveKind,
     /// Weight of the gain term of `mix+gain`.
     pub gain_weight: f64,
+    /// Independent seeded fits per pair (`ensemble`); 1: one fit, as before.
+    pub restarts: usize,
+    /// Fits within this relative objective of the best join the ensemble.
+    pub ensemble_tolerance: f64,
 }
 
 impl Settings {
@@ -69,7 +74,9 @@ impl Settings {
             require_stable: false,
             spectra: crate::spectra::Settings::default(),
             objective: ObjectiveKind::Mix,
-            gain_weight: 0.1,
+            gain_weight: 0.25,
+            restarts: 1,
+            ensemble_tolerance: 0.05,
         }
     }
 }
@@ -214,15 +221,30 @@ pub fn calibrate_pair(pair: &PairTrace, index: usize, s: &Settings) -> anyhow::R
         );
     }
     let obj = Objective::new(pair, 0, n_cal, s.rule);
-    let mut rng = pair_rng(s.seed, index);
     let gain = match s.objective {
         ObjectiveKind::Mix => None,
         ObjectiveKind::MixGain => {
             dynamics::GainMatch::new(&obj, &pair.v_follower[..n_cal], &s.spectra, s.gain_weight)?
         }
     };
-    let r = optimise_with(&obj, s, gain.as_ref(), &mut rng);
-    let (law, tau) = s.space.decode(&r.best);
+    let mut fits = Vec::with_capacity(s.restarts.max(1));
+    let mut runs = Vec::with_capacity(s.restarts.max(1));
+    for k in 0..s.restarts.max(1) {
+        let mut rng = ensemble::restart_rng(s.seed, index, k);
+        let r = optimise_with(&obj, s, gain.as_ref(), &mut rng);
+        let (law, tau) = s.space.decode(&r.best);
+        let f_mix = obj.f_mix(&law, tau, &mut Workspace::new(tau, pair.dt));
+        fits.push(ensemble::Fit {
+            law,
+            tau,
+            objective: r.best_f,
+            f_mix,
+        });
+        runs.push(r);
+    }
+    let b = ensemble::best(&fits);
+    let r = runs.swap_remove(b);
+    let (law, tau) = (fits[b].law, fits[b].tau);
     let mut ws = Workspace::new(tau, pair.dt);
     let fit = obj.evaluate(&law, tau, &mut ws);
     let val: Option<Errors> = s
@@ -252,6 +274,16 @@ pub fn calibrate_pair(pair: &PairTrace, index: usize, s: &Settings) -> anyhow::R
         f_abs_validation: val.map(|e| e.f_abs),
         calibration_frames: s.validate.map(|_| n_cal),
         dynamics: dynamics::dynamics(pair, &law, tau, s.rule, &s.spectra)?,
+        ensemble: if s.restarts > 1 {
+            ensemble::members(
+                &fits,
+                s.ensemble_tolerance,
+                mean_headway,
+                pair.leader_length,
+            )
+        } else {
+            Vec::new()
+        },
     };
     Ok(PairOutcome {
         entry,

@@ -69,6 +69,13 @@ pub struct CalibrateArgs {
     /// band log-gain mismatch of the replayed follower (docs/calibrate.md).
     #[arg(long, value_enum, default_value_t = ObjectiveKind::Mix)]
     pub objective: ObjectiveKind,
+    /// Independent seeded fits per pair; the best is the driver, and every
+    /// fit within --ensemble-tolerance of it joins the driver's ensemble.
+    #[arg(long, default_value_t = 1)]
+    pub restarts: usize,
+    /// Relative objective tolerance of an ensemble member over the best fit.
+    #[arg(long, default_value_t = 0.05)]
+    pub ensemble_tolerance: f64,
     /// Weight of the gain term of --objective mix+gain.
     #[arg(long, default_value_t = 0.25)]
     pub gain_weight: f64,
@@ -171,6 +178,17 @@ pub fn settings(args: &CalibrateArgs) -> anyhow::Result<Settings> {
             args.gain_weight
         );
     }
+    if args.restarts == 0 {
+        bail!("--restarts: at least one fit per pair is needed");
+    }
+    if !(args.ensemble_tolerance.is_finite() && args.ensemble_tolerance >= 0.0) {
+        bail!(
+            "--ensemble-tolerance: must be >= 0, found {}",
+            args.ensemble_tolerance
+        );
+    }
+    s.restarts = args.restarts;
+    s.ensemble_tolerance = args.ensemble_tolerance;
     s.objective = args.objective;
     s.gain_weight = args.gain_weight;
     Ok(s)
@@ -280,6 +298,38 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// How much the restarts agree: ensemble sizes, and drivers whose members
+/// disagree on long-wave stability.
+pub fn ensemble_summary(
+    entries: &[crate::calibrate::inventory::InventoryEntry],
+    s: &Settings,
+) -> String {
+    let sizes: Vec<f64> = entries.iter().map(|e| e.ensemble.len() as f64).collect();
+    let split = entries
+        .iter()
+        .filter(|e| {
+            let u = crate::calibrate::ensemble::unstable_share(&e.ensemble);
+            u > 0.0 && u < 1.0
+        })
+        .count();
+    let flips = entries
+        .iter()
+        .filter(|e| {
+            e.ensemble.iter().any(|m| {
+                m.long_wave_unstable != e.dynamics.as_ref().is_some_and(|d| d.long_wave_unstable)
+            })
+        })
+        .count();
+    format!(
+        "ensembles ({} restarts, members within {} % of the best): median size {}, min {}; members disagree on long-wave stability for {split} of {} drivers ({flips} have a member that differs from the best fit)",
+        s.restarts,
+        100.0 * s.ensemble_tolerance,
+        calibrate::quantile(&sizes, 0.5),
+        sizes.iter().cloned().fold(f64::INFINITY, f64::min),
+        entries.len()
+    )
 }
 
 /// The run's one-line summary.

@@ -328,3 +328,50 @@ fn the_gain_term_pulls_the_fits_dynamics_towards_the_datas() {
     );
     assert_eq!(gain.settings["objective"], "mix+gain");
 }
+
+#[test]
+fn restarts_give_the_same_ensemble_whatever_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &[&str]| -> (Inventory, String) {
+        let p = dir.path().join(name);
+        let r = calibrate(&p, extra);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        (
+            Inventory::read(&p).unwrap(),
+            String::from_utf8_lossy(&r.stdout).into_owned(),
+        )
+    };
+    let (one, text) = run("one.json", &["--restarts", "4", "--threads", "1"]);
+    let (two, _) = run("two.json", &["--restarts", "4", "--threads", "2"]);
+    assert_eq!(one.entries, two.entries);
+    assert!(
+        text.contains("ensembles (4 restarts, members within 5 % of the best)"),
+        "{text}"
+    );
+    for e in &one.entries {
+        // the driver is the ensemble's best, and every member is within 5 %
+        let best = e
+            .ensemble
+            .iter()
+            .map(|m| m.objective)
+            .fold(f64::INFINITY, f64::min);
+        assert!(e
+            .ensemble
+            .iter()
+            .any(|m| m.params == e.params && m.tau == e.tau));
+        assert!(e.ensemble.iter().all(|m| m.objective <= best * 1.05));
+        assert!(!e.ensemble.is_empty() && e.ensemble.len() <= 4);
+    }
+    // restart 0 is the run without restarts: one restart changes nothing
+    let (plain, _) = run("plain.json", &[]);
+    let (single, _) = run("single.json", &["--restarts", "1"]);
+    assert_eq!(plain.entries, single.entries);
+    assert!(plain.entries.iter().all(|e| e.ensemble.is_empty()));
+    // and the restarts really differ from each other
+    assert!(
+        one.entries
+            .iter()
+            .any(|e| e.ensemble.len() < 4
+                || e.ensemble.windows(2).any(|w| w[0].params != w[1].params))
+    );
+}

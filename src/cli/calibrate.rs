@@ -286,6 +286,9 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
         )?;
     }
     println!("{}", summary(&outcomes, &settings, elapsed, &args.out));
+    if settings.restarts > 1 {
+        println!("{}", ensemble_summary(&inv.entries, &settings));
+    }
     let ds: Vec<_> = inv
         .entries
         .iter()

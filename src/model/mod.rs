@@ -7,11 +7,13 @@ mod cav;
 mod fvdm;
 mod idm;
 mod krauss;
+mod safety;
 
 pub use cav::{CavController, VStarSource};
 pub use fvdm::Fvdm;
 pub use idm::Idm;
 pub use krauss::{brake_gap_euler, Krauss};
+pub use safety::SafeSpeed;
 
 use serde::{Deserialize, Serialize};
 

@@ -2,7 +2,10 @@
 //! key, and the seeded draws that turn a scenario into a [`Sim`].
 
 mod draw;
+mod realism;
 pub mod schema;
+
+pub use realism::{NoiseSpec, SafetySpec, SafetyTable};
 
 pub use schema::*;
 
@@ -428,7 +431,7 @@ impl Scenario {
                 }
             }
         }
-        Ok(())
+        self.validate_realism()
     }
 
     /// The CAV law with its gains (target headway filled in by `build`).
@@ -545,7 +548,8 @@ impl Scenario {
             },
         };
         self.initial_state(&mut specs, &topology, v_star_source)?;
-        let sim = Sim::new(topology, specs, f.time.dt, f.time.update, v_star_source);
+        let mut sim = Sim::new(topology, specs, f.time.dt, f.time.update, v_star_source);
+        self.attach_realism(&mut sim, seed);
         Ok(Built {
             sim,
             seed,

@@ -178,6 +178,12 @@ pub struct Humans {
     pub accel_max: f64,
     /// Humans directly behind a CAV may drive differently.
     pub behind_cav: Option<BehindCav>,
+    /// The safe-speed cap on every human law (docs/safety.md); default
+    /// `"none"` (the decision: `scenario/realism.rs`).
+    #[serde(default)]
+    pub safety: super::realism::SafetySpec,
+    /// Ornstein-Uhlenbeck acceleration noise per driver; default none.
+    pub noise: Option<super::realism::NoiseSpec>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -7,6 +7,7 @@
 //! ring position is reduced modulo the length only for output), so that
 //! headways stay exact for any number of laps.
 
+mod driver;
 mod history;
 pub mod integrate;
 mod lanes;
@@ -14,12 +15,13 @@ pub mod leader;
 pub mod metrics;
 pub mod run;
 
+pub use driver::Noise;
 pub use history::{Delay, History};
 pub use integrate::UpdateRule;
 pub use lanes::LaneView;
 pub use leader::LeaderProfile;
 
-use crate::model::{Model, VStarSource};
+use crate::model::{Model, SafeSpeed, VStarSource};
 use serde::{Deserialize, Serialize};
 
 /// Human-driven or automated.
@@ -103,6 +105,8 @@ pub struct Sim {
     pub collisions: Vec<Collision>,
     /// SUMO's lane look-ahead (`--sumo-compat` runs only; see `lanes`).
     view: Option<LaneView>,
+    /// Safety rules and driver noise (off unless set).
+    extras: driver::Extras,
 }
 
 /// Index of the vehicle that `i` of `n` follows: `i - 1`; vehicle 0 follows
@@ -172,6 +176,7 @@ impl Sim {
             in_collision: vec![false; n],
             collisions: Vec::with_capacity(64),
             view: None,
+            extras: driver::Extras::off(n),
             topology,
         };
         sim.perceive();
@@ -186,6 +191,28 @@ impl Sim {
     /// normal law. For reproducing SUMO only.
     pub fn set_lane_view(&mut self, view: Option<LaneView>) {
         self.view = view;
+    }
+
+    /// Cap every vehicle's law by its safety rule (docs/safety.md);
+    /// [`SafeSpeed::none`] leaves a vehicle's law raw. Default: none.
+    pub fn set_safety(&mut self, rules: Vec<SafeSpeed>) {
+        self.extras.set_safety(rules);
+    }
+
+    /// Add each vehicle's Ornstein-Uhlenbeck acceleration noise, drawn from
+    /// stream 2 of ChaCha8 seeded by `seed` (docs/safety.md). Default: none.
+    pub fn set_noise(&mut self, noise: &[Noise], seed: u64) {
+        self.extras.set_noise(noise, self.dt, seed);
+    }
+
+    /// Vehicle `i`'s safety rule.
+    pub fn safety_of(&self, i: usize) -> &SafeSpeed {
+        &self.extras.safety[i]
+    }
+
+    /// Vehicle `i`'s current noise term (m/s^2; 0 without noise).
+    pub fn noise_of(&self, i: usize) -> f64 {
+        self.extras.noise_of(i)
     }
 
     pub fn model(&self, i: usize) -> &Model {
@@ -281,6 +308,7 @@ impl Sim {
             length,
             kind,
             view,
+            extras,
             ..
         } = self;
         let (x, v, a, h, dv) = (
@@ -324,6 +352,7 @@ impl Sim {
             a_hi,
             in_collision,
             collisions,
+            extras,
             v_star,
             dt,
             t_new,
@@ -333,11 +362,18 @@ impl Sim {
         // is an empty closure and the code that of an engine without views
         use UpdateRule::{Ballistic, Euler};
         let none = |_: lanes::ViewIn<'_>| {};
+        let on = pass.extras.on;
         match (hist.as_mut(), rule, view.as_ref()) {
-            (Some(hs), Ballistic, None) => pass.run::<true, true>(first, Some(hs), none),
-            (Some(hs), Euler, None) => pass.run::<true, false>(first, Some(hs), none),
-            (None, Ballistic, None) => pass.run::<false, true>(first, None, none),
-            (None, Euler, None) => pass.run::<false, false>(first, None, none),
+            (Some(hs), Ballistic, None) if on => {
+                pass.run::<true, true, true>(first, Some(hs), none)
+            }
+            (Some(hs), Euler, None) if on => pass.run::<true, false, true>(first, Some(hs), none),
+            (None, Ballistic, None) if on => pass.run::<false, true, true>(first, None, none),
+            (None, Euler, None) if on => pass.run::<false, false, true>(first, None, none),
+            (Some(hs), Ballistic, None) => pass.run::<true, true, false>(first, Some(hs), none),
+            (Some(hs), Euler, None) => pass.run::<true, false, false>(first, Some(hs), none),
+            (None, Ballistic, None) => pass.run::<false, true, false>(first, None, none),
+            (None, Euler, None) => pass.run::<false, false, false>(first, None, none),
             (hs, rule, Some(view)) => {
                 pass = pass.run_viewed(first, hs, rule, |st| {
                     view.constrain(st, length, kind, first)
@@ -389,6 +425,7 @@ struct Pass<'a> {
     a_hi: &'a [f64],
     in_collision: &'a mut [bool],
     collisions: &'a mut Vec<Collision>,
+    extras: &'a mut driver::Extras,
     v_star: f64,
     dt: f64,
     t_new: f64,
@@ -405,24 +442,38 @@ impl Pass<'_> {
         rule: UpdateRule,
         see: impl Fn(lanes::ViewIn<'_>),
     ) -> Self {
+        // SUMO's drivers have no cavsim safety rule or noise: raw laws
         match (hist, rule) {
-            (Some(hs), UpdateRule::Ballistic) => self.run::<true, true>(first, Some(hs), &see),
-            (Some(hs), UpdateRule::Euler) => self.run::<true, false>(first, Some(hs), &see),
-            (None, UpdateRule::Ballistic) => self.run::<false, true>(first, None, &see),
-            (None, UpdateRule::Euler) => self.run::<false, false>(first, None, &see),
+            (Some(hs), UpdateRule::Ballistic) => {
+                self.run::<true, true, false>(first, Some(hs), &see)
+            }
+            (Some(hs), UpdateRule::Euler) => self.run::<true, false, false>(first, Some(hs), &see),
+            (None, UpdateRule::Ballistic) => self.run::<false, true, false>(first, None, &see),
+            (None, UpdateRule::Euler) => self.run::<false, false, false>(first, None, &see),
         }
         self
     }
 
-    /// The law of vehicle `i` from its (delayed) inputs.
+    /// The law of vehicle `i` from its (delayed) inputs; with `EXTRA`, plus
+    /// its noise and capped by its safety rule.
     #[inline(always)]
-    fn law<const DELAYED: bool>(&self, i: usize, hist: Option<&History>) -> f64 {
+    fn law<const DELAYED: bool, const EXTRA: bool>(
+        &mut self,
+        i: usize,
+        hist: Option<&History>,
+    ) -> f64 {
         let (hd, vd, dvd) = match hist {
             Some(hs) if DELAYED => hs.delayed(i, self.delay[i]),
             _ => (self.h[i], self.v[i], self.dv[i]),
         };
         let ll = self.leader_len[i];
-        let acc = self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star, self.law_const[i]);
+        let mut acc =
+            self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star, self.law_const[i]);
+        if EXTRA {
+            acc = self
+                .extras
+                .apply(i, acc, hd - ll, vd, vd + dvd, self.v[i], self.dt);
+        }
         bound(acc, self.a_lo[i], self.a_hi[i])
     }
 
@@ -443,7 +494,7 @@ impl Pass<'_> {
     /// vehicle `i >= 1` getting its new headway right after its update (its
     /// leader `i - 1` being already updated).
     #[inline(always)]
-    fn run<const DELAYED: bool, const BALLISTIC: bool>(
+    fn run<const DELAYED: bool, const BALLISTIC: bool, const EXTRA: bool>(
         &mut self,
         first: usize,
         mut hist: Option<&mut History>,
@@ -451,7 +502,7 @@ impl Pass<'_> {
     ) {
         let n = self.x.len();
         for i in first..n {
-            self.a[i] = self.law::<DELAYED>(i, hist.as_deref());
+            self.a[i] = self.law::<DELAYED, EXTRA>(i, hist.as_deref());
         }
         // between the laws and the updates: SUMO's look-ahead, if any (slices
         // only, so the pass itself does not escape the loops)

@@ -1,0 +1,166 @@
+//! The safety rule every human law may be capped by (docs/safety.md): a
+//! Gipps-style safe speed. Pure functions of the driver's perceived inputs,
+//! like the laws.
+
+use serde::Serialize;
+
+/// One driver's safe-speed rule, with the constants the engine needs each
+/// step computed once. The driver perceives, `tau` late, the gap `s`
+/// (bumper to bumper), its own speed `v` and its leader's speed `vl`; it
+/// assumes the leader may brake at `leader_decel` from then on, and itself
+/// reacts after `tau` (its speed changing linearly from `v` to the new
+/// speed `u` meanwhile), keeps `u` for one more step and then brakes at
+/// `decel`, stopping `min_gap` behind the leader. The largest such `u`
+/// (docs/safety.md, Eq. S1) caps the acceleration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SafeSpeed {
+    /// The driver's own braking deceleration `b` (m/s^2, positive).
+    pub decel: f64,
+    /// The deceleration `b_l` it assumes its leader capable of (m/s^2).
+    pub leader_decel: f64,
+    /// Gap kept at standstill `s0` (m).
+    pub min_gap: f64,
+    /// Reaction time `tau`: the driver's delay (s).
+    pub reaction: f64,
+    /// Time the new speed is kept before braking `theta`: the step (s).
+    pub margin: f64,
+    /// `1 / (2 b)`, `1 / (2 b_l)`, `tau / 2 + theta`, `tau / 2`.
+    #[serde(skip)]
+    k: [f64; 4],
+}
+
+impl SafeSpeed {
+    pub fn new(decel: f64, leader_decel: f64, min_gap: f64, reaction: f64, margin: f64) -> Self {
+        SafeSpeed {
+            decel,
+            leader_decel,
+            min_gap,
+            reaction,
+            margin,
+            k: [
+                0.5 / decel,
+                0.5 / leader_decel,
+                0.5 * reaction + margin,
+                0.5 * reaction,
+            ],
+        }
+    }
+
+    /// No rule: the raw law (the room is infinite, so the cap never binds).
+    pub fn none() -> Self {
+        SafeSpeed::new(1.0, 1.0, f64::NEG_INFINITY, 0.0, 0.0)
+    }
+
+    pub fn is_none(&self) -> bool {
+        self.min_gap == f64::NEG_INFINITY
+    }
+
+    /// The room `R = s - s0 + vl^2 / (2 b_l)` minus the distance covered
+    /// during the reaction from the perceived speed, `v tau / 2`.
+    #[inline(always)]
+    fn room(&self, s: f64, v: f64, vl: f64) -> f64 {
+        s - self.min_gap + vl * vl * self.k[1] - v * self.k[3]
+    }
+
+    /// Whether reaching speed `u` is safe: `u (tau/2 + theta) + u^2 / (2 b)
+    /// <= R` (Eq. S1 before solving for `u`).
+    #[inline(always)]
+    pub fn allows(&self, u: f64, s: f64, v: f64, vl: f64) -> bool {
+        u * (self.k[2] + u * self.k[0]) <= self.room(s, v, vl)
+    }
+
+    /// The safe speed: the positive root of Eq. S1, or 0 when even a
+    /// standing start is not safe.
+    #[inline(always)]
+    pub fn speed(&self, s: f64, v: f64, vl: f64) -> f64 {
+        let r = self.room(s, v, vl);
+        if r <= 0.0 {
+            return 0.0;
+        }
+        let k = self.k[2];
+        self.decel * ((k * k + 2.0 * r / self.decel).sqrt() - k)
+    }
+
+    /// The law's acceleration `a` capped so that the speed after the step
+    /// `v_now + a dt` does not exceed the safe speed (`v_now` is the
+    /// vehicle's actual speed, the one the acceleration changes). Below the
+    /// cap (uniform flow, small perturbations) `a` is returned unchanged,
+    /// without computing the root.
+    #[inline(always)]
+    pub fn cap(&self, a: f64, s: f64, v: f64, vl: f64, v_now: f64, dt: f64) -> f64 {
+        let u = v_now + a * dt;
+        if u <= 0.0 || self.allows(u, s, v, vl) {
+            return a;
+        }
+        a.min((self.speed(s, v, vl) - v_now) / dt)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distance the driver covers from the perception on, reaching `u`
+    /// after the reaction linearly from `v`, keeping it for `theta`, then
+    /// braking at `b`, by small steps (an independent integration).
+    fn stop_distance(r: &SafeSpeed, v: f64, u: f64) -> f64 {
+        let h = 1e-5;
+        let mut d = 0.0;
+        let mut t = 0.0;
+        while t < r.reaction {
+            d += (v + (u - v) * (t + 0.5 * h) / r.reaction) * h;
+            t += h;
+        }
+        d += u * r.margin;
+        let mut w = u;
+        while w > 0.0 {
+            let w1 = (w - r.decel * h).max(0.0);
+            d += 0.5 * (w + w1) * h;
+            w = w1;
+        }
+        d
+    }
+
+    #[test]
+    fn safe_speed_stops_at_the_leaders_stopping_point_less_the_gap() {
+        for (b, bl, s0, tau) in [
+            (6.0, 6.0, 1.0, 0.5),
+            (4.0, 7.0, 2.0, 1.2),
+            (3.0, 3.0, 0.5, 0.0),
+        ] {
+            let r = SafeSpeed::new(b, bl, s0, tau, 0.1);
+            for (s, v, vl) in [(10.0, 12.0, 12.0), (3.0, 8.0, 0.0), (25.0, 20.0, 5.0)] {
+                let u = r.speed(s, v, vl);
+                assert!(u > 0.0);
+                let leader = vl * vl / (2.0 * bl);
+                let d = stop_distance(&r, v, u);
+                assert!(
+                    (d - (s - s0 + leader)).abs() < 1e-3,
+                    "{d} vs {}",
+                    s - s0 + leader
+                );
+                assert!(r.allows(u * (1.0 - 1e-9), s, v, vl));
+                assert!(!r.allows(u * (1.0 + 1e-6), s, v, vl));
+            }
+        }
+    }
+
+    #[test]
+    fn the_cap_binds_only_above_the_safe_speed() {
+        let r = SafeSpeed::new(6.0, 6.0, 1.0, 0.5, 0.1);
+        let (s, v, vl, dt) = (10.0, 10.0, 10.0, 0.1);
+        let u = r.speed(s, v, vl);
+        // below: untouched, bit for bit
+        assert_eq!(r.cap(0.3, s, v, vl, u - 1.0, dt), 0.3);
+        // above: exactly the safe speed after the step
+        let a = r.cap(2.0, s, v, vl, u, dt);
+        assert!((u + a * dt - u).abs() < 1e-12 && a < 2.0);
+        // no room at all: brake to a stop
+        assert_eq!(r.speed(0.5, 5.0, 0.0), 0.0);
+        assert_eq!(r.cap(1.0, 0.5, 5.0, 0.0, 5.0, dt), -50.0);
+        // the rule "none" never binds
+        let none = SafeSpeed::none();
+        assert!(none.is_none());
+        assert_eq!(none.cap(3.0, 0.0, 30.0, 0.0, 30.0, dt), 3.0);
+    }
+}

@@ -1,0 +1,179 @@
+//! `humans.safety` and `humans.noise`: their schema, validation and the
+//! seeded draws that attach them to a [`Sim`] (docs/safety.md).
+//!
+//! Decision: a scenario without `humans.safety` gets `"none"`, the raw law,
+//! so that the SUMO comparisons, the paper's linear-stability checks and
+//! every scenario written before the rule keep their figures; each shipped
+//! scenario in `scenarios/` sets the key explicitly (on, except the SUMO
+//! comparison scenarios). Guarded by `tests/safety.rs`.
+
+use super::draw;
+use super::schema::ParamSpec;
+use super::{Scenario, ScenarioError};
+use crate::model::SafeSpeed;
+use crate::sim::{Kind, Noise, Sim};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::de::{self, Deserializer, MapAccess, Visitor};
+use serde::Deserialize;
+
+/// `humans.safety`: `"none"` or the parameters of the safe-speed rule.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum SafetySpec {
+    #[default]
+    None,
+    Gipps(SafetyTable),
+}
+
+/// The safe-speed rule's parameters, each a number or a distribution
+/// drawn per driver.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SafetyTable {
+    /// The driver's braking deceleration (m/s^2).
+    pub decel: ParamSpec,
+    /// The deceleration it assumes its leader capable of; default `decel`.
+    pub leader_decel: Option<ParamSpec>,
+    /// Gap kept at standstill (m); default 1.
+    pub min_gap: Option<ParamSpec>,
+}
+
+impl<'de> Deserialize<'de> for SafetySpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = SafetySpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"none\" or a table { decel, leader_decel, min_gap }")
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<SafetySpec, E> {
+                match s {
+                    "none" => Ok(SafetySpec::None),
+                    _ => Err(E::custom(format!(
+                        "unknown safety rule `{s}`: expected \"none\" or a table {{ decel, leader_decel, min_gap }}"
+                    ))),
+                }
+            }
+            fn visit_map<A: MapAccess<'de>>(self, m: A) -> Result<SafetySpec, A::Error> {
+                SafetyTable::deserialize(de::value::MapAccessDeserializer::new(m))
+                    .map(SafetySpec::Gipps)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `humans.noise`: an Ornstein-Uhlenbeck acceleration term per driver.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseSpec {
+    /// Stationary standard deviation (m/s^2).
+    pub sigma: ParamSpec,
+    /// Correlation time (s).
+    pub tau: ParamSpec,
+}
+
+/// Smallest and largest value of a spec (a lognormal: `(0, inf)`).
+fn bounds(p: &ParamSpec) -> (f64, f64) {
+    use super::schema::Dist;
+    match p {
+        ParamSpec::Fixed(x) => (*x, *x),
+        ParamSpec::Dist(Dist::Normal { min, max, .. }) => (*min, *max),
+        ParamSpec::Dist(Dist::Uniform { low, high }) => (*low, *high),
+        ParamSpec::Dist(Dist::Lognormal { .. }) => (f64::MIN_POSITIVE, f64::INFINITY),
+    }
+}
+
+impl Scenario {
+    /// Check one drawable parameter: valid distribution, every draw at
+    /// least `min` (strictly above when `strict`).
+    fn check_drawn(
+        &self,
+        key: &str,
+        p: &ParamSpec,
+        min: f64,
+        strict: bool,
+    ) -> Result<(), ScenarioError> {
+        draw::check_spec(p, f64::NEG_INFINITY).map_err(|m| self.err(key, m))?;
+        let lo = bounds(p).0;
+        if lo < min || (strict && lo == min) || lo.is_nan() {
+            let need = if strict { ">" } else { ">=" };
+            return Err(self.err(
+                key,
+                format!("must be {need} {min} for every draw, found a lowest value of {lo}"),
+            ));
+        }
+        Ok(())
+    }
+
+    pub(super) fn validate_realism(&self) -> Result<(), ScenarioError> {
+        let h = &self.file.humans;
+        if let SafetySpec::Gipps(t) = &h.safety {
+            self.check_drawn("humans.safety.decel", &t.decel, 0.0, true)?;
+            if let Some(p) = &t.leader_decel {
+                self.check_drawn("humans.safety.leader_decel", p, 0.0, true)?;
+            }
+            if let Some(p) = &t.min_gap {
+                self.check_drawn("humans.safety.min_gap", p, 0.0, false)?;
+            }
+            let b = bounds(&t.decel).1;
+            if h.accel_min > -b {
+                return Err(self.err(
+                    "humans.safety.decel",
+                    format!(
+                        "the safety rule brakes at up to {b} m/s^2, but humans.accel_min = {} does not allow it",
+                        h.accel_min
+                    ),
+                ));
+            }
+        }
+        if let Some(n) = &h.noise {
+            self.check_drawn("humans.noise.sigma", &n.sigma, 0.0, false)?;
+            self.check_drawn("humans.noise.tau", &n.tau, 0.0, true)?;
+        }
+        Ok(())
+    }
+
+    /// Draw every human's safety rule and noise for `seed` and attach them.
+    /// Their draws come from streams of their own (ChaCha8 of the seed,
+    /// stream 1 for the parameters, stream 2 for the noise itself), so
+    /// turning them on leaves every other draw of the seed as it was.
+    pub(super) fn attach_realism(&self, sim: &mut Sim, seed: u64) {
+        let h = &self.file.humans;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(1);
+        let humans: Vec<usize> = (0..sim.n).filter(|&i| sim.kind[i] == Kind::Hdv).collect();
+        if let SafetySpec::Gipps(t) = &h.safety {
+            let mut rules = vec![SafeSpeed::none(); sim.n];
+            for &i in &humans {
+                let b = draw::sample(&t.decel, &mut rng);
+                let bl = t
+                    .leader_decel
+                    .as_ref()
+                    .map_or(b, |p| draw::sample(p, &mut rng));
+                let s0 = t
+                    .min_gap
+                    .as_ref()
+                    .map_or(1.0, |p| draw::sample(p, &mut rng));
+                rules[i] = SafeSpeed::new(b, bl, s0, sim.delay_of(i), sim.dt);
+            }
+            sim.set_safety(rules);
+        }
+        if let Some(ns) = &h.noise {
+            let mut noise = vec![
+                Noise {
+                    sigma: 0.0,
+                    tau: 1.0
+                };
+                sim.n
+            ];
+            for &i in &humans {
+                noise[i] = Noise {
+                    sigma: draw::sample(&ns.sigma, &mut rng),
+                    tau: draw::sample(&ns.tau, &mut rng),
+                };
+            }
+            sim.set_noise(&noise, seed);
+        }
+    }
+}

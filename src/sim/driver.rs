@@ -1,0 +1,119 @@
+//! What a human adds to its law: driver noise (docs/safety.md, "Driver
+//! noise") and the safety cap (docs/safety.md, Eq. S1). Both are off unless
+//! set ([`super::Sim::set_safety`], [`super::Sim::set_noise`]); with both
+//! off the engine runs a loop without this code.
+
+use crate::model::SafeSpeed;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+
+/// One driver's Ornstein-Uhlenbeck acceleration noise: stationary standard
+/// deviation `sigma` (m/s^2) and correlation time `tau` (s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Noise {
+    pub sigma: f64,
+    pub tau: f64,
+}
+
+/// The exact discretisation of the process at step `dt`:
+/// `xi' = rho xi + q z`, `rho = exp(-dt / tau)`, `q = sigma sqrt(1 - rho^2)`.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Ou {
+    xi: f64,
+    rho: f64,
+    q: f64,
+}
+
+impl Ou {
+    fn new(n: Noise, dt: f64) -> Ou {
+        if !(n.sigma > 0.0) {
+            return Ou::default();
+        }
+        let rho = (-dt / n.tau).exp();
+        Ou {
+            xi: 0.0,
+            rho,
+            q: n.sigma * (1.0 - rho * rho).sqrt(),
+        }
+    }
+}
+
+/// Per-vehicle safety rules and noise processes, and the run's noise
+/// stream (one ChaCha8 stream drawn in vehicle order: a run is stepped on
+/// one thread, so the same seed gives the same run whatever the thread
+/// count of a sweep).
+#[derive(Debug, Clone)]
+pub(super) struct Extras {
+    pub safety: Vec<SafeSpeed>,
+    pub noise: Vec<Ou>,
+    rng: ChaCha8Rng,
+    pub on: bool,
+}
+
+impl Extras {
+    pub fn off(n: usize) -> Extras {
+        Extras {
+            safety: vec![SafeSpeed::none(); n],
+            noise: vec![Ou::default(); n],
+            rng: ChaCha8Rng::seed_from_u64(0),
+            on: false,
+        }
+    }
+
+    pub fn set_safety(&mut self, rules: Vec<SafeSpeed>) {
+        assert_eq!(
+            rules.len(),
+            self.safety.len(),
+            "one safety rule per vehicle"
+        );
+        self.safety = rules;
+        self.update_on();
+    }
+
+    pub fn set_noise(&mut self, noise: &[Noise], dt: f64, seed: u64) {
+        assert_eq!(
+            noise.len(),
+            self.noise.len(),
+            "one noise process per vehicle"
+        );
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.rng.set_stream(2);
+        self.noise = noise.iter().map(|&n| Ou::new(n, dt)).collect();
+        // each process starts from its stationary distribution
+        for (ou, n) in self.noise.iter_mut().zip(noise) {
+            if ou.q > 0.0 {
+                let z: f64 = StandardNormal.sample(&mut self.rng);
+                ou.xi = n.sigma * z;
+            }
+        }
+        self.update_on();
+    }
+
+    fn update_on(&mut self) {
+        self.on = self.safety.iter().any(|s| !s.is_none()) || self.noise.iter().any(|o| o.q > 0.0);
+    }
+
+    /// The current noise term of vehicle `i` (m/s^2).
+    pub fn noise_of(&self, i: usize) -> f64 {
+        self.noise[i].xi
+    }
+
+    /// Vehicle `i`'s acceleration from its law's `a`: plus its noise term
+    /// (which then advances one step), capped by its safety rule for the
+    /// perceived gap `s`, speed `v` and leader speed `vl`, at the actual
+    /// speed `v_now`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn apply(&mut self, i: usize, a: f64, s: f64, v: f64, vl: f64, v_now: f64, dt: f64) -> f64 {
+        let ou = &mut self.noise[i];
+        let mut a = a;
+        if ou.q > 0.0 {
+            a += ou.xi;
+            let z: f64 = StandardNormal.sample(&mut self.rng);
+            ou.xi = ou.rho * ou.xi + ou.q * z;
+        }
+        self.safety[i].cap(a, s, v, vl, v_now, dt)
+    }
+}

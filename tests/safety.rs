@@ -133,7 +133,12 @@ fn the_rule_binds_in_a_jam_and_keeps_it_collision_free() {
     // law collides in the jam; with the rule the jam forms without a crash
     let raw = run_to_end(&ring((1.0, 0.2, 10.0, 7.0), 0.4, 2.0, "\"none\""));
     assert!(!raw.collisions.is_empty());
-    let safe = run_to_end(&ring((1.0, 0.2, 10.0, 7.0), 0.4, 2.0, "{ decel = 6.0, min_gap = 1.0 }"));
+    let safe = run_to_end(&ring(
+        (1.0, 0.2, 10.0, 7.0),
+        0.4,
+        2.0,
+        "{ decel = 6.0, min_gap = 1.0 }",
+    ));
     assert!(safe.collisions.is_empty(), "{:?}", safe.collisions);
     assert_ne!(raw.x, safe.x);
 }
@@ -141,7 +146,11 @@ fn the_rule_binds_in_a_jam_and_keeps_it_collision_free() {
 #[test]
 fn safety_defaults_to_none_and_every_shipped_scenario_chooses() {
     // the decision (scenario/realism.rs): no key, raw laws
-    let sc = Scenario::parse(&ring((1.5, 0.2, 10.0, 7.0), 0.0, 0.5, "\"none\""), Path::new("a.toml")).unwrap();
+    let sc = Scenario::parse(
+        &ring((1.5, 0.2, 10.0, 7.0), 0.0, 0.5, "\"none\""),
+        Path::new("a.toml"),
+    )
+    .unwrap();
     let text = ring((1.5, 0.2, 10.0, 7.0), 0.0, 0.5, "\"none\"").replace("safety = \"none\"", "");
     let implicit = Scenario::parse(&text, Path::new("b.toml")).unwrap();
     assert_eq!(sc.file.humans.safety, implicit.file.humans.safety);
@@ -156,7 +165,10 @@ fn safety_defaults_to_none_and_every_shipped_scenario_chooses() {
         let p = e.unwrap().path();
         let name = p.file_name().unwrap().to_string_lossy().into_owned();
         let text = std::fs::read_to_string(&p).unwrap();
-        assert!(text.contains("\nsafety = "), "{name} does not set humans.safety");
+        assert!(
+            text.contains("\nsafety = "),
+            "{name} does not set humans.safety"
+        );
         let built = Scenario::load(&p).unwrap().build(1).unwrap().sim;
         let human = (0..built.n).find(|&i| !built.model(i).is_cav()).unwrap();
         let off = built.safety_of(human).is_none();

@@ -1,6 +1,6 @@
 //! `cavsim bench`: vehicle-steps per second of the stepping loop on one core.
 
-use crate::model::{Fvdm, Model, VStarSource};
+use crate::model::{Fvdm, Model, SafeSpeed, VStarSource};
 use crate::sim::{Kind, Sim, Topology, UpdateRule, VehicleSpec};
 use std::time::Instant;
 
@@ -20,6 +20,11 @@ pub struct BenchArgs {
     /// instruction counting under callgrind).
     #[arg(long)]
     pub steps: Option<u64>,
+    /// Cap every human by the shipped scenarios' safety rule (decel and
+    /// leader_decel 6 m/s^2, min_gap 1 m; docs/safety.md), to measure its
+    /// cost in the loop.
+    #[arg(long)]
+    pub safety: bool,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -70,8 +75,12 @@ pub struct BenchRow {
     pub best_vehicle_steps_per_s: f64,
 }
 
-pub fn measure(n: usize, tau: f64, seconds: f64, fixed_steps: Option<u64>) -> BenchRow {
+pub fn measure(args: &BenchArgs, n: usize) -> BenchRow {
+    let (tau, seconds, fixed_steps) = (args.tau, args.seconds, args.steps);
     let mut sim = bench_ring(n, tau);
+    if args.safety {
+        sim.set_safety(vec![SafeSpeed::new(6.0, 6.0, 1.0, tau, sim.dt); n]);
+    }
     let (steps, reps) = match fixed_steps {
         Some(s) => (s, 1),
         None => {
@@ -107,11 +116,7 @@ pub fn measure(n: usize, tau: f64, seconds: f64, fixed_steps: Option<u64>) -> Be
 }
 
 pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
-    let rows: Vec<BenchRow> = args
-        .sizes
-        .iter()
-        .map(|&n| measure(n, args.tau, args.seconds, args.steps))
-        .collect();
+    let rows: Vec<BenchRow> = args.sizes.iter().map(|&n| measure(args, n)).collect();
     if args.json {
         println!(
             "{}",
@@ -119,13 +124,15 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
                 "benchmark": "ring of FVDM humans with reaction delay, one core",
                 "tau": args.tau,
                 "dt": 0.1,
+                "safety": args.safety,
                 "rows": rows,
             }))?
         );
     } else {
         println!(
-            "ring of FVDM humans, tau = {} s, dt = 0.1 s, one core",
-            args.tau
+            "ring of FVDM humans, tau = {} s, dt = 0.1 s, safety rule {}, one core",
+            args.tau,
+            if args.safety { "on" } else { "off" }
         );
         println!(
             "{:>10} {:>12} {:>22} {:>22}",

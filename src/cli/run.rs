@@ -61,7 +61,26 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
         s.amplification.map(|a| format!(", amplification {a:.3}")).unwrap_or_default(),
     );
     println!("wrote {}", res.out.display());
+    if let Some(w) = collision_warning(&sc.name, s) {
+        eprintln!("{w}");
+    }
     Ok(())
+}
+
+/// The warning `run` prints when its run collided, naming it.
+pub fn collision_warning(name: &str, s: &crate::sim::metrics::Summary) -> Option<String> {
+    (s.collisions > 0).then(|| {
+        format!(
+            "warning: run {name} (seed {}) recorded {} collisions{}; see collision_events in summary.json",
+            s.seed,
+            s.collisions,
+            if s.humans_overlap {
+                ", human drivers overlapping their leaders"
+            } else {
+                ""
+            }
+        )
+    })
 }
 
 /// Build, run and write one scenario for one seed.

@@ -136,7 +136,7 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
     let secs = t0.elapsed().as_secs_f64();
     let mut rows = sweep::read_rows(&csv, false)?;
     let stats = sweep::finish(&out, &mut rows)?;
-    print_table(&stats);
+    print_table(&stats, &rows);
     println!(
         "{} runs in {secs:.2} s ({} rows in {}); summary: {}",
         todo.len(),
@@ -144,10 +144,13 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
         csv.display(),
         out.join("sweep_summary.csv").display()
     );
+    if let Some(w) = sweep::collision_warning(&rows) {
+        eprintln!("{w}");
+    }
     Ok(())
 }
 
-fn print_table(stats: &sweep::Stats) {
+fn print_table(stats: &sweep::Stats, rows: &[Row]) {
     let col = |n: &str| sweep::METRICS.iter().position(|m| *m == n).unwrap();
     let (sd, ttc, fl, st) = (
         col("speed_std"),
@@ -156,12 +159,13 @@ fn print_table(stats: &sweep::Stats) {
         col("stops"),
     );
     println!(
-        "{:>6} {:>5} {:>16} {:>14} {:>12} {:>10}",
-        "rate", "runs", "speed_std m/s", "min_ttc s", "flow veh/h", "stops"
+        "{:>6} {:>5} {:>16} {:>14} {:>12} {:>10} {:>18}",
+        "rate", "runs", "speed_std m/s", "min_ttc s", "flow veh/h", "stops", "collisions (runs)"
     );
     for (rate, s) in stats {
+        let (_, hit, total) = sweep::collision_counts(rows, *rate);
         println!(
-            "{:>6.3} {:>5} {:>9.3} ± {:<5.3} {:>14} {:>12.0} {:>10.1}",
+            "{:>6.3} {:>5} {:>9.3} ± {:<5.3} {:>14} {:>12.0} {:>10.1} {:>18}",
             f64::from_bits(*rate),
             s[sd].0,
             s[sd].1,
@@ -172,7 +176,8 @@ fn print_table(stats: &sweep::Stats) {
                 "-".into()
             },
             s[fl].1,
-            s[st].1
+            s[st].1,
+            format!("{total} ({hit})")
         );
     }
 }
@@ -199,13 +204,16 @@ pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)?;
     crate::report::write_json(&args.out.join("sweep.json"), &first)?;
     let stats = sweep::finish(&args.out, &mut rows)?;
-    print_table(&stats);
+    print_table(&stats, &rows);
     let total = first.rates.len() * first.seeds.len();
     println!(
         "merged {} of {total} runs into {}",
         rows.len(),
         args.out.display()
     );
+    if let Some(w) = sweep::collision_warning(&rows) {
+        eprintln!("{w}");
+    }
     if rows.len() < total {
         eprintln!(
             "warning: {} runs of the grid are missing",

@@ -2,8 +2,6 @@
 //! Gipps-style safe speed. Pure functions of the driver's perceived inputs,
 //! like the laws.
 
-use serde::Serialize;
-
 /// One driver's safe-speed rule, with the constants the engine needs each
 /// step computed once. The driver perceives, `tau` late, the gap `s`
 /// (bumper to bumper), its own speed `v` and its leader's speed `vl`; it
@@ -12,31 +10,25 @@ use serde::Serialize;
 /// speed `u` meanwhile), keeps `u` for one more step and then brakes at
 /// `decel`, stopping `min_gap` behind the leader. The largest such `u`
 /// (docs/safety.md, Eq. S1) caps the acceleration.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafeSpeed {
-    /// The driver's own braking deceleration `b` (m/s^2, positive).
-    pub decel: f64,
-    /// The deceleration `b_l` it assumes its leader capable of (m/s^2).
-    pub leader_decel: f64,
     /// Gap kept at standstill `s0` (m).
-    pub min_gap: f64,
-    /// Reaction time `tau`: the driver's delay (s).
-    pub reaction: f64,
-    /// Time the new speed is kept before braking `theta`: the step (s).
-    pub margin: f64,
-    /// `1 / (2 b)`, `1 / (2 b_l)`, `tau / 2 + theta`, `tau / 2`.
-    #[serde(skip)]
+    min_gap: f64,
+    /// `1 / (2 b)` with `b` the driver's own braking deceleration,
+    /// `1 / (2 b_l)` with `b_l` the one it assumes its leader capable of,
+    /// `tau / 2 + theta` and `tau / 2`, with `tau` the reaction time (the
+    /// driver's delay) and `theta` the time the new speed is kept before
+    /// braking (the step). Five numbers, so the engine's stride stays short.
     k: [f64; 4],
 }
 
 impl SafeSpeed {
+    /// The rule of a driver braking at `decel`, assuming its leader can
+    /// brake at `leader_decel` (m/s^2), stopping `min_gap` behind it (m),
+    /// reacting after `reaction` and keeping its new speed `margin` (s).
     pub fn new(decel: f64, leader_decel: f64, min_gap: f64, reaction: f64, margin: f64) -> Self {
         SafeSpeed {
-            decel,
-            leader_decel,
             min_gap,
-            reaction,
-            margin,
             k: [
                 0.5 / decel,
                 0.5 / leader_decel,
@@ -53,6 +45,25 @@ impl SafeSpeed {
 
     pub fn is_none(&self) -> bool {
         self.min_gap == f64::NEG_INFINITY
+    }
+
+    /// The driver's braking deceleration `b` (m/s^2).
+    pub fn decel(&self) -> f64 {
+        0.5 / self.k[0]
+    }
+
+    /// The deceleration `b_l` it assumes its leader capable of (m/s^2).
+    pub fn leader_decel(&self) -> f64 {
+        0.5 / self.k[1]
+    }
+
+    pub fn min_gap(&self) -> f64 {
+        self.min_gap
+    }
+
+    /// The reaction time `tau` (s).
+    pub fn reaction(&self) -> f64 {
+        2.0 * self.k[3]
     }
 
     /// The room `R = s - s0 + vl^2 / (2 b_l)` minus the distance covered
@@ -77,8 +88,8 @@ impl SafeSpeed {
         if r <= 0.0 {
             return 0.0;
         }
-        let k = self.k[2];
-        self.decel * ((k * k + 2.0 * r / self.decel).sqrt() - k)
+        let (k, b) = (self.k[2], self.decel());
+        b * ((k * k + 2.0 * r / b).sqrt() - k)
     }
 
     /// The law's acceleration `a` capped so that the speed after the step
@@ -107,14 +118,15 @@ mod tests {
         let h = 1e-5;
         let mut d = 0.0;
         let mut t = 0.0;
-        while t < r.reaction {
-            d += (v + (u - v) * (t + 0.5 * h) / r.reaction) * h;
+        let (tau, theta, b) = (r.reaction(), r.k[2] - r.k[3], r.decel());
+        while t < tau {
+            d += (v + (u - v) * (t + 0.5 * h) / tau) * h;
             t += h;
         }
-        d += u * r.margin;
+        d += u * theta;
         let mut w = u;
         while w > 0.0 {
-            let w1 = (w - r.decel * h).max(0.0);
+            let w1 = (w - b * h).max(0.0);
             d += 0.5 * (w + w1) * h;
             w = w1;
         }

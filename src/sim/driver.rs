@@ -21,7 +21,6 @@ pub struct Noise {
 /// `xi' = rho xi + q z`, `rho = exp(-dt / tau)`, `q = sigma sqrt(1 - rho^2)`.
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Ou {
-    xi: f64,
     rho: f64,
     q: f64,
 }
@@ -33,7 +32,6 @@ impl Ou {
         }
         let rho = (-dt / n.tau).exp();
         Ou {
-            xi: 0.0,
             rho,
             q: n.sigma * (1.0 - rho * rho).sqrt(),
         }
@@ -43,12 +41,16 @@ impl Ou {
 /// Per-vehicle safety rules and noise processes, and the run's noise
 /// stream (one ChaCha8 stream drawn in vehicle order: a run is stepped on
 /// one thread, so the same seed gives the same run whatever the thread
-/// count of a sweep).
+/// count of a sweep). The law loop reads only `safety` and `xi`; the
+/// processes advance in a loop of their own.
 #[derive(Debug, Clone)]
 pub(super) struct Extras {
     pub safety: Vec<SafeSpeed>,
-    pub noise: Vec<Ou>,
+    /// The current noise term of each vehicle (m/s^2).
+    xi: Vec<f64>,
+    ou: Vec<Ou>,
     rng: ChaCha8Rng,
+    noisy: bool,
     pub on: bool,
 }
 
@@ -56,8 +58,10 @@ impl Extras {
     pub fn off(n: usize) -> Extras {
         Extras {
             safety: vec![SafeSpeed::none(); n],
-            noise: vec![Ou::default(); n],
+            xi: vec![0.0; n],
+            ou: vec![Ou::default(); n],
             rng: ChaCha8Rng::seed_from_u64(0),
+            noisy: false,
             on: false,
         }
     }
@@ -73,47 +77,51 @@ impl Extras {
     }
 
     pub fn set_noise(&mut self, noise: &[Noise], dt: f64, seed: u64) {
-        assert_eq!(
-            noise.len(),
-            self.noise.len(),
-            "one noise process per vehicle"
-        );
+        assert_eq!(noise.len(), self.ou.len(), "one noise process per vehicle");
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.rng.set_stream(2);
-        self.noise = noise.iter().map(|&n| Ou::new(n, dt)).collect();
+        self.ou = noise.iter().map(|&n| Ou::new(n, dt)).collect();
         // each process starts from its stationary distribution
-        for (ou, n) in self.noise.iter_mut().zip(noise) {
-            if ou.q > 0.0 {
+        for (i, n) in noise.iter().enumerate() {
+            self.xi[i] = if self.ou[i].q > 0.0 {
                 let z: f64 = StandardNormal.sample(&mut self.rng);
-                ou.xi = n.sigma * z;
-            }
+                n.sigma * z
+            } else {
+                0.0
+            };
         }
         self.update_on();
     }
 
     fn update_on(&mut self) {
-        self.on = self.safety.iter().any(|s| !s.is_none()) || self.noise.iter().any(|o| o.q > 0.0);
+        self.noisy = self.ou.iter().any(|o| o.q > 0.0);
+        self.on = self.noisy || self.safety.iter().any(|s| !s.is_none());
     }
 
     /// The current noise term of vehicle `i` (m/s^2).
     pub fn noise_of(&self, i: usize) -> f64 {
-        self.noise[i].xi
+        self.xi[i]
     }
 
-    /// Vehicle `i`'s acceleration from its law's `a`: plus its noise term
-    /// (which then advances one step), capped by its safety rule for the
-    /// perceived gap `s`, speed `v` and leader speed `vl`, at the actual
-    /// speed `v_now`.
+    /// Vehicle `i`'s acceleration from its law's `a`: plus its noise term,
+    /// capped by its safety rule for the perceived gap `s`, speed `v` and
+    /// leader speed `vl`, at the actual speed `v_now`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn apply(&mut self, i: usize, a: f64, s: f64, v: f64, vl: f64, v_now: f64, dt: f64) -> f64 {
-        let ou = &mut self.noise[i];
-        let mut a = a;
-        if ou.q > 0.0 {
-            a += ou.xi;
-            let z: f64 = StandardNormal.sample(&mut self.rng);
-            ou.xi = ou.rho * ou.xi + ou.q * z;
+    pub fn apply(&self, i: usize, a: f64, s: f64, v: f64, vl: f64, v_now: f64, dt: f64) -> f64 {
+        self.safety[i].cap(a + self.xi[i], s, v, vl, v_now, dt)
+    }
+
+    /// Advance every noise process one step (after every law has read it).
+    pub fn advance_noise(&mut self) {
+        if !self.noisy {
+            return;
         }
-        self.safety[i].cap(a, s, v, vl, v_now, dt)
+        for (xi, ou) in self.xi.iter_mut().zip(&self.ou) {
+            if ou.q > 0.0 {
+                let z: f64 = StandardNormal.sample(&mut self.rng);
+                *xi = ou.rho * *xi + ou.q * z;
+            }
+        }
     }
 }

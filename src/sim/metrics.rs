@@ -29,6 +29,10 @@ pub struct Summary {
     /// Minimum time to collision over closing pairs (s); null if no pair closed.
     pub min_ttc: Option<f64>,
     pub collisions: usize,
+    /// Whether a human ever overlapped its leader (a collision whose
+    /// follower is human-driven): such a run is not a valid study of
+    /// human traffic.
+    pub humans_overlap: bool,
     pub stops: usize,
     pub amplification: Option<f64>,
     pub wave_speed_kmh: Option<f64>,
@@ -183,6 +187,10 @@ impl Observer {
             min_headway: self.min_h,
             min_ttc: self.min_ttc.is_finite().then_some(self.min_ttc),
             collisions: sim.collisions.len(),
+            humans_overlap: sim
+                .collisions
+                .iter()
+                .any(|c| sim.kind[c.follower] == super::Kind::Hdv),
             stops: self.stops,
             amplification,
             wave_speed_kmh: wave,

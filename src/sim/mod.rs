@@ -457,11 +457,7 @@ impl Pass<'_> {
     /// The law of vehicle `i` from its (delayed) inputs; with `EXTRA`, plus
     /// its noise and capped by its safety rule.
     #[inline(always)]
-    fn law<const DELAYED: bool, const EXTRA: bool>(
-        &mut self,
-        i: usize,
-        hist: Option<&History>,
-    ) -> f64 {
+    fn law<const DELAYED: bool, const EXTRA: bool>(&self, i: usize, hist: Option<&History>) -> f64 {
         let (hd, vd, dvd) = match hist {
             Some(hs) if DELAYED => hs.delayed(i, self.delay[i]),
             _ => (self.h[i], self.v[i], self.dv[i]),
@@ -503,6 +499,9 @@ impl Pass<'_> {
         let n = self.x.len();
         for i in first..n {
             self.a[i] = self.law::<DELAYED, EXTRA>(i, hist.as_deref());
+        }
+        if EXTRA {
+            self.extras.advance_noise();
         }
         // between the laws and the updates: SUMO's look-ahead, if any (slices
         // only, so the pass itself does not escape the loops)

@@ -378,7 +378,7 @@ pub fn finish(dir: &Path, rows: &mut [Row]) -> anyhow::Result<Stats> {
     }
     crate::report::write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
     let stats = summarise(rows);
-    let mut s = String::from("rate,runs");
+    let mut s = String::from("rate,runs,runs_with_collisions,collisions_total");
     for m in METRICS {
         s.push_str(&format!(",{m}_mean,{m}_std,{m}_ci95_lo,{m}_ci95_hi"));
     }
@@ -391,8 +391,8 @@ pub fn finish(dir: &Path, rows: &mut [Row]) -> anyhow::Result<Stats> {
         }
     };
     for (rate, st) in &stats {
-        let runs = rows.iter().filter(|r| r.rate.to_bits() == *rate).count();
-        s.push_str(&format!("{},{runs}", f64::from_bits(*rate)));
+        let (runs, hit, total) = collision_counts(rows, *rate);
+        s.push_str(&format!("{},{runs},{hit},{total}", f64::from_bits(*rate)));
         for &(_, mean, sd, lo, hi) in st {
             s.push_str(&format!(",{},{},{},{}", f(mean), f(sd), f(lo), f(hi)));
         }
@@ -439,9 +439,53 @@ pub fn finish(dir: &Path, rows: &mut [Row]) -> anyhow::Result<Stats> {
             ),
             ("Minimum time to collision", "s", vec![ttc]),
             ("Flow", "veh/h", vec![series("flow_veh_h")]),
+            (
+                "Collisions per run (95 % interval; any is a failed run)",
+                "collisions",
+                vec![series("collisions")],
+            ),
         ],
     )?;
     Ok(stats)
+}
+
+/// Of the rows at `rate` (bits): how many, how many recorded a collision,
+/// and the collisions in all.
+pub fn collision_counts(rows: &[Row], rate: u64) -> (usize, usize, u64) {
+    let m = METRICS.iter().position(|x| *x == "collisions").unwrap();
+    let at: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.rate.to_bits() == rate)
+        .map(|r| r.values[m].unwrap_or(0.0))
+        .collect();
+    let hit = at.iter().filter(|c| **c > 0.0).count();
+    (at.len(), hit, at.iter().sum::<f64>() as u64)
+}
+
+/// The warning `sweep` and `merge` print when runs collided: how many, and
+/// the first ten by rate and seed with their counts; `None` if none did.
+pub fn collision_warning(rows: &[Row]) -> Option<String> {
+    let m = METRICS.iter().position(|x| *x == "collisions").unwrap();
+    let hit: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.values[m].is_some_and(|c| c > 0.0))
+        .collect();
+    if hit.is_empty() {
+        return None;
+    }
+    let named: Vec<String> = hit
+        .iter()
+        .take(10)
+        .map(|r| format!("rate {} seed {} ({})", r.rate, r.seed, r.values[m].unwrap()))
+        .collect();
+    Some(format!(
+        "warning: {} of {} runs recorded collisions (vehicles overlapping their leaders): {}{}; \
+         see the collisions column of sweep.csv",
+        hit.len(),
+        rows.len(),
+        named.join(", "),
+        if hit.len() > 10 { ", ..." } else { "" }
+    ))
 }
 
 /// Read a sweep folder's manifest.

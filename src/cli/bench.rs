@@ -1,7 +1,7 @@
 //! `cavsim bench`: vehicle-steps per second of the stepping loop on one core.
 
 use crate::model::{Fvdm, Model, SafeSpeed, VStarSource};
-use crate::sim::{Kind, Sim, Topology, UpdateRule, VehicleSpec};
+use crate::sim::{Kind, Noise, Sim, Topology, UpdateRule, VehicleSpec};
 use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
@@ -25,6 +25,10 @@ pub struct BenchArgs {
     /// cost in the loop.
     #[arg(long)]
     pub safety: bool,
+    /// Add every human an Ornstein-Uhlenbeck acceleration noise (sigma
+    /// 0.2 m/s^2, correlation time 2 s; docs/safety.md), to measure its cost.
+    #[arg(long)]
+    pub noise: bool,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -81,6 +85,13 @@ pub fn measure(args: &BenchArgs, n: usize) -> BenchRow {
     if args.safety {
         sim.set_safety(vec![SafeSpeed::new(6.0, 6.0, 1.0, tau, sim.dt); n]);
     }
+    if args.noise {
+        let noise = Noise {
+            sigma: 0.2,
+            tau: 2.0,
+        };
+        sim.set_noise(&vec![noise; n], 1);
+    }
     let (steps, reps) = match fixed_steps {
         Some(s) => (s, 1),
         None => {
@@ -125,14 +136,16 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
                 "tau": args.tau,
                 "dt": 0.1,
                 "safety": args.safety,
+                "noise": args.noise,
                 "rows": rows,
             }))?
         );
     } else {
         println!(
-            "ring of FVDM humans, tau = {} s, dt = 0.1 s, safety rule {}, one core",
+            "ring of FVDM humans, tau = {} s, dt = 0.1 s, safety rule {}, noise {}, one core",
             args.tau,
-            if args.safety { "on" } else { "off" }
+            if args.safety { "on" } else { "off" },
+            if args.noise { "on" } else { "off" }
         );
         println!(
             "{:>10} {:>12} {:>22} {:>22}",

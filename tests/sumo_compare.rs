@@ -143,6 +143,28 @@ fn refuses_humans_with_a_reaction_delay() {
 }
 
 #[test]
+fn refuses_humans_with_cavsims_safety_rule_or_noise() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    for extra in [
+        "safety = { decel = 6.0 }",
+        "noise = { sigma = 0.1, tau = 2.0 }",
+    ] {
+        let p = scenario_variant(dir.path(), "idm_ring.toml", |t| {
+            t.replace("safety = \"none\"", extra)
+        });
+        let sc = Scenario::load(&p).unwrap();
+        let err = compare(&sc, None, true, &sumo, dir.path())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("humans.safety") && err.contains("mirror"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
 fn per_vehicle_parameters_map_to_their_own_types() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();

@@ -3,6 +3,7 @@
 //! set ([`super::Sim::set_safety`], [`super::Sim::set_noise`]); with both
 //! off the engine runs a loop without this code.
 
+use super::Sim;
 use crate::model::SafeSpeed;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -27,7 +28,7 @@ pub(super) struct Ou {
 
 impl Ou {
     fn new(n: Noise, dt: f64) -> Ou {
-        if !(n.sigma > 0.0) {
+        if n.sigma.is_nan() || n.sigma <= 0.0 {
             return Ou::default();
         }
         let rho = (-dt / n.tau).exp();
@@ -123,5 +124,30 @@ impl Extras {
                 *xi = ou.rho * *xi + ou.q * z;
             }
         }
+    }
+}
+
+impl Sim {
+    /// Cap every vehicle's law by its safety rule (docs/safety.md);
+    /// [`SafeSpeed::none`] leaves a vehicle's law raw. Default: none.
+    pub fn set_safety(&mut self, rules: Vec<SafeSpeed>) {
+        self.extras.set_safety(rules);
+    }
+
+    /// Add each vehicle's Ornstein-Uhlenbeck acceleration noise, drawn from
+    /// stream 2 of ChaCha8 seeded by `seed` (docs/safety.md). Default: none.
+    pub fn set_noise(&mut self, noise: &[Noise], seed: u64) {
+        let dt = self.dt;
+        self.extras.set_noise(noise, dt, seed);
+    }
+
+    /// Vehicle `i`'s safety rule.
+    pub fn safety_of(&self, i: usize) -> &SafeSpeed {
+        &self.extras.safety[i]
+    }
+
+    /// Vehicle `i`'s current noise term (m/s^2; 0 without noise).
+    pub fn noise_of(&self, i: usize) -> f64 {
+        self.extras.noise_of(i)
     }
 }

@@ -21,7 +21,7 @@ pub use integrate::UpdateRule;
 pub use lanes::LaneView;
 pub use leader::LeaderProfile;
 
-use crate::model::{Model, SafeSpeed, VStarSource};
+use crate::model::{Model, VStarSource};
 use serde::{Deserialize, Serialize};
 
 /// Human-driven or automated.
@@ -193,28 +193,6 @@ impl Sim {
         self.view = view;
     }
 
-    /// Cap every vehicle's law by its safety rule (docs/safety.md);
-    /// [`SafeSpeed::none`] leaves a vehicle's law raw. Default: none.
-    pub fn set_safety(&mut self, rules: Vec<SafeSpeed>) {
-        self.extras.set_safety(rules);
-    }
-
-    /// Add each vehicle's Ornstein-Uhlenbeck acceleration noise, drawn from
-    /// stream 2 of ChaCha8 seeded by `seed` (docs/safety.md). Default: none.
-    pub fn set_noise(&mut self, noise: &[Noise], seed: u64) {
-        self.extras.set_noise(noise, self.dt, seed);
-    }
-
-    /// Vehicle `i`'s safety rule.
-    pub fn safety_of(&self, i: usize) -> &SafeSpeed {
-        &self.extras.safety[i]
-    }
-
-    /// Vehicle `i`'s current noise term (m/s^2; 0 without noise).
-    pub fn noise_of(&self, i: usize) -> f64 {
-        self.extras.noise_of(i)
-    }
-
     pub fn model(&self, i: usize) -> &Model {
         &self.model[i]
     }
@@ -357,9 +335,10 @@ impl Sim {
             dt,
             t_new,
         };
-        // monomorphised per delay presence, update rule and SUMO view, so the
-        // loop carries no per-vehicle branch on any; without a view the hook
-        // is an empty closure and the code that of an engine without views
+        // monomorphised per delay presence, update rule, safety rule or noise
+        // (extras) and SUMO view, so the loop carries no per-vehicle branch on
+        // any; without a view the hook is an empty closure and the code that
+        // of an engine without views
         use UpdateRule::{Ballistic, Euler};
         let none = |_: lanes::ViewIn<'_>| {};
         let on = pass.extras.on;

@@ -99,8 +99,10 @@ impl SafeSpeed {
     /// without computing the root.
     #[inline(always)]
     pub fn cap(&self, a: f64, s: f64, v: f64, vl: f64, v_now: f64, dt: f64) -> f64 {
+        // a negative u may fail the test; the safe speed, >= 0, then
+        // leaves `a` as it is
         let u = v_now + a * dt;
-        if u <= 0.0 || self.allows(u, s, v, vl) {
+        if self.allows(u, s, v, vl) {
             return a;
         }
         a.min((self.speed(s, v, vl) - v_now) / dt)

@@ -48,7 +48,7 @@ impl Ou {
 pub(super) struct Extras {
     pub safety: Vec<SafeSpeed>,
     /// The current noise term of each vehicle (m/s^2).
-    xi: Vec<f64>,
+    pub xi: Vec<f64>,
     ou: Vec<Ou>,
     rng: ChaCha8Rng,
     noisy: bool,
@@ -102,15 +102,6 @@ impl Extras {
     /// The current noise term of vehicle `i` (m/s^2).
     pub fn noise_of(&self, i: usize) -> f64 {
         self.xi[i]
-    }
-
-    /// Vehicle `i`'s acceleration from its law's `a`: plus its noise term,
-    /// capped by its safety rule for the perceived gap `s`, speed `v` and
-    /// leader speed `vl`, at the actual speed `v_now`.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    pub fn apply(&self, i: usize, a: f64, s: f64, v: f64, vl: f64, v_now: f64, dt: f64) -> f64 {
-        self.safety[i].cap(a + self.xi[i], s, v, vl, v_now, dt)
     }
 
     /// Advance every noise process one step (after every law has read it).

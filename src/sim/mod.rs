@@ -21,7 +21,7 @@ pub use integrate::UpdateRule;
 pub use lanes::LaneView;
 pub use leader::LeaderProfile;
 
-use crate::model::{Model, VStarSource};
+use crate::model::{Model, SafeSpeed, VStarSource};
 use serde::{Deserialize, Serialize};
 
 /// Human-driven or automated.
@@ -330,7 +330,8 @@ impl Sim {
             a_hi,
             in_collision,
             collisions,
-            extras,
+            safety: &extras.safety[..n],
+            xi: &extras.xi[..n],
             v_star,
             dt,
             t_new,
@@ -341,7 +342,7 @@ impl Sim {
         // of an engine without views
         use UpdateRule::{Ballistic, Euler};
         let none = |_: lanes::ViewIn<'_>| {};
-        let on = pass.extras.on;
+        let on = extras.on;
         match (hist.as_mut(), rule, view.as_ref()) {
             (Some(hs), Ballistic, None) if on => {
                 pass.run::<true, true, true>(first, Some(hs), none)
@@ -384,6 +385,8 @@ impl Sim {
             hist.write(slot, 0, h[0], v[0], dv[0]);
             hist.advance();
         }
+        // the noise terms advance after every law read them
+        self.extras.advance_noise();
         self.steps += 1;
         self.t = t_new;
     }
@@ -404,7 +407,9 @@ struct Pass<'a> {
     a_hi: &'a [f64],
     in_collision: &'a mut [bool],
     collisions: &'a mut Vec<Collision>,
-    extras: &'a mut driver::Extras,
+    /// Each vehicle's safety rule and current noise term (`driver`).
+    safety: &'a [SafeSpeed],
+    xi: &'a [f64],
     v_star: f64,
     dt: f64,
     t_new: f64,
@@ -445,9 +450,8 @@ impl Pass<'_> {
         let mut acc =
             self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star, self.law_const[i]);
         if EXTRA {
-            acc = self
-                .extras
-                .apply(i, acc, hd - ll, vd, vd + dvd, self.v[i], self.dt);
+            let vl = vd + dvd;
+            acc = self.safety[i].cap(acc + self.xi[i], hd - ll, vd, vl, self.v[i], self.dt);
         }
         bound(acc, self.a_lo[i], self.a_hi[i])
     }
@@ -478,9 +482,6 @@ impl Pass<'_> {
         let n = self.x.len();
         for i in first..n {
             self.a[i] = self.law::<DELAYED, EXTRA>(i, hist.as_deref());
-        }
-        if EXTRA {
-            self.extras.advance_noise();
         }
         // between the laws and the updates: SUMO's look-ahead, if any (slices
         // only, so the pass itself does not escape the loops)

@@ -145,8 +145,13 @@ mod tests {
             let r = SafeSpeed::new(b, bl, s0, tau, 0.1);
             for (s, v, vl) in [(10.0, 12.0, 12.0), (3.0, 8.0, 0.0), (25.0, 20.0, 5.0)] {
                 let u = r.speed(s, v, vl);
-                assert!(u > 0.0);
                 let leader = vl * vl / (2.0 * bl);
+                if s - s0 + leader - v * tau / 2.0 <= 0.0 {
+                    // not even standing still would be safe: brake to a stop
+                    assert_eq!(u, 0.0);
+                    continue;
+                }
+                assert!(u > 0.0);
                 let d = stop_distance(&r, v, u);
                 assert!(
                     (d - (s - s0 + leader)).abs() < 1e-3,

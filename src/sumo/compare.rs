@@ -58,16 +58,6 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
             );
         }
     }
-    // cavsim's safety rule and driver noise are not SUMO's (docs/safety.md)
-    if sc.file.humans.safety != crate::scenario::SafetySpec::None || sc.file.humans.noise.is_some()
-    {
-        bail!(
-            "{}: key `humans.safety`/`humans.noise`: SUMO's humans have neither cavsim's safety rule nor its \
-             noise, so `cavsim sumo {mode}` needs humans.safety = \"none\" and no humans.noise; use \
-             `cavsim sumo mirror` to push such drivers into SUMO",
-            sc.path.display()
-        );
-    }
     // the head of a straight platoon drives its profile over TraCI
     let first = if sc.is_ring() { 0 } else { 1 };
     for i in first..sim.n {
@@ -95,6 +85,16 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
                 sim.v[i]
             );
         }
+    }
+    // cavsim's safety rule and driver noise are not SUMO's (docs/safety.md)
+    if sc.file.humans.safety != crate::scenario::SafetySpec::None || sc.file.humans.noise.is_some()
+    {
+        bail!(
+            "{}: key `humans.safety`/`humans.noise`: SUMO's humans have neither cavsim's safety rule nor its \
+             noise, so `cavsim sumo {mode}` needs humans.safety = \"none\" and no humans.noise; use \
+             `cavsim sumo mirror` to push such drivers into SUMO",
+            sc.path.display()
+        );
     }
     Ok(())
 }

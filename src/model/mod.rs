@@ -8,11 +8,13 @@ mod fvdm;
 mod idm;
 mod krauss;
 mod linear;
+mod safety;
 
 pub use cav::{CavController, VStarSource};
 pub use fvdm::Fvdm;
 pub use idm::Idm;
 pub use krauss::{brake_gap_euler, Krauss};
+pub use safety::SafeSpeed;
 
 use serde::{Deserialize, Serialize};
 

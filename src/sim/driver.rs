@@ -1,0 +1,144 @@
+//! What a human adds to its law: driver noise (docs/safety.md, "Driver
+//! noise") and the safety cap (docs/safety.md, Eq. S1). Both are off unless
+//! set ([`super::Sim::set_safety`], [`super::Sim::set_noise`]); with both
+//! off the engine runs a loop without this code.
+
+use super::Sim;
+use crate::model::SafeSpeed;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+
+/// One driver's Ornstein-Uhlenbeck acceleration noise: stationary standard
+/// deviation `sigma` (m/s^2) and correlation time `tau` (s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Noise {
+    pub sigma: f64,
+    pub tau: f64,
+}
+
+/// The exact discretisation of the process at step `dt`:
+/// `xi' = rho xi + q z`, `rho = exp(-dt / tau)`, `q = sigma sqrt(1 - rho^2)`.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Ou {
+    rho: f64,
+    q: f64,
+}
+
+impl Ou {
+    fn new(n: Noise, dt: f64) -> Ou {
+        if n.sigma.is_nan() || n.sigma <= 0.0 {
+            return Ou::default();
+        }
+        let rho = (-dt / n.tau).exp();
+        Ou {
+            rho,
+            q: n.sigma * (1.0 - rho * rho).sqrt(),
+        }
+    }
+}
+
+/// Per-vehicle safety rules and noise processes, and the run's noise
+/// stream (one ChaCha8 stream drawn in vehicle order: a run is stepped on
+/// one thread, so the same seed gives the same run whatever the thread
+/// count of a sweep). The law loop reads only `safety` and `xi`; the
+/// processes advance in a loop of their own.
+#[derive(Debug, Clone)]
+pub(super) struct Extras {
+    pub safety: Vec<SafeSpeed>,
+    /// The current noise term of each vehicle (m/s^2).
+    pub xi: Vec<f64>,
+    ou: Vec<Ou>,
+    rng: ChaCha8Rng,
+    noisy: bool,
+    pub on: bool,
+}
+
+impl Extras {
+    pub fn off(n: usize) -> Extras {
+        Extras {
+            safety: vec![SafeSpeed::none(); n],
+            xi: vec![0.0; n],
+            ou: vec![Ou::default(); n],
+            rng: ChaCha8Rng::seed_from_u64(0),
+            noisy: false,
+            on: false,
+        }
+    }
+
+    pub fn set_safety(&mut self, rules: Vec<SafeSpeed>) {
+        assert_eq!(
+            rules.len(),
+            self.safety.len(),
+            "one safety rule per vehicle"
+        );
+        self.safety = rules;
+        self.update_on();
+    }
+
+    pub fn set_noise(&mut self, noise: &[Noise], dt: f64, seed: u64) {
+        assert_eq!(noise.len(), self.ou.len(), "one noise process per vehicle");
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.rng.set_stream(2);
+        self.ou = noise.iter().map(|&n| Ou::new(n, dt)).collect();
+        // each process starts from its stationary distribution
+        for (i, n) in noise.iter().enumerate() {
+            self.xi[i] = if self.ou[i].q > 0.0 {
+                let z: f64 = StandardNormal.sample(&mut self.rng);
+                n.sigma * z
+            } else {
+                0.0
+            };
+        }
+        self.update_on();
+    }
+
+    fn update_on(&mut self) {
+        self.noisy = self.ou.iter().any(|o| o.q > 0.0);
+        self.on = self.noisy || self.safety.iter().any(|s| !s.is_none());
+    }
+
+    /// The current noise term of vehicle `i` (m/s^2).
+    pub fn noise_of(&self, i: usize) -> f64 {
+        self.xi[i]
+    }
+
+    /// Advance every noise process one step (after every law has read it).
+    pub fn advance_noise(&mut self) {
+        if !self.noisy {
+            return;
+        }
+        for (xi, ou) in self.xi.iter_mut().zip(&self.ou) {
+            if ou.q > 0.0 {
+                let z: f64 = StandardNormal.sample(&mut self.rng);
+                *xi = ou.rho * *xi + ou.q * z;
+            }
+        }
+    }
+}
+
+impl Sim {
+    /// Cap every vehicle's law by its safety rule (docs/safety.md);
+    /// [`SafeSpeed::none`] leaves a vehicle's law raw. Default: none.
+    pub fn set_safety(&mut self, rules: Vec<SafeSpeed>) {
+        self.extras.set_safety(rules);
+    }
+
+    /// Add each vehicle's Ornstein-Uhlenbeck acceleration noise, drawn from
+    /// stream 2 of ChaCha8 seeded by `seed` (docs/safety.md). Default: none.
+    pub fn set_noise(&mut self, noise: &[Noise], seed: u64) {
+        let dt = self.dt;
+        self.extras.set_noise(noise, dt, seed);
+    }
+
+    /// Vehicle `i`'s safety rule.
+    pub fn safety_of(&self, i: usize) -> &SafeSpeed {
+        &self.extras.safety[i]
+    }
+
+    /// Vehicle `i`'s current noise term (m/s^2; 0 without noise).
+    pub fn noise_of(&self, i: usize) -> f64 {
+        self.extras.noise_of(i)
+    }
+}

@@ -202,7 +202,7 @@ impl std::fmt::Display for Comparison {
 /// measured one's, on the calibration frames.
 #[derive(Debug, Clone)]
 pub struct GainMatch {
-    analyser: spectra::Analyser,
+    leader: spectra::FixedLeader,
     target: Vec<f64>,
     weight: f64,
 }
@@ -213,7 +213,8 @@ const NO_GAIN: f64 = 10.0;
 
 impl GainMatch {
     /// `None` when `obj`'s frames hold no segment (the fit then scores
-    /// `F_mix` alone).
+    /// `F_mix` alone). Candidates are read at the measured follower's lag,
+    /// so the leader's transform is taken once.
     pub fn new(
         obj: &Objective,
         measured: &[f64],
@@ -225,25 +226,21 @@ impl GainMatch {
             return Ok(None);
         };
         Ok(Some(GainMatch {
-            analyser,
+            leader: spectra::FixedLeader::new(&analyser, obj.v_leader(), data.lag),
             target: data.bands.iter().map(|b| b.gain.ln()).collect(),
             weight,
         }))
     }
 
-    /// The term for a replayed follower `v` behind `leader`.
-    pub fn penalty(&self, leader: &[f64], v: &[f64]) -> f64 {
-        let Some(r) = self.analyser.analyse(leader, v) else {
+    /// The term for a replayed follower `v` behind the objective's leader.
+    pub fn penalty(&mut self, v: &[f64]) -> f64 {
+        let Some(r) = self.leader.analyse(v) else {
             return self.weight * NO_GAIN;
         };
         let mut sum = 0.0;
         for (b, t) in r.bands.iter().zip(&self.target) {
             let d = b.gain.ln() - t;
-            sum += if d.is_finite() {
-                d * d
-            } else {
-                NO_GAIN * NO_GAIN
-            };
+            sum += if d.is_finite() { d * d } else { NO_GAIN * NO_GAIN };
         }
         self.weight * (sum / self.target.len() as f64).sqrt()
     }

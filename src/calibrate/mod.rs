@@ -165,6 +165,7 @@ fn optimise_gain(
     gm: &dynamics::GainMatch,
     rng: &mut ChaCha8Rng,
 ) -> OptResult {
+    let mut gm = gm.clone();
     let sp = &s.space;
     let mut ws = Workspace::new(sp.max_tau(), obj.dt);
     let mut v = vec![0.0; obj.len()];
@@ -184,7 +185,7 @@ fn optimise_gain(
                 mix
             } else {
                 obj.replay_into(&law, tau, &mut ws, &mut v);
-                mix + gm.penalty(obj.v_leader(), &v)
+                mix + gm.penalty(&v)
             };
         }
     };

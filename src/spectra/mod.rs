@@ -236,6 +236,44 @@ impl Analyser {
     }
 }
 
+/// One leader's record prepared for many followers at a fixed lag (the
+/// calibration's gain term scores thousands of candidate followers behind
+/// the same leader): its DFT is taken once.
+#[derive(Debug, Clone)]
+pub struct FixedLeader {
+    analyser: Analyser,
+    lag: usize,
+    xt: Vec<(f64, f64)>,
+    scratch: Vec<f64>,
+}
+
+impl FixedLeader {
+    /// `leader` analysed with `a`'s settings, followers shifted back by
+    /// `lag` seconds (a [`RecordStats::lag`]).
+    pub fn new(a: &Analyser, leader: &[f64], lag: f64) -> FixedLeader {
+        let lag = ((lag / a.dt).round() as usize).min(leader.len());
+        FixedLeader {
+            xt: a.dft.transform(&leader[..leader.len() - lag]),
+            scratch: vec![0.0; a.dft.seg.len],
+            analyser: a.clone(),
+            lag,
+        }
+    }
+
+    /// The band figures of `follower` (as long as the leader) against it.
+    pub fn analyse(&mut self, follower: &[f64]) -> Option<RecordStats> {
+        let a = &self.analyser;
+        let y = follower.get(self.lag..)?;
+        let c = a.dft.cross_with(&self.xt, y, &mut self.scratch)?;
+        Some(RecordStats {
+            frames: y.len(),
+            lag: self.lag as f64 * a.dt,
+            segments: c.segments,
+            bands: a.ranges.iter().map(|r| band_stats(&c, r.clone(), a.debias)).collect(),
+        })
+    }
+}
+
 /// Band figures from the bins' spectra. The coherent power of a bin,
 /// `|Sxy|^2 / Sxx`, is biased up by `(1 - coherence) Syy / m` over `m`
 /// segments; with `debias` and `m >= 2` that bias is removed,

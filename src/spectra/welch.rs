@@ -140,6 +140,52 @@ impl Dft {
     }
 }
 
+impl Dft {
+    /// The DFT of every segment of `x` at bins `1..=bins`, segment-major.
+    pub fn transform(&self, x: &[f64]) -> Vec<(f64, f64)> {
+        let m = self.seg.count(x.len());
+        let mut xs = vec![0.0; self.seg.len];
+        let mut out = Vec::with_capacity(m * self.bins);
+        for j in 0..m {
+            let r = j * self.seg.step..j * self.seg.step + self.seg.len;
+            prepare(&x[r], &self.taper, self.seg.detrend, &mut xs);
+            out.extend((0..self.bins).map(|k| dft_bin(&xs, &self.cos[k], &self.sin[k])));
+        }
+        out
+    }
+
+    /// [`Dft::cross_spectra`] from a [`Dft::transform`] of `x` and the
+    /// samples of `y` (as long as `x` was): the input's DFT is done once for
+    /// many outputs. `ys` is scratch of one segment's length.
+    pub fn cross_with(&self, xt: &[(f64, f64)], y: &[f64], ys: &mut [f64]) -> Option<CrossSpectra> {
+        let m = self.seg.count(y.len());
+        if m == 0 || xt.len() != m * self.bins {
+            return None;
+        }
+        let bins = self.bins;
+        let mut out = CrossSpectra {
+            sxx: vec![0.0; bins],
+            syy: vec![0.0; bins],
+            sxy: vec![(0.0, 0.0); bins],
+            segments: m,
+            scale: 2.0 / (self.seg.len as f64 * self.taper.iter().map(|w| w * w).sum::<f64>() * m as f64),
+        };
+        for j in 0..m {
+            let r = j * self.seg.step..j * self.seg.step + self.seg.len;
+            prepare(&y[r], &self.taper, self.seg.detrend, ys);
+            for k in 0..bins {
+                let (xr, xi) = xt[j * bins + k];
+                let (yr, yi) = dft_bin(ys, &self.cos[k], &self.sin[k]);
+                out.sxx[k] += xr * xr + xi * xi;
+                out.syy[k] += yr * yr + yi * yi;
+                out.sxy[k].0 += xr * yr + xi * yi;
+                out.sxy[k].1 += xr * yi - xi * yr;
+            }
+        }
+        Some(out)
+    }
+}
+
 /// Welch estimates of `x` against `y` at bins `1..=bins` ([`Dft::cross_spectra`]).
 pub fn cross_spectra(x: &[f64], y: &[f64], seg: &Segments, bins: usize) -> Option<CrossSpectra> {
     Dft::new(*seg, bins).cross_spectra(x, y)

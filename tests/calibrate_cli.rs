@@ -88,7 +88,7 @@ fn inventory_fields_are_consistent_and_plots_are_written() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let line = String::from_utf8_lossy(&o.stdout);
     assert!(
-        line.starts_with("calibrated 4 pairs (ovm, tau = 0.3 s, ga, seed 1)"),
+        line.starts_with("calibrated 4 pairs (ovm, tau = 0.3 s, de, seed 1)"),
         "{line}"
     );
     assert!(

@@ -240,7 +240,11 @@ impl GainMatch {
         let mut sum = 0.0;
         for (b, t) in r.bands.iter().zip(&self.target) {
             let d = b.gain.ln() - t;
-            sum += if d.is_finite() { d * d } else { NO_GAIN * NO_GAIN };
+            sum += if d.is_finite() {
+                d * d
+            } else {
+                NO_GAIN * NO_GAIN
+            };
         }
         self.weight * (sum / self.target.len() as f64).sqrt()
     }

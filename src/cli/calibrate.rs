@@ -62,9 +62,14 @@ pub struct CalibrateArgs {
     /// One bound, NAME=LO,HI (repeatable; applied after --bounds).
     #[arg(long = "bound", value_name = "NAME=LO,HI")]
     pub bound: Vec<String>,
-    /// Optimiser.
-    #[arg(long, value_enum, default_value_t = Optimizer::Ga)]
-    pub optimizer: Optimizer,
+    /// Optimiser (default: differential evolution, which fits lower than
+    /// the paper's GA on the I-80 pairs; docs/calibrate.md).
+    #[arg(long, value_enum)]
+    pub optimizer: Option<Optimizer>,
+    /// The paper's calibration: its genetic algorithm and GA settings (the
+    /// default bounds are the paper's).
+    #[arg(long, conflicts_with_all = ["optimizer", "population", "generations", "stall", "bounds", "bound", "objective"])]
+    pub paper: bool,
     /// What a fit minimises: the paper's F_mix, or F_mix plus the weighted
     /// band log-gain mismatch of the replayed follower (docs/calibrate.md).
     #[arg(long, value_enum, default_value_t = ObjectiveKind::Mix)]
@@ -165,7 +170,10 @@ pub fn settings(args: &CalibrateArgs) -> anyhow::Result<Settings> {
     s.ga.population = args.population;
     s.ga.max_generations = args.generations;
     s.ga.stall_generations = args.stall;
-    s.optimizer = args.optimizer;
+    s.optimizer = match (args.paper, args.optimizer) {
+        (true, _) => Optimizer::Ga,
+        (false, o) => o.unwrap_or(Optimizer::De),
+    };
     s.rule = match args.update {
         Rule::Ballistic => UpdateRule::Ballistic,
         Rule::Euler => UpdateRule::Euler,

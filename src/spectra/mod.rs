@@ -269,7 +269,11 @@ impl FixedLeader {
             frames: y.len(),
             lag: self.lag as f64 * a.dt,
             segments: c.segments,
-            bands: a.ranges.iter().map(|r| band_stats(&c, r.clone(), a.debias)).collect(),
+            bands: a
+                .ranges
+                .iter()
+                .map(|r| band_stats(&c, r.clone(), a.debias))
+                .collect(),
         })
     }
 }

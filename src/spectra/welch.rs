@@ -168,7 +168,8 @@ impl Dft {
             syy: vec![0.0; bins],
             sxy: vec![(0.0, 0.0); bins],
             segments: m,
-            scale: 2.0 / (self.seg.len as f64 * self.taper.iter().map(|w| w * w).sum::<f64>() * m as f64),
+            scale: 2.0
+                / (self.seg.len as f64 * self.taper.iter().map(|w| w * w).sum::<f64>() * m as f64),
         };
         for j in 0..m {
             let r = j * self.seg.step..j * self.seg.step + self.seg.len;

@@ -48,6 +48,8 @@ pub struct Scenario {
     pub path: PathBuf,
     pub name: String,
     inventory: Option<Inventory>,
+    /// Draw humans from the inventory's ensembles (`humans.sampling`).
+    ensemble: bool,
     design_gains: Option<crate::model::Gains>,
 }
 
@@ -104,6 +106,7 @@ impl Scenario {
             path: path.to_path_buf(),
             name,
             inventory: None,
+            ensemble: false,
             design_gains: None,
         };
         sc.validate()?;
@@ -320,6 +323,34 @@ impl Scenario {
                     ));
                 }
             }
+            match h.sampling.as_deref() {
+                None | Some("best") => {}
+                Some("ensemble") => {
+                    if let Some(e) = inv.entries.iter().find(|e| e.ensemble.is_empty()) {
+                        return Err(self.err(
+                            "humans.sampling",
+                            format!(
+                                "driver {} of {} has no ensemble: calibrate with --restarts K (K > 1), or sample the best fits",
+                                e.pair_id,
+                                path.display()
+                            ),
+                        ));
+                    }
+                    if h.stable_only {
+                        for e in &mut inv.entries {
+                            e.ensemble.retain(|m| m.within_delay_margin);
+                        }
+                        inv.entries.retain(|e| !e.ensemble.is_empty());
+                    }
+                    self.ensemble = true;
+                }
+                Some(other) => {
+                    return Err(self.err(
+                        "humans.sampling",
+                        format!("expected \"best\" or \"ensemble\", found \"{other}\""),
+                    ))
+                }
+            }
             self.inventory = Some(inv);
         } else {
             let model = h.model.as_deref().ok_or_else(|| {
@@ -508,7 +539,12 @@ impl Scenario {
                 let (mut model, mut tau) = match &self.inventory {
                     Some(inv) => {
                         let e = draw::pick(&inv.entries, &mut rng);
-                        (e.params, e.tau)
+                        if self.ensemble {
+                            let m = draw::pick(&e.ensemble, &mut rng);
+                            (m.params, m.tau)
+                        } else {
+                            (e.params, e.tau)
+                        }
                     }
                     None => {
                         let name = f.humans.model.as_deref().unwrap();

@@ -172,6 +172,10 @@ pub struct Humans {
     /// headway (a driver beyond it oscillates ever more behind a steady leader).
     #[serde(default)]
     pub stable_only: bool,
+    /// `"best"` (default): each drawn driver drives its best fit;
+    /// `"ensemble"`: a member of its calibration ensemble, drawn uniformly
+    /// (an inventory calibrated with `--restarts K > 1`).
+    pub sampling: Option<String>,
     #[serde(default = "neg_inf")]
     pub accel_min: f64,
     #[serde(default = "pos_inf")]

@@ -3,7 +3,6 @@
 //! and the band statistics of `spectra` are taken of the simulated follower
 //! beside the measured one (docs/calibrate.md, "Dynamics").
 
-use super::inventory::InventoryEntry;
 use super::objective::Objective;
 use crate::data::PairTrace;
 use crate::model::Model;
@@ -94,7 +93,7 @@ pub fn dynamics(
     };
     let n = pair.len() as f64;
     let h = (0..pair.len()).map(|k| pair.headway(k)).sum::<f64>() / n;
-    let g = InventoryEntry::gains_for(law, h, pair.leader_length);
+    let g = law.gains_at_headway(h, pair.leader_length);
     Ok(Some(Dynamics {
         bands: s.bands.clone(),
         data,

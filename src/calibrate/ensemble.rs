@@ -2,7 +2,6 @@
 //! search, and the ensemble of the fits that score within a stated
 //! tolerance of the best (docs/calibrate.md, "Restarts and ensembles").
 
-use super::inventory::InventoryEntry;
 use crate::model::Model;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -63,7 +62,7 @@ pub fn members(fits: &[Fit], tolerance: f64, h: f64, leader_length: f64) -> Vec<
         .enumerate()
         .filter(|(_, f)| f.objective <= limit)
         .map(|(restart, f)| {
-            let g = InventoryEntry::gains_for(&f.law, h, leader_length);
+            let g = f.law.gains_at_headway(h, leader_length);
             Member {
                 restart,
                 params: f.law,

@@ -116,8 +116,7 @@ impl Inventory {
 impl InventoryEntry {
     /// Build an entry's gains field from its law at its mean headway.
     pub fn gains_for(model: &Model, mean_headway: f64, leader_length: f64) -> Gains {
-        let v = model.equilibrium_speed(mean_headway, leader_length, 0.0);
-        model.gains_at(mean_headway, leader_length, v, v)
+        model.gains_at_headway(mean_headway, leader_length)
     }
 }
 

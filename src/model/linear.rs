@@ -3,7 +3,17 @@
 //! tolerates (docs/stability.md). Here, below `calibrate` and `stability`,
 //! because both ask it of every fitted driver.
 
-use super::Gains;
+use super::{Gains, Model};
+
+impl Model {
+    /// The gains at headway `h` (m) and the law's own equilibrium speed
+    /// there, behind a leader of length `leader_length`: how a calibrated
+    /// driver is judged at its mean measured headway.
+    pub fn gains_at_headway(&self, h: f64, leader_length: f64) -> Gains {
+        let v = self.equilibrium_speed(h, leader_length, 0.0);
+        self.gains_at(h, leader_length, v, v)
+    }
+}
 
 impl Gains {
     /// `2 k1 - k2^2 - 2 k2 k3`: positive when the driver amplifies

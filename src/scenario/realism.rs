@@ -9,69 +9,12 @@
 
 use super::draw;
 use super::schema::ParamSpec;
+pub use super::schema::{NoiseSpec, SafetySpec, SafetyTable};
 use super::{Scenario, ScenarioError};
 use crate::model::SafeSpeed;
 use crate::sim::{Kind, Noise, Sim};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::de::{self, Deserializer, MapAccess, Visitor};
-use serde::Deserialize;
-
-/// `humans.safety`: `"none"` or the parameters of the safe-speed rule.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub enum SafetySpec {
-    #[default]
-    None,
-    Gipps(SafetyTable),
-}
-
-/// The safe-speed rule's parameters, each a number or a distribution
-/// drawn per driver.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct SafetyTable {
-    /// The driver's braking deceleration (m/s^2).
-    pub decel: ParamSpec,
-    /// The deceleration it assumes its leader capable of; default `decel`.
-    pub leader_decel: Option<ParamSpec>,
-    /// Gap kept at standstill (m); default 1.
-    pub min_gap: Option<ParamSpec>,
-}
-
-impl<'de> Deserialize<'de> for SafetySpec {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = SafetySpec;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("\"none\" or a table { decel, leader_decel, min_gap }")
-            }
-            fn visit_str<E: de::Error>(self, s: &str) -> Result<SafetySpec, E> {
-                match s {
-                    "none" => Ok(SafetySpec::None),
-                    _ => Err(E::custom(format!(
-                        "unknown safety rule `{s}`: expected \"none\" or a table {{ decel, leader_decel, min_gap }}"
-                    ))),
-                }
-            }
-            fn visit_map<A: MapAccess<'de>>(self, m: A) -> Result<SafetySpec, A::Error> {
-                SafetyTable::deserialize(de::value::MapAccessDeserializer::new(m))
-                    .map(SafetySpec::Gipps)
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
-
-/// `humans.noise`: an Ornstein-Uhlenbeck acceleration term per driver.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct NoiseSpec {
-    /// Stationary standard deviation (m/s^2).
-    pub sigma: ParamSpec,
-    /// Correlation time (s).
-    pub tau: ParamSpec,
-}
 
 /// Smallest and largest value of a spec (a lognormal: `(0, inf)`).
 fn bounds(p: &ParamSpec) -> (f64, f64) {

@@ -22,6 +22,10 @@ pub struct GainArgs {
     /// common speed (m/s): a uniform flow at `v*`.
     #[arg(long)]
     pub speed: Option<f64>,
+    /// Draw every human from its driver's calibration ensemble (an inventory
+    /// from `calibrate --restarts K`): a driver, then one of its members.
+    #[arg(long)]
+    pub ensemble: bool,
 }
 
 impl GainArgs {
@@ -49,7 +53,7 @@ impl GainArgs {
     /// and its frequency response describes no steady state.
     pub fn pool(&self) -> anyhow::Result<(Vec<Human>, Vec<String>)> {
         let inv = Inventory::read(&self.inventory)?;
-        let (all, skipped) = humans_or_skipped(&inv, self.source()?)
+        let (all, skipped) = humans_or_skipped(&inv, self.source()?, self.ensemble)
             .with_context(|| format!("{}", self.inventory.display()))?;
         if let (false, GainSource::Speed { speed }) = (skipped.is_empty(), self.source()?) {
             eprintln!(

@@ -56,21 +56,54 @@ pub struct Skipped {
 /// common speed (its optimal velocity never reaches it) is left out and
 /// returned apart instead of failing the whole analysis
 /// (docs/stability.md, "Operating points").
+/// With `ensemble`, each driver contributes every member of its
+/// calibration ensemble (all with the driver's `entry`, named
+/// `<pair_id>#<restart>`), and [`draw_sequence`] draws a driver, then a member.
 pub fn humans_or_skipped(
     inv: &Inventory,
     source: GainSource,
+    ensemble: bool,
 ) -> anyhow::Result<(Vec<Human>, Vec<Skipped>)> {
     let (mut humans, mut skipped) = (Vec::new(), Vec::new());
     for (i, e) in inv.entries.iter().enumerate() {
-        match human_from_entry(i, e, source)? {
-            Ok(h) => humans.push(h),
-            Err(reason) => skipped.push(Skipped {
-                pair_id: e.pair_id.clone(),
-                reason,
-            }),
+        let fits = if ensemble {
+            members_of(i, e)?
+        } else {
+            vec![e.clone()]
+        };
+        for f in &fits {
+            match human_from_entry(i, f, source)? {
+                Ok(h) => humans.push(h),
+                Err(reason) => skipped.push(Skipped {
+                    pair_id: f.pair_id.clone(),
+                    reason,
+                }),
+            }
         }
     }
     Ok((humans, skipped))
+}
+
+/// Entry `i`'s ensemble members as entries of their own.
+fn members_of(i: usize, e: &InventoryEntry) -> anyhow::Result<Vec<InventoryEntry>> {
+    if e.ensemble.is_empty() {
+        anyhow::bail!(
+            "entries[{i}] ({}): key `ensemble`: missing; calibrate with --restarts K (K > 1) to draw from ensembles",
+            e.pair_id
+        );
+    }
+    Ok(e.ensemble
+        .iter()
+        .map(|m| InventoryEntry {
+            pair_id: format!("{}#{}", e.pair_id, m.restart),
+            params: m.params,
+            tau: m.tau,
+            gains: m.params.gains_at_headway(e.mean_headway, e.leader_length),
+            ensemble: Vec::new(),
+            dynamics: None,
+            ..e.clone()
+        })
+        .collect())
 }
 
 /// The human of entry `i`; the inner error is a missing equilibrium (a
@@ -126,9 +159,31 @@ fn human_from_entry(
 }
 
 /// An ordered sequence of `n` humans drawn uniformly with replacement from
-/// `pool` (the order behind the CAV is the draw order).
+/// `pool` (the order behind the CAV is the draw order). When several humans
+/// share an `entry` (a driver's ensemble), a driver is drawn uniformly and
+/// then one of its members, so every driver weighs the same; otherwise this
+/// is one draw per position, as without ensembles.
 pub fn draw_sequence(pool: &[Human], n: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
-    (0..n).map(|_| rng.random_range(0..pool.len())).collect()
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (k, h) in pool.iter().enumerate() {
+        match groups.last_mut() {
+            Some(g) if pool[g[0]].entry == h.entry => g.push(k),
+            _ => groups.push(vec![k]),
+        }
+    }
+    if groups.len() == pool.len() {
+        return (0..n).map(|_| rng.random_range(0..pool.len())).collect();
+    }
+    (0..n)
+        .map(|_| {
+            let g = &groups[rng.random_range(0..groups.len())];
+            if g.len() == 1 {
+                g[0]
+            } else {
+                g[rng.random_range(0..g.len())]
+            }
+        })
+        .collect()
 }
 
 /// `draws` independent sequences from one seed.

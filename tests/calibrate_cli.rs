@@ -108,7 +108,8 @@ fn inventory_fields_are_consistent_and_plots_are_written() {
         };
         assert!((e.gains.k1 - f.alpha * f.ov_deriv(hm)).abs() < 1e-9);
         assert_eq!((e.gains.k2, e.gains.k3), (f.alpha, 0.0));
-        assert!(e.generations <= 15 && e.evaluations <= 50 + 48 * 15);
+        // DE (the default) scores its whole population every generation
+        assert!(e.generations <= 15 && e.evaluations <= 50 + 50 * 15);
     }
     // a scenario draws its humans from the inventory
     let scenario = dir.path().join("ring.toml");

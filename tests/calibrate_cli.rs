@@ -362,6 +362,11 @@ fn restarts_give_the_same_ensemble_whatever_the_thread_count() {
             .any(|m| m.params == e.params && m.tau == e.tau));
         assert!(e.ensemble.iter().all(|m| m.objective <= best * 1.05));
         assert!(!e.ensemble.is_empty() && e.ensemble.len() <= 4);
+        let unstable = e.ensemble.iter().filter(|m| m.long_wave_unstable).count();
+        assert_eq!(
+            e.ensemble_unstable_share,
+            Some(unstable as f64 / e.ensemble.len() as f64)
+        );
     }
     // restart 0 is the run without restarts: one restart changes nothing
     let (plain, _) = run("plain.json", &[]);

@@ -78,6 +78,9 @@ pub struct InventoryEntry {
     /// the best (the best among them), in restart order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ensemble: Vec<super::ensemble::Member>,
+    /// Share of the ensemble's members that amplify long waves.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ensemble_unstable_share: Option<f64>,
 }
 
 fn default_len() -> f64 {
@@ -146,5 +149,6 @@ pub fn fvdm_entry(id: &str, p: Fvdm, tau: f64, mean_headway: f64) -> InventoryEn
         calibration_frames: None,
         dynamics: None,
         ensemble: Vec::new(),
+        ensemble_unstable_share: None,
     }
 }

@@ -253,7 +253,7 @@ pub fn calibrate_pair(pair: &PairTrace, index: usize, s: &Settings) -> anyhow::R
         .map(|_| Objective::new(pair, n_cal, n, s.rule).evaluate(&law, tau, &mut ws));
     let mean_headway = (0..n).map(|k| pair.headway(k)).sum::<f64>() / n as f64;
     let mean_speed = pair.v_follower.iter().sum::<f64>() / n as f64;
-    let entry = InventoryEntry {
+    let mut entry = InventoryEntry {
         pair_id: pair.pair_id.clone(),
         follower_id: pair.follower_id,
         leader_id: pair.leader_id,
@@ -275,17 +275,18 @@ pub fn calibrate_pair(pair: &PairTrace, index: usize, s: &Settings) -> anyhow::R
         f_abs_validation: val.map(|e| e.f_abs),
         calibration_frames: s.validate.map(|_| n_cal),
         dynamics: dynamics::dynamics(pair, &law, tau, s.rule, &s.spectra)?,
-        ensemble: if s.restarts > 1 {
-            ensemble::members(
-                &fits,
-                s.ensemble_tolerance,
-                mean_headway,
-                pair.leader_length,
-            )
-        } else {
-            Vec::new()
-        },
+        ensemble: Vec::new(),
+        ensemble_unstable_share: None,
     };
+    if s.restarts > 1 {
+        entry.ensemble = ensemble::members(
+            &fits,
+            s.ensemble_tolerance,
+            mean_headway,
+            pair.leader_length,
+        );
+        entry.ensemble_unstable_share = Some(ensemble::unstable_share(&entry.ensemble));
+    }
     Ok(PairOutcome {
         entry,
         history: r.history,

@@ -100,6 +100,7 @@ fn members_of(i: usize, e: &InventoryEntry) -> anyhow::Result<Vec<InventoryEntry
             tau: m.tau,
             gains: m.params.gains_at_headway(e.mean_headway, e.leader_length),
             ensemble: Vec::new(),
+            ensemble_unstable_share: None,
             dynamics: None,
             ..e.clone()
         })

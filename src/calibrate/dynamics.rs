@@ -81,13 +81,13 @@ pub fn dynamics(
     rule: UpdateRule,
     s: &spectra::Settings,
 ) -> anyhow::Result<Option<Dynamics>> {
-    let seg = s.segments(pair.dt)?;
-    let Some(data) = spectra::analyse(&pair.v_leader, &pair.v_follower, pair.dt, s, &seg) else {
+    let an = spectra::Analyser::new(s, s.segments(pair.dt)?, pair.dt);
+    let Some(data) = an.analyse(&pair.v_leader, &pair.v_follower) else {
         return Ok(None);
     };
     let v = replay(pair, law, tau, rule);
     let model = if v.iter().all(|v| v.is_finite()) {
-        spectra::analyse(&pair.v_leader, &v, pair.dt, s, &seg)
+        an.analyse(&pair.v_leader, &v)
     } else {
         None
     };

@@ -128,13 +128,9 @@ pub fn optimise_with(
         queue.clear();
         for (i, g) in u.chunks_exact(dim).enumerate() {
             let (law, tau) = sp.decode(g);
-            if s.require_stable {
-                if let Some(excess) = unstable_excess(&law, tau, h_mean, obj.leader_length) {
-                    // worse than any collision penalty, and graded so the
-                    // search is led back towards the stable region
-                    out[i] = 1e4 * (1.0 + excess);
-                    continue;
-                }
+            if let Some(p) = stability_penalty(s, &law, tau, h_mean, obj.leader_length) {
+                out[i] = p;
+                continue;
             }
             queue.push((i, law, tau));
             if queue.len() == LANES {
@@ -151,10 +147,7 @@ pub fn optimise_with(
             out[i] = obj.f_mix(&law, tau, &mut ws);
         }
     };
-    match s.optimizer {
-        Optimizer::Ga => optim::ga(sp.dim(), f, &s.ga, rng),
-        Optimizer::De => optim::de(sp.dim(), f, &s.ga, rng),
-    }
+    search(s, f, rng)
 }
 
 /// The `mix+gain` search: one candidate at a time, `F_mix` and then, for a
@@ -174,11 +167,9 @@ fn optimise_gain(
     let f = |u: &[f64], out: &mut [f64]| {
         for (i, g) in u.chunks_exact(dim).enumerate() {
             let (law, tau) = sp.decode(g);
-            if s.require_stable {
-                if let Some(excess) = unstable_excess(&law, tau, h_mean, obj.leader_length) {
-                    out[i] = 1e4 * (1.0 + excess);
-                    continue;
-                }
+            if let Some(p) = stability_penalty(s, &law, tau, h_mean, obj.leader_length) {
+                out[i] = p;
+                continue;
             }
             let mix = obj.f_mix(&law, tau, &mut ws);
             out[i] = if mix >= objective::COLLISION_PENALTY {
@@ -189,10 +180,31 @@ fn optimise_gain(
             };
         }
     };
+    search(s, f, rng)
+}
+
+/// The configured optimiser over the objective `f` of a batch of candidates.
+fn search<F: FnMut(&[f64], &mut [f64])>(s: &Settings, f: F, rng: &mut ChaCha8Rng) -> OptResult {
     match s.optimizer {
-        Optimizer::Ga => optim::ga(sp.dim(), f, &s.ga, rng),
-        Optimizer::De => optim::de(sp.dim(), f, &s.ga, rng),
+        Optimizer::Ga => optim::ga(s.space.dim(), f, &s.ga, rng),
+        Optimizer::De => optim::de(s.space.dim(), f, &s.ga, rng),
     }
+}
+
+/// With `--require-stable`, the score of a candidate beyond its delay
+/// margin: worse than any collision penalty, and graded so that the search
+/// is led back towards the stable region. `None` for a candidate to simulate.
+fn stability_penalty(
+    s: &Settings,
+    law: &Model,
+    tau: f64,
+    h: f64,
+    leader_length: f64,
+) -> Option<f64> {
+    if !s.require_stable {
+        return None;
+    }
+    unstable_excess(law, tau, h, leader_length).map(|excess| 1e4 * (1.0 + excess))
 }
 
 /// How far `tau` is at or beyond the delay margin of `law` linearised at

@@ -4,7 +4,7 @@
 
 use super::chain::{self, Chain};
 use super::pool::{pooled, stream, Interval, Mean};
-use super::{analyse, null_follower, Band, BandStats, RecordStats, Settings};
+use super::{null_follower, Analyser, Band, BandStats, RecordStats, Settings};
 use crate::data::PairTrace;
 use serde::{Deserialize, Serialize};
 
@@ -76,12 +76,14 @@ pub fn survey(pairs: &[PairTrace], s: &Settings) -> anyhow::Result<Survey> {
         );
     }
     let seg = s.segments(dt)?;
+    // one set of DFT coefficients for every record
+    let an = Analyser::new(s, seg, dt);
     let rows: Vec<PairRow> = pairs
         .iter()
         .filter_map(|p| {
-            let stats = analyse(&p.v_leader, &p.v_follower, dt, s, &seg)?;
+            let stats = an.analyse(&p.v_leader, &p.v_follower)?;
             let f = null_follower(&p.v_leader, dt, s.null_delay);
-            let null = analyse(&p.v_leader, &f, dt, s, &seg)?;
+            let null = an.analyse(&p.v_leader, &f)?;
             Some(PairRow {
                 pair_id: p.pair_id.clone(),
                 stats,
@@ -91,7 +93,7 @@ pub fn survey(pairs: &[PairTrace], s: &Settings) -> anyhow::Result<Survey> {
         .collect();
     let data: Vec<&RecordStats> = rows.iter().map(|r| &r.stats).collect();
     let null: Vec<&RecordStats> = rows.iter().map(|r| &r.null).collect();
-    let chains = chain_rows(pairs, s, &seg, dt);
+    let chains = chain_rows(pairs, s, &an, seg.len);
     Ok(Survey {
         pairs_read: pairs.len(),
         skipped_short: pairs.len() - rows.len(),
@@ -130,16 +132,21 @@ pub fn pool_bands(records: &[&RecordStats], s: &Settings, group: u64) -> Vec<Poo
         .collect()
 }
 
-fn chain_rows(pairs: &[PairTrace], s: &Settings, seg: &super::Segments, dt: f64) -> Vec<ChainRow> {
-    chain::find_chains(pairs, seg.len)
+fn chain_rows(
+    pairs: &[PairTrace],
+    s: &Settings,
+    an: &Analyser,
+    min_frames: usize,
+) -> Vec<ChainRow> {
+    chain::find_chains(pairs, min_frames)
         .into_iter()
         .filter_map(|c| {
             let v = chain::speeds(pairs, &c);
             let link: Vec<RecordStats> = (1..v.len())
-                .map(|p| analyse(v[p - 1], v[p], dt, s, seg))
+                .map(|p| an.analyse(v[p - 1], v[p]))
                 .collect::<Option<_>>()?;
             let head: Vec<RecordStats> = (1..v.len())
-                .map(|p| analyse(v[0], v[p], dt, s, seg))
+                .map(|p| an.analyse(v[0], v[p]))
                 .collect::<Option<_>>()?;
             let nb = s.bands.len();
             Some(ChainRow {

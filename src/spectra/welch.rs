@@ -105,42 +105,12 @@ impl Dft {
     /// `1..=bins`; `None` when the record is shorter than one segment.
     pub fn cross_spectra(&self, x: &[f64], y: &[f64]) -> Option<CrossSpectra> {
         assert_eq!(x.len(), y.len(), "input and output of unequal length");
-        let (seg, bins) = (&self.seg, self.bins);
-        let m = seg.count(x.len());
-        if m == 0 || seg.len < 2 {
+        if self.seg.len < 2 {
             return None;
         }
-        let mut out = CrossSpectra {
-            sxx: vec![0.0; bins],
-            syy: vec![0.0; bins],
-            sxy: vec![(0.0, 0.0); bins],
-            segments: m,
-            scale: 0.0,
-        };
-        let (mut xs, mut ys) = (vec![0.0; seg.len], vec![0.0; seg.len]);
-        for j in 0..m {
-            let r = j * seg.step..j * seg.step + seg.len;
-            prepare(&x[r.clone()], &self.taper, seg.detrend, &mut xs);
-            prepare(&y[r], &self.taper, seg.detrend, &mut ys);
-            for k in 0..bins {
-                let (xr, xi) = dft_bin(&xs, &self.cos[k], &self.sin[k]);
-                let (yr, yi) = dft_bin(&ys, &self.cos[k], &self.sin[k]);
-                out.sxx[k] += xr * xr + xi * xi;
-                out.syy[k] += yr * yr + yi * yi;
-                // conj(X) Y
-                out.sxy[k].0 += xr * yr + xi * yi;
-                out.sxy[k].1 += xr * yi - xi * yr;
-            }
-        }
-        let u: f64 = self.taper.iter().map(|w| w * w).sum();
-        // Parseval, one-sided: a bin and its mirror carry 2 |X|^2 / (N U) of the
-        // variance of a segment tapered by w (U = sum w^2); averaged over segments
-        out.scale = 2.0 / (seg.len as f64 * u * m as f64);
-        Some(out)
+        self.cross_with(&self.transform(x), y, &mut vec![0.0; self.seg.len])
     }
-}
 
-impl Dft {
     /// The DFT of every segment of `x` at bins `1..=bins`, segment-major.
     pub fn transform(&self, x: &[f64]) -> Vec<(f64, f64)> {
         let m = self.seg.count(x.len());
@@ -168,6 +138,9 @@ impl Dft {
             syy: vec![0.0; bins],
             sxy: vec![(0.0, 0.0); bins],
             segments: m,
+            // Parseval, one-sided: a bin and its mirror carry 2 |X|^2 / (N U) of
+            // the variance of a segment tapered by w (U = sum w^2); averaged
+            // over segments
             scale: 2.0
                 / (self.seg.len as f64 * self.taper.iter().map(|w| w * w).sum::<f64>() * m as f64),
         };

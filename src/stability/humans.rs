@@ -162,35 +162,42 @@ fn human_from_entry(
 /// An ordered sequence of `n` humans drawn uniformly with replacement from
 /// `pool` (the order behind the CAV is the draw order). When several humans
 /// share an `entry` (a driver's ensemble), a driver is drawn uniformly and
-/// then one of its members, so every driver weighs the same; otherwise this
-/// is one draw per position, as without ensembles.
+/// then one of its members, so every driver weighs the same; a driver of one
+/// fit takes a single draw, so without ensembles this is one draw per position.
 pub fn draw_sequence(pool: &[Human], n: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    for (k, h) in pool.iter().enumerate() {
-        match groups.last_mut() {
-            Some(g) if pool[g[0]].entry == h.entry => g.push(k),
-            _ => groups.push(vec![k]),
-        }
-    }
-    if groups.len() == pool.len() {
-        return (0..n).map(|_| rng.random_range(0..pool.len())).collect();
-    }
-    (0..n)
-        .map(|_| {
-            let g = &groups[rng.random_range(0..groups.len())];
-            if g.len() == 1 {
-                g[0]
-            } else {
-                g[rng.random_range(0..g.len())]
-            }
-        })
-        .collect()
+    draw_from(&drivers(pool), n, rng)
 }
 
 /// `draws` independent sequences from one seed.
 pub fn draw_many(pool: &[Human], n: usize, draws: usize, seed: u64) -> Vec<Vec<usize>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let groups = drivers(pool);
     (0..draws)
-        .map(|_| draw_sequence(pool, n, &mut rng))
+        .map(|_| draw_from(&groups, n, &mut rng))
+        .collect()
+}
+
+/// The pool's drivers: runs of consecutive humans with the same `entry`.
+fn drivers(pool: &[Human]) -> Vec<std::ops::Range<usize>> {
+    let mut groups: Vec<std::ops::Range<usize>> = Vec::new();
+    for (k, h) in pool.iter().enumerate() {
+        match groups.last_mut() {
+            Some(g) if pool[g.start].entry == h.entry => g.end = k + 1,
+            _ => groups.push(k..k + 1),
+        }
+    }
+    groups
+}
+
+fn draw_from(groups: &[std::ops::Range<usize>], n: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+    (0..n)
+        .map(|_| {
+            let g = groups[rng.random_range(0..groups.len())].clone();
+            if g.len() == 1 {
+                g.start
+            } else {
+                rng.random_range(g)
+            }
+        })
         .collect()
 }

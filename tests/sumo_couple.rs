@@ -46,6 +46,31 @@ fn coupled_ring_stays_closed_for_300_s_and_matches_cavsim() {
 }
 
 #[test]
+fn coupled_ring_with_a_v_star_heard_from_ahead_matches_cavsim() {
+    let Some(sumo) = sumo() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario("idm_ring_one_cav.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replace(
+        r#"v_star = { source = "mean_speed" }"#,
+        r#"v_star = { source = "ahead", count = 5, range = 80.0, delay = 0.5, filter = 1.0 }"#,
+    );
+    assert!(text.contains("ahead"));
+    let sc = Scenario::parse(&text, &path).unwrap();
+    let opt = CoupleOptions {
+        sumo_compat: true,
+        ..Default::default()
+    };
+    let c = couple(&sc, &opt, &sumo, dir.path()).unwrap().run;
+    assert_eq!(c.min_vehicles_seen, 22, "a vehicle left the ring");
+    // the same feed on both sides: the coupled run is cavsim's computation
+    let (v, x) = (
+        c.speed_rmse_vs_cavsim.unwrap(),
+        c.position_rmse_vs_cavsim.unwrap(),
+    );
+    assert!(v < 1e-9 && x < 1e-9, "speed {v}, position {x}");
+}
+
+#[test]
 fn couple_refuses_fvdm_humans() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();

@@ -3,7 +3,7 @@ use serde::{Deserialize, Serialize};
 /// Where the CAV's equilibrium speed `v*` (Eq. 24) comes from. The paper
 /// leaves it open and assumes every vehicle is connected.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(tag = "source", rename_all = "snake_case")]
+#[serde(tag = "source", rename_all = "snake_case", deny_unknown_fields)]
 pub enum VStarSource {
     /// A configured constant (m/s).
     Fixed { value: f64 },
@@ -11,6 +11,28 @@ pub enum VStarSource {
     /// broadcast over V2V (the paper's "all vehicles are connected").
     #[default]
     MeanSpeed,
+    /// What a CAV hears over V2V from the vehicles ahead (docs/vstar.md):
+    /// the mean speed of at most `count` vehicles ahead within `range`
+    /// metres (front to front), received `delay` s late and smoothed by a
+    /// first-order low-pass filter of time constant `filter` s.
+    Ahead {
+        count: usize,
+        range: f64,
+        #[serde(default)]
+        delay: f64,
+        #[serde(default)]
+        filter: f64,
+    },
+}
+
+impl VStarSource {
+    /// The constant `v*`, if it is one.
+    pub fn fixed(&self) -> Option<f64> {
+        match *self {
+            VStarSource::Fixed { value } => Some(value),
+            _ => None,
+        }
+    }
 }
 
 /// The CAV's linear controller (Eq. 24, sign corrected in model-notes):

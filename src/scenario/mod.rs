@@ -453,15 +453,42 @@ impl Scenario {
             if !(c.tau >= 0.0 && c.tau.is_finite()) {
                 return Err(self.err("cav.tau", format!("must be >= 0, found {}", c.tau)));
             }
-            if let VStarSource::Fixed { value } = c.v_star {
-                if !(value >= 0.0 && value.is_finite()) {
-                    return Err(
-                        self.err("cav.v_star.value", format!("must be >= 0, found {value}"))
-                    );
-                }
-            }
+            self.validate_v_star(c.v_star)?;
         }
         self.validate_realism()
+    }
+
+    fn validate_v_star(&self, src: VStarSource) -> Result<(), ScenarioError> {
+        let at_least = |key: &str, x: f64, low: f64| {
+            if x >= low && x.is_finite() {
+                Ok(())
+            } else {
+                Err(self.err(
+                    &format!("cav.v_star.{key}"),
+                    format!("must be >= {low}, found {x}"),
+                ))
+            }
+        };
+        match src {
+            VStarSource::Fixed { value } => at_least("value", value, 0.0),
+            VStarSource::MeanSpeed => Ok(()),
+            VStarSource::Ahead {
+                count,
+                range,
+                delay,
+                filter,
+            } => {
+                if count == 0 {
+                    return Err(self.err("cav.v_star.count", "must be >= 1, found 0"));
+                }
+                if range.is_nan() || range <= 0.0 {
+                    let msg = format!("must be > 0 (metres), found {range}");
+                    return Err(self.err("cav.v_star.range", msg));
+                }
+                at_least("delay", delay, 0.0)?;
+                at_least("filter", filter, 0.0)
+            }
+        }
     }
 
     /// The CAV law with its gains (target headway filled in by `build`).
@@ -607,10 +634,7 @@ impl Scenario {
         let n = specs.len();
         let init = &self.file.initial;
         let lead_len = |i: usize| specs[if i == 0 { n - 1 } else { i - 1 }].length;
-        let fixed_vstar = match vsrc {
-            VStarSource::Fixed { value } => Some(value),
-            VStarSource::MeanSpeed => None,
-        };
+        let fixed_vstar = vsrc.fixed();
         // equilibrium headway of vehicle i at common speed v, if it has one
         let eq_h = |specs: &[VehicleSpec], i: usize, v: f64| -> Option<f64> {
             match &specs[i].model {

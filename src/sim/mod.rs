@@ -14,12 +14,14 @@ mod lanes;
 pub mod leader;
 pub mod metrics;
 pub mod run;
+mod vstar;
 
 pub use driver::Noise;
 pub use history::{Delay, History};
 pub use integrate::UpdateRule;
 pub use lanes::LaneView;
 pub use leader::LeaderProfile;
+pub use vstar::{heard, VStarFeed};
 
 use crate::model::{Model, SafeSpeed, VStarSource};
 use serde::{Deserialize, Serialize};
@@ -97,10 +99,10 @@ pub struct Sim {
     a_lo: Vec<f64>,
     a_hi: Vec<f64>,
     hist: Option<History>,
-    v_star_source: VStarSource,
+    v_star_feed: VStarFeed,
     has_cav: bool,
-    /// The `v*` broadcast to CAVs in the last step.
-    pub v_star: f64,
+    /// The `v*` each CAV was given in the last step (humans: unused).
+    v_star: Vec<f64>,
     in_collision: Vec<bool>,
     pub collisions: Vec<Collision>,
     /// SUMO's lane look-ahead (`--sumo-compat` runs only; see `lanes`).
@@ -170,9 +172,13 @@ impl Sim {
             } else {
                 None
             },
-            v_star_source,
+            v_star_feed: VStarFeed::new(
+                v_star_source,
+                (0..n).filter(|&i| vehicles[i].kind == Kind::Cav).collect(),
+                dt,
+            ),
             has_cav: vehicles.iter().any(|s| s.kind == Kind::Cav),
-            v_star: 0.0,
+            v_star: vec![0.0; n],
             in_collision: vec![false; n],
             collisions: Vec::with_capacity(64),
             view: None,
@@ -201,6 +207,16 @@ impl Sim {
     pub fn delay_of(&self, i: usize) -> f64 {
         let d = self.delay[i];
         (d.steps as f64 + d.frac) * self.dt
+    }
+
+    /// The `v*` CAV `i` was given in the last step.
+    pub fn v_star_of(&self, i: usize) -> f64 {
+        self.v_star[i]
+    }
+
+    /// How the CAVs' `v*` is formed.
+    pub fn v_star_source(&self) -> VStarSource {
+        self.v_star_feed.source()
     }
 
     pub fn leader_len(&self, i: usize) -> f64 {
@@ -257,10 +273,7 @@ impl Sim {
     /// updated), so the state is read and written once.
     pub fn step(&mut self) {
         if self.has_cav {
-            self.v_star = match self.v_star_source {
-                VStarSource::Fixed { value } => value,
-                VStarSource::MeanSpeed => self.v.iter().sum::<f64>() / self.n as f64,
-            };
+            self.v_star_feed.update(&self.v, &self.h, &mut self.v_star);
         }
         let n = self.n;
         let dt = self.dt;
@@ -302,7 +315,7 @@ impl Sim {
         let in_collision = &mut in_collision[..n];
         let (length, kind) = (&length[..n], &kind[..n]);
         let rule = *rule;
-        let v_star = *v_star;
+        let v_star = &v_star[..n];
         let first = match topology {
             Topology::Ring { .. } => 0,
             Topology::Straight { leader } => {
@@ -410,7 +423,7 @@ struct Pass<'a> {
     /// Each vehicle's safety rule and current noise term (`driver`).
     safety: &'a [SafeSpeed],
     xi: &'a [f64],
-    v_star: f64,
+    v_star: &'a [f64],
     dt: f64,
     t_new: f64,
 }
@@ -448,7 +461,7 @@ impl Pass<'_> {
         };
         let ll = self.leader_len[i];
         let mut acc =
-            self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star, self.law_const[i]);
+            self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star[i], self.law_const[i]);
         if EXTRA {
             let vl = vd + dvd;
             acc = self.safety[i].cap(acc + self.xi[i], hd - ll, vd, vl, self.v[i], self.dt);

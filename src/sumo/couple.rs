@@ -13,10 +13,10 @@ use super::files::{self, Driver, Options, RingLayout};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session, SimCounts, VehState};
-use crate::model::{Model, VStarSource};
+use crate::model::Model;
 use crate::scenario::Scenario;
 use crate::sim::metrics::Summary;
-use crate::sim::{Delay, History, Kind, Topology, UpdateRule};
+use crate::sim::{Delay, History, Kind, Topology, UpdateRule, VStarFeed};
 use anyhow::{bail, Context};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -213,6 +213,8 @@ pub fn couple(
         let mut h = vec![0.0; n];
         let mut dv = vec![0.0; n];
         let mut hist: Option<History> = None;
+        let mut feed = VStarFeed::new(v_star_src, cavs.clone(), dt);
+        let mut v_star = vec![0.0; n];
         // cavsim's position of a straight platoon's head
         let mut head_x: Option<f64> = None;
         let t0 = Instant::now();
@@ -287,10 +289,7 @@ pub fn couple(
                 hh
             });
             hist.push(&h, &v, &dv);
-            let v_star = match v_star_src {
-                VStarSource::Fixed { value } => value,
-                VStarSource::MeanSpeed => v.iter().sum::<f64>() / n as f64,
-            };
+            feed.update(&v, &h, &mut v_star);
             if let Some(v1) = head_speed {
                 session.call("setting the head's speed", |l| l.set_speed(&ids[0], v1))?;
             }
@@ -298,7 +297,7 @@ pub fn couple(
                 let (hi, vi, dvi) = hist.delayed(i, delay);
                 let m = law[i].as_ref().unwrap();
                 let s = hi - sim.leader_len(i);
-                let mut a = m.accel(hi, s, vi, dvi, v_star);
+                let mut a = m.accel(hi, s, vi, dvi, v_star[i]);
                 if a.is_nan() {
                     a = if a_lo.is_finite() { a_lo } else { -9.0 };
                 }

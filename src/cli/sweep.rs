@@ -1,6 +1,7 @@
 //! `cavsim sweep` and `cavsim merge`.
 
 use super::progress::Progress;
+use crate::model::VStarSource;
 use crate::scenario::{Placement, Scenario};
 use crate::sweep::{self, Manifest, Row, RowWriter};
 use anyhow::{bail, Context};
@@ -31,6 +32,11 @@ pub struct SweepArgs {
     /// Run only share I of N of the grid (0 <= I < N), for array jobs.
     #[arg(long)]
     pub shard: Option<String>,
+    /// Replace the scenario's `cav.v_star` by these keys of the inline
+    /// table, e.g. 'source = "mean_speed"' or 'source = "ahead", count = 10,
+    /// range = 200' (docs/vstar.md); recorded in sweep.json.
+    #[arg(long, value_name = "KEYS")]
+    pub v_star: Option<String>,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -60,8 +66,13 @@ pub struct MergeArgs {
 }
 
 pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
-    let sc = Scenario::load(&args.scenario)?;
-    let text = std::fs::read_to_string(&args.scenario)?;
+    let mut text = std::fs::read_to_string(&args.scenario)
+        .with_context(|| format!("cannot read {}", args.scenario.display()))?;
+    let v_star = match &args.v_star {
+        Some(keys) => Some(override_v_star(&args.scenario, &mut text, keys)?),
+        None => None,
+    };
+    let sc = Scenario::parse(&text, &args.scenario)?;
     let placement: Placement = args.placement.into();
     sweep::scenario_for(&sc, 0.0, placement)?;
     let manifest = Manifest {
@@ -71,6 +82,7 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
         rates: sweep::parse_rates(&args.penetration)?,
         seeds: (0..args.seeds).map(|k| sc.file.seed + k).collect(),
         placement,
+        v_star,
     };
     let shard = args.shard.as_deref().map(sweep::parse_shard).transpose()?;
     let out = args
@@ -148,6 +160,28 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
         eprintln!("{w}");
     }
     Ok(())
+}
+
+/// Set `cav.v_star` of the scenario `text` to the inline table `keys`
+/// (checked on its own first, so that its errors name the option).
+fn override_v_star(path: &Path, text: &mut String, keys: &str) -> anyhow::Result<VStarSource> {
+    #[derive(serde::Deserialize)]
+    struct Keys {
+        v_star: VStarSource,
+    }
+    let inline = format!("v_star = {{ {keys} }}");
+    let src = toml::from_str::<Keys>(&inline)
+        .map_err(|e| anyhow::anyhow!("--v-star '{keys}': {}", e.message().trim()))?
+        .v_star;
+    let mut doc: toml::Table = toml::from_str(text)
+        .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message().trim()))?;
+    let cav = doc
+        .get_mut("cav")
+        .and_then(|c| c.as_table_mut())
+        .with_context(|| format!("{}: --v-star needs a [cav] section", path.display()))?;
+    cav.insert("v_star".into(), toml::Value::try_from(src)?);
+    *text = toml::to_string(&doc)?;
+    Ok(src)
 }
 
 fn print_table(stats: &sweep::Stats, rows: &[Row]) {

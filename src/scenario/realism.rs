@@ -49,25 +49,42 @@ impl Scenario {
         Ok(())
     }
 
+    /// Check a safety table under `key` against the braking its vehicles
+    /// are allowed (`accel_min`).
+    fn check_safety(
+        &self,
+        key: &str,
+        t: &SafetyTable,
+        accel_min: f64,
+    ) -> Result<(), ScenarioError> {
+        self.check_drawn(&format!("{key}.decel"), &t.decel, 0.0, true)?;
+        if let Some(p) = &t.leader_decel {
+            self.check_drawn(&format!("{key}.leader_decel"), p, 0.0, true)?;
+        }
+        if let Some(p) = &t.min_gap {
+            self.check_drawn(&format!("{key}.min_gap"), p, 0.0, false)?;
+        }
+        let b = bounds(&t.decel).1;
+        if accel_min > -b {
+            let bound = key.replace(".safety", ".accel_min");
+            return Err(self.err(
+                &format!("{key}.decel"),
+                format!(
+                    "the safety rule brakes at up to {b} m/s^2, but {bound} = {accel_min} does not allow it"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     pub(super) fn validate_realism(&self) -> Result<(), ScenarioError> {
         let h = &self.file.humans;
         if let SafetySpec::Gipps(t) = &h.safety {
-            self.check_drawn("humans.safety.decel", &t.decel, 0.0, true)?;
-            if let Some(p) = &t.leader_decel {
-                self.check_drawn("humans.safety.leader_decel", p, 0.0, true)?;
-            }
-            if let Some(p) = &t.min_gap {
-                self.check_drawn("humans.safety.min_gap", p, 0.0, false)?;
-            }
-            let b = bounds(&t.decel).1;
-            if h.accel_min > -b {
-                return Err(self.err(
-                    "humans.safety.decel",
-                    format!(
-                        "the safety rule brakes at up to {b} m/s^2, but humans.accel_min = {} does not allow it",
-                        h.accel_min
-                    ),
-                ));
+            self.check_safety("humans.safety", t, h.accel_min)?;
+        }
+        if let Some(c) = &self.file.cav {
+            if let SafetySpec::Gipps(t) = &c.safety {
+                self.check_safety("cav.safety", t, c.accel_min)?;
             }
         }
         if let Some(n) = &h.noise {
@@ -86,21 +103,9 @@ impl Scenario {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(1);
         let humans: Vec<usize> = (0..sim.n).filter(|&i| sim.kind[i] == Kind::Hdv).collect();
+        let mut rules = vec![SafeSpeed::none(); sim.n];
         if let SafetySpec::Gipps(t) = &h.safety {
-            let mut rules = vec![SafeSpeed::none(); sim.n];
-            for &i in &humans {
-                let b = draw::sample(&t.decel, &mut rng);
-                let bl = t
-                    .leader_decel
-                    .as_ref()
-                    .map_or(b, |p| draw::sample(p, &mut rng));
-                let s0 = t
-                    .min_gap
-                    .as_ref()
-                    .map_or(1.0, |p| draw::sample(p, &mut rng));
-                rules[i] = SafeSpeed::new(b, bl, s0, sim.delay_of(i), sim.dt);
-            }
-            sim.set_safety(rules);
+            draw_rules(t, &humans, sim, &mut rng, &mut rules);
         }
         if let Some(ns) = &h.noise {
             let mut noise = vec![
@@ -118,5 +123,31 @@ impl Scenario {
             }
             sim.set_noise(&noise, seed);
         }
+        // the CAVs' rules last, so that they change no human's draw
+        let cav_safety = self.file.cav.as_ref().map(|c| &c.safety);
+        if let Some(SafetySpec::Gipps(t)) = cav_safety {
+            let cavs: Vec<usize> = (0..sim.n).filter(|&i| sim.kind[i] == Kind::Cav).collect();
+            draw_rules(t, &cavs, sim, &mut rng, &mut rules);
+        }
+        if rules.iter().any(|r| !r.is_none()) {
+            sim.set_safety(rules);
+        }
+    }
+}
+
+/// Draw the rule of each vehicle of `idx` from `t`, reacting after its own
+/// delay and keeping its new speed for one step (docs/safety.md).
+fn draw_rules(
+    t: &SafetyTable,
+    idx: &[usize],
+    sim: &Sim,
+    rng: &mut ChaCha8Rng,
+    rules: &mut [SafeSpeed],
+) {
+    for &i in idx {
+        let b = draw::sample(&t.decel, rng);
+        let bl = t.leader_decel.as_ref().map_or(b, |p| draw::sample(p, rng));
+        let s0 = t.min_gap.as_ref().map_or(1.0, |p| draw::sample(p, rng));
+        rules[i] = SafeSpeed::new(b, bl, s0, sim.delay_of(i), sim.dt);
     }
 }

@@ -230,6 +230,10 @@ pub struct Cav {
     pub accel_min: f64,
     #[serde(default = "pos_inf")]
     pub accel_max: f64,
+    /// The same safe-speed cap as the humans' (docs/safety.md), a CAV's
+    /// collision-avoidance layer over its linear law; default `"none"`.
+    #[serde(default)]
+    pub safety: SafetySpec,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -6,6 +6,7 @@
 //! rate: mean, standard deviation and 95 % interval of every metric) and
 //! `sweep.svg`.
 
+use crate::model::VStarSource;
 use crate::report::plot::{self, Series};
 use crate::scenario::{Placement, Scenario};
 use crate::sim::metrics::Summary;
@@ -46,6 +47,9 @@ pub struct Manifest {
     pub rates: Vec<f64>,
     pub seeds: Vec<u64>,
     pub placement: Placement,
+    /// The CAVs' `v*` when `--v-star` replaced the scenario's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v_star: Option<VStarSource>,
 }
 
 /// One (rate, seed) of the grid.

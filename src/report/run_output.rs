@@ -1,5 +1,5 @@
-//! The files of `cavsim run`: trajectories.csv, summary.json, time_space.svg
-//! and speeds.svg.
+//! The files of `cavsim run`: trajectories.csv, summary.json, time_space.svg,
+//! speeds.svg and, on a straight road, std_along_platoon.svg.
 
 use super::plot::{self, Series};
 use crate::sim::metrics::Summary;
@@ -66,7 +66,28 @@ pub fn write_run(
     if plots && !traj.is_empty() {
         write_plots(dir, sim, traj)?;
     }
+    // from the summary, so written without trajectories too
+    if let (true, Some(stds)) = (plots, &summary.std_along_platoon) {
+        std_along_platoon_svg(&dir.join("std_along_platoon.svg"), stds)?;
+    }
     Ok(())
+}
+
+/// Each vehicle's speed std after warm-up against its position behind the
+/// head (summary.json, `std_along_platoon`).
+pub fn std_along_platoon_svg(path: &Path, stds: &[f64]) -> anyhow::Result<()> {
+    let pts = stds
+        .iter()
+        .enumerate()
+        .map(|(i, &s)| (i as f64, s))
+        .collect();
+    plot::lines(
+        path,
+        "Speed std along the platoon (after warm-up)",
+        "position behind the head",
+        "speed std (m/s)",
+        &[Series::new("", pts)],
+    )
 }
 
 pub fn write_plots(dir: &Path, sim: &Sim, traj: &Trajectory) -> anyhow::Result<()> {

@@ -38,6 +38,9 @@ pub struct Summary {
     pub wave_speed_kmh: Option<f64>,
     /// Flow past a fixed point (veh/h): density times mean speed.
     pub flow_veh_h: f64,
+    /// Straight road: each vehicle's speed standard deviation over the
+    /// sampled times (m/s), head (position 0) first; null on a ring.
+    pub std_along_platoon: Option<Vec<f64>>,
 }
 
 /// Accumulates the measures after warm-up.
@@ -58,6 +61,54 @@ pub struct Observer {
     /// speed field on a ring.
     modes: Vec<(f64, [(f64, f64); MODES])>,
     first_obs: bool,
+    /// Straight road: per vehicle, the sums of `v - shift` and its square
+    /// over the samples, shifted by the first sampled speed so that a
+    /// nearly constant speed keeps its small variance.
+    per_vehicle: Option<PerVehicle>,
+}
+
+/// Sums behind each vehicle's speed variance (a ring leaves them off).
+struct PerVehicle {
+    samples: u64,
+    shift: Vec<f64>,
+    sum: Vec<f64>,
+    sum2: Vec<f64>,
+}
+
+impl PerVehicle {
+    fn new(n: usize) -> PerVehicle {
+        PerVehicle {
+            samples: 0,
+            shift: vec![0.0; n],
+            sum: vec![0.0; n],
+            sum2: vec![0.0; n],
+        }
+    }
+
+    fn add(&mut self, v: &[f64]) {
+        if self.samples == 0 {
+            self.shift.copy_from_slice(v);
+        }
+        self.samples += 1;
+        for (i, &vi) in v.iter().enumerate() {
+            let d = vi - self.shift[i];
+            self.sum[i] += d;
+            self.sum2[i] += d * d;
+        }
+    }
+
+    /// Population standard deviation of each vehicle's sampled speeds.
+    fn stds(&self) -> Vec<f64> {
+        let c = self.samples.max(1) as f64;
+        self.sum
+            .iter()
+            .zip(&self.sum2)
+            .map(|(s, s2)| {
+                let m = s / c;
+                (s2 / c - m * m).max(0.0).sqrt()
+            })
+            .collect()
+    }
 }
 
 impl Observer {
@@ -77,6 +128,10 @@ impl Observer {
             vmax: vec![f64::NEG_INFINITY; sim.n],
             modes: Vec::new(),
             first_obs: true,
+            per_vehicle: match sim.topology {
+                Topology::Straight { .. } => Some(PerVehicle::new(sim.n)),
+                Topology::Ring { .. } => None,
+            },
         }
     }
 
@@ -126,6 +181,9 @@ impl Observer {
             s += v;
         }
         self.count += sim.n as u64;
+        if let Some(p) = self.per_vehicle.as_mut() {
+            p.add(&sim.v[..sim.n]);
+        }
         if let Topology::Ring { length } = sim.topology {
             let mean = s / sim.n as f64;
             let mut m = [(0.0, 0.0); MODES];
@@ -195,6 +253,11 @@ impl Observer {
             amplification,
             wave_speed_kmh: wave,
             flow_veh_h: flow,
+            std_along_platoon: self
+                .per_vehicle
+                .as_ref()
+                .filter(|p| p.samples > 0)
+                .map(PerVehicle::stds),
         }
     }
 }
@@ -272,5 +335,19 @@ mod tests {
             let w = wave_speed(&modes, length).unwrap();
             assert!((w - c).abs() < 0.05, "{jams} jams: {w} vs {c}");
         }
+    }
+
+    #[test]
+    fn per_vehicle_std_is_the_population_std() {
+        // vehicle 0 alternates 30 +- 1e-4 (std 1e-4, lost without the shift
+        // in a plain sum of squares of 900), vehicle 1 runs 1, 2, 3, 4
+        let mut p = PerVehicle::new(2);
+        for k in 0..4 {
+            let v0 = 30.0 + if k % 2 == 0 { 1e-4 } else { -1e-4 };
+            p.add(&[v0, (k + 1) as f64]);
+        }
+        let s = p.stds();
+        assert!((s[0] - 1e-4).abs() < 1e-12, "{}", s[0]);
+        assert!((s[1] - 1.25f64.sqrt()).abs() < 1e-12, "{}", s[1]);
     }
 }

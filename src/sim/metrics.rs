@@ -39,7 +39,8 @@ pub struct Summary {
     /// Flow past a fixed point (veh/h): density times mean speed.
     pub flow_veh_h: f64,
     /// Straight road: each vehicle's speed standard deviation over the
-    /// sampled times (m/s), head (position 0) first; null on a ring.
+    /// sampled times (m/s), head (position 0) first; null on a ring or
+    /// without a sample after warm-up.
     pub std_along_platoon: Option<Vec<f64>>,
 }
 

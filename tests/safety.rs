@@ -177,3 +177,37 @@ fn safety_defaults_to_none_and_every_shipped_scenario_chooses() {
     }
     assert!(seen >= 8);
 }
+
+/// The braking platoon with vehicle 3 a gap-free CAV (k1 = 0) that brakes
+/// at most 6 m/s^2, with or without its safety layer.
+fn braking_platoon_with_cav(cav_safety: &str) -> String {
+    braking_platoon("{ decel = 6.0, leader_decel = 6.0, min_gap = 1.0 }")
+        .replace("tau = 1.0", "tau = 0.3")
+        + &format!(
+            r#"
+[cav]
+count = 1
+placement = "uniform"
+gains = {{ k1 = 0.0, k2 = 0.3, k3 = 0.2 }}
+v_star = {{ source = "fixed", value = 15.0 }}
+accel_min = -6.0
+safety = {cav_safety}
+"#
+        )
+}
+
+#[test]
+fn a_cav_with_the_rule_stops_behind_its_leader_and_without_it_collides() {
+    let raw = run_to_end(&braking_platoon_with_cav("\"none\""));
+    let cav = (0..raw.n).find(|&i| raw.model(i).is_cav()).unwrap();
+    assert!(
+        raw.collisions.iter().any(|c| c.follower == cav),
+        "a v*-tracking CAV should not stop for its leader: {:?}",
+        raw.collisions
+    );
+    let safe = run_to_end(&braking_platoon_with_cav(
+        "{ decel = 6.0, leader_decel = 6.0, min_gap = 1.0 }",
+    ));
+    assert!(safe.collisions.is_empty(), "{:?}", safe.collisions);
+    assert!(safe.v[cav] < 1e-6 && safe.h[cav] > safe.leader_len(cav));
+}

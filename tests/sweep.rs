@@ -216,3 +216,39 @@ fn cav_count_follows_the_rate_and_the_placement() {
         }
     }
 }
+
+#[test]
+fn v_star_option_equals_editing_the_file_and_is_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path());
+    let keys = r#"source = "ahead", count = 3, range = 60.0, delay = 0.3, filter = 1.0"#;
+    let edited = dir.path().join("edited.toml");
+    let text = read(&sc).replace(
+        r#"v_star = { source = "mean_speed" }"#,
+        &format!("v_star = {{ {keys} }}"),
+    );
+    assert!(text.contains("ahead"));
+    std::fs::write(&edited, text).unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    sweep(&sc, &a, &["--v-star", keys]);
+    sweep(&edited, &b, &[]);
+    let rows = |d: &Path| {
+        let mut l: Vec<String> = read(&d.join("sweep.csv")).lines().map(String::from).collect();
+        l.sort();
+        l
+    };
+    assert_eq!(rows(&a), rows(&b));
+    let m: serde_json::Value = serde_json::from_str(&read(&a.join("sweep.json"))).unwrap();
+    assert_eq!(m["v_star"]["source"], "ahead");
+    assert_eq!(m["v_star"]["count"], 3);
+    // and the option's own errors name it
+    let o = cavsim()
+        .args(["sweep"])
+        .arg(&sc)
+        .args(["--v-star", r#"source = "ahead", count = 3"#, "--out"])
+        .arg(dir.path().join("c"))
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("--v-star") && e.contains("range"), "{e}");
+}

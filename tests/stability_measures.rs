@@ -9,7 +9,7 @@ use cavsim::stability::design::{percentile, search, Problem, Settings};
 use cavsim::stability::humans::{draw_many, humans_from_inventory};
 use cavsim::stability::platoon::{counts_at, Band, PoolTable};
 use cavsim::stability::tf::hdv_log_abs;
-use cavsim::stability::{w0_exact, CavGains, FreqGrid, GainSource, Human, PlatoonTable};
+use cavsim::stability::{w0_exact, CavGains, FreqGrid, GainSource, Hearing, Human, PlatoonTable};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
@@ -98,7 +98,11 @@ fn identical_humans_follow_the_closed_form() {
         } else {
             (((eta.ln() - cav.log_abs_one_minus(w)) / l).floor() as usize).min(60)
         };
-        assert_eq!(counts_at(&humans, &cav, eta, w), (cs, ce), "w {w}");
+        assert_eq!(
+            counts_at(&humans, &cav, eta, w, &Hearing::Constant),
+            (cs, ce),
+            "w {w}"
+        );
         min_s = min_s.min(cs);
         min_e = min_e.min(ce);
     }
@@ -139,7 +143,7 @@ fn counting_stops_at_the_first_break() {
     let mut seq: Vec<&Human> = vec![&ha, &ha];
     seq.extend(std::iter::repeat_n(&hb, 10));
     assert!(2.0 * la + 10.0 * lb < c);
-    assert_eq!(counts_at(&seq, &cav, 10.0, w).0, 1);
+    assert_eq!(counts_at(&seq, &cav, 10.0, w, &Hearing::Constant).0, 1);
     // the table agrees at this frequency
     let pool = vec![ha.clone(), hb.clone()];
     let grid = FreqGrid {
@@ -176,7 +180,7 @@ fn fast_table_equals_the_direct_definition() {
         let direct = grid
             .points
             .iter()
-            .map(|&w| counts_at(&humans, &cav, eta, w))
+            .map(|&w| counts_at(&humans, &cav, eta, w, &Hearing::Constant))
             .fold((usize::MAX, usize::MAX), |a, b| {
                 (a.0.min(b.0), a.1.min(b.1))
             });
@@ -299,4 +303,49 @@ fn resonance_peaks_are_found_and_put_on_the_grid() {
         assert!(g.points.contains(&w));
     }
     assert!(g.points.windows(2).all(|p| p[0] < p[1]));
+}
+
+#[test]
+fn a_gap_free_cav_gets_no_free_pass_once_it_hears_its_leader() {
+    // k1 = k3 = 0: with a constant v* nothing passes the CAV (T_A = 0) and
+    // every drawn human counts; heard, it passes its leader through the
+    // first-order lag k2 / (s + k2), and the count is what that lag allows
+    let pool = pool();
+    let seq = draw_many(&pool, 100, 1, 3).remove(0);
+    let humans: Vec<&Human> = seq.iter().map(|&e| &pool[e]).collect();
+    let grid = FreqGrid::for_pool(&pool, Band::Union, 400);
+    let table = PlatoonTable::new(&PoolTable::new(&pool, grid.clone()), &seq);
+    let leader = Hearing::Leader {
+        delay: 0.0,
+        filter: 0.0,
+    };
+    for k2 in [0.2, 0.5, 1.0] {
+        let cav = CavGains::new(0.0, k2, 0.0, 0.0);
+        let paper = table.measures(&cav, 2.0);
+        assert_eq!(paper.n_stable, 100);
+        let heard = table.measures_heard(&cav, 2.0, &leader);
+        // independently: the first human whose running sum of ln|T_i|
+        // exceeds -ln|T_A| = ln(sqrt(w^2 + k2^2) / k2), at each frequency
+        let direct = grid
+            .points
+            .iter()
+            .map(|&w| {
+                let mut s = -0.5 * ((w * w + k2 * k2) / (k2 * k2)).ln();
+                humans
+                    .iter()
+                    .position(|h| {
+                        s += hdv_log_abs(h.gains, h.tau, w);
+                        s > 0.0
+                    })
+                    .unwrap_or(100)
+            })
+            .min()
+            .unwrap();
+        eprintln!(
+            "k2 {k2}: n*_stable heard {} (direct {direct}), constant v* {}",
+            heard.n_stable, paper.n_stable
+        );
+        assert_eq!(heard.n_stable, direct);
+        assert!(heard.n_stable < 100, "k2 {k2}: still saturated");
+    }
 }

@@ -12,7 +12,7 @@ use cavsim::stability::design::{Problem, Settings};
 use cavsim::stability::humans::{draw_many, humans_from_inventory};
 use cavsim::stability::platoon::counts_at;
 use cavsim::stability::tf::{hdv_log_abs, hdv_t};
-use cavsim::stability::{CavGains, FreqGrid, GainSource, Human};
+use cavsim::stability::{CavGains, FreqGrid, GainSource, Hearing, Human};
 use num_complex::Complex64;
 use std::f64::consts::PI;
 use std::path::Path;
@@ -44,6 +44,10 @@ fn step_for(w: f64) -> f64 {
 }
 
 fn platoon(order: &[Veh], w: f64, amp: f64) -> Sim {
+    platoon_with(order, w, amp, VStarSource::Fixed { value: V_BASE })
+}
+
+fn platoon_with(order: &[Veh], w: f64, amp: f64, v_star: VStarSource) -> Sim {
     let period = 2.0 * PI / w;
     let head = LeaderProfile::Sine {
         speed: V_BASE,
@@ -101,7 +105,7 @@ fn platoon(order: &[Veh], w: f64, amp: f64) -> Sim {
         specs,
         step_for(w),
         UpdateRule::Ballistic,
-        VStarSource::Fixed { value: V_BASE },
+        v_star,
     )
 }
 
@@ -230,7 +234,7 @@ fn check_stable_count(cav: CavGains, seq_len: usize, seed: u64) {
     let humans: Vec<&Human> = seq.iter().map(|&e| &pool[e]).collect();
     let top = FreqGrid::band_top(&pool, cavsim::stability::platoon::Band::Union);
     let (w, n_pred_scan) = pick_frequency(&humans, top, |w| cav.log_abs(w));
-    let (n_pred, _) = counts_at(&humans, &cav, 2.0, w);
+    let (n_pred, _) = counts_at(&humans, &cav, 2.0, w, &Hearing::Constant);
     assert_eq!(n_pred, n_pred_scan);
     let mut order = vec![Veh::Cav(cav)];
     order.extend(humans.iter().map(|h| Veh::Human(h)));
@@ -270,7 +274,7 @@ fn check_stable_count(cav: CavGains, seq_len: usize, seed: u64) {
     let eta = 2.0;
     let beta_d = amp / w;
     let delta = eta * beta_d;
-    let (_, n_se) = counts_at(&humans, &cav, eta, w);
+    let (_, n_se) = counts_at(&humans, &cav, eta, w, &Hearing::Constant);
     let cav_h = (1.0 - cav.t(w)).norm() * beta_d;
     eprintln!(
         "  CAV headway amplitude {:.5} m (predicted {cav_h:.5}), Delta = eta beta_d = {delta:.5} m, n_s/e(w) = {n_se}",
@@ -329,7 +333,7 @@ fn cav_headway_behind_humans_respects_eq40() {
     let humans: Vec<&Human> = seq.iter().map(|&e| &pool[e]).collect();
     let top = FreqGrid::band_top(&pool, cavsim::stability::platoon::Band::Union);
     let (w, n_se) = pick_frequency(&humans, top, |w| cav.log_abs_one_minus(w) - eta.ln());
-    assert_eq!(counts_at(&humans, &cav, eta, w).1, n_se);
+    assert_eq!(counts_at(&humans, &cav, eta, w, &Hearing::Constant).1, n_se);
     // linear regime: a small disturbance with the bounds scaled to it
     let amp = 0.01;
     let beta_d = amp / w;
@@ -472,6 +476,58 @@ fn idm_humans_follow_their_numeric_linearisation() {
             let pred = predicted_ratio_delayed(&cav, &refs, i - 1, w, dt / 2.0);
             eprintln!("IDM w {w}: vehicle {i}: measured {meas:.5}, predicted {pred:.5}");
             assert!((meas - pred).abs() < 1e-3 * pred, "w {w}, vehicle {i}");
+        }
+    }
+}
+
+#[test]
+fn heard_v_star_amplitudes_match_the_v_star_aware_transfer_function() {
+    // a CAV that hears its leader's speed 0.3 s late through a 1 s filter
+    // (docs/stability.md, "v* heard from ahead"), then four humans
+    let (delay, filter) = (0.3, 1.0);
+    let heard = VStarSource::Ahead {
+        count: 1,
+        range: 1e4,
+        delay,
+        filter,
+    };
+    let hearing = Hearing::of(&heard);
+    let cav = CavGains::new(0.1, 0.8, 0.3, 0.0);
+    let pool = pool();
+    let seq = draw_many(&pool, 4, 1, 5).remove(0);
+    let humans: Vec<&Human> = seq.iter().map(|&e| &pool[e]).collect();
+    let top = FreqGrid::band_top(&pool, cavsim::stability::platoon::Band::Union);
+    let mut order = vec![Veh::Cav(cav)];
+    order.extend(humans.iter().map(|h| Veh::Human(h)));
+    let amp = 0.01;
+    for frac in [0.2, 0.5, 0.8] {
+        let w = frac * top;
+        let m = measure(platoon_with(&order, w, amp, heard), w, 120, 40);
+        let head = m.speed_amp[0];
+        let mut t = cav.t_with(w, &hearing);
+        // the constant-v* theory is far off here: the test can tell them apart
+        let paper = cav.t(w).norm();
+        assert!(
+            (t.norm() - paper).abs() > 0.05 * paper,
+            "w {w}: {} vs {paper}",
+            t.norm()
+        );
+        for i in 1..m.speed_amp.len() {
+            if i > 1 {
+                let h = humans[i - 2];
+                t *= hdv_t(h.gains, h.tau, w);
+            }
+            let meas = m.speed_amp[i] / head;
+            let rel = (meas - t.norm()).abs() / t.norm();
+            eprintln!(
+                "w {w:.4}: vehicle {i}: measured {meas:.5}, predicted {:.5} (rel {rel:.2e})",
+                t.norm()
+            );
+            assert!(
+                rel < 0.02,
+                "w {w}, vehicle {i}: measured {meas}, predicted {}",
+                t.norm()
+            );
         }
     }
 }

@@ -7,7 +7,7 @@ use crate::report::write_json;
 use crate::stability::design::{self, Problem, Settings};
 use crate::stability::platoon::{counts_at, Band};
 use crate::stability::tf::hdv_t;
-use crate::stability::Human;
+use crate::stability::{Hearing, Human};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -55,6 +55,42 @@ pub struct DesignArgs {
     /// Skip the local refinement after the grid.
     #[arg(long)]
     pub no_refine: bool,
+    /// `paper`: the CAV's v* a given constant (Eq. 26); `heard`: v* heard
+    /// from the vehicles ahead as --v-star says (docs/stability.md, "v*
+    /// heard from ahead"), so the head's disturbance reaches it through v*.
+    #[arg(long, value_enum, default_value_t = Objective::Paper)]
+    pub objective: Objective,
+    /// For `--objective heard`: the keys of a scenario's cav.v_star, e.g.
+    /// 'source = "ahead", count = 10, range = 200, delay = 0.5, filter = 2';
+    /// default: the leader's speed, without delay or filter.
+    #[arg(long, value_name = "KEYS")]
+    pub v_star: Option<String>,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq)]
+pub enum Objective {
+    Paper,
+    Heard,
+}
+
+/// The linear theory's `v*` for `objective` and the `--v-star` keys.
+pub fn hearing(objective: Objective, keys: Option<&str>) -> anyhow::Result<Hearing> {
+    match (objective, keys) {
+        (Objective::Paper, None) => Ok(Hearing::Constant),
+        (Objective::Paper, Some(_)) => {
+            anyhow::bail!("--v-star: needs --objective heard (the paper's v* is a constant)")
+        }
+        (Objective::Heard, None) => Ok(Hearing::Leader {
+            delay: 0.0,
+            filter: 0.0,
+        }),
+        (Objective::Heard, Some(k)) => match Hearing::of(&super::parse_v_star("--v-star", k)?) {
+            Hearing::Constant => anyhow::bail!(
+                "--v-star '{k}': a fixed or ring-wide v* is constant in the linear theory: use --objective paper"
+            ),
+            h => Ok(h),
+        },
+    }
 }
 
 impl DesignArgs {
@@ -102,6 +138,7 @@ impl DesignArgs {
             eta: self.eta,
             lambda2: self.lambda2,
             refine: !self.no_refine,
+            hearing: hearing(self.objective, self.v_star.as_deref())?,
         })
     }
 }
@@ -127,8 +164,14 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
         )?;
     }
     rep.excluded_locally_unstable = excluded;
-    if rep.gains.k1 == 0.0 && rep.gains.k3 == 0.0 {
+    let constant = rep.settings.hearing == Hearing::Constant;
+    if constant && rep.gains.k1 == 0.0 && rep.gains.k3 == 0.0 {
         println!("warning: with k1 = k3 = 0 the CAV ignores its leader (T_A = 0): the objective is saturated on the design draws and the smallest gains won the tie; use more --draws or a lower --percentile");
+    }
+    let saturated =
+        rep.n_stable as usize >= rep.settings.humans && rep.n_se as usize >= rep.settings.humans;
+    if !constant && saturated {
+        println!("warning: the optimum keeps every drawn human in both counts: the objective is saturated (these drivers barely amplify), and the smallest gains won the tie");
     }
     if rep.band.w0_union == 0.0 {
         println!("no human of the inventory amplifies at any frequency: every gain triple keeps all of them (the search has nothing to optimise)");
@@ -207,13 +250,21 @@ fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Res
     // |T(jw)| of the CAV, the first few distinct humans of the first draw
     // and the platoon product up to n*_stable and one more
     let cav = p.cav(best);
+    let hear = &p.settings.hearing;
     let top = p.grid.top.max(0.1);
     let ws: Vec<f64> = (1..=600).map(|i| 1.5 * top * i as f64 / 600.0).collect();
     let mut series = vec![
-        Series::new("|T_A|", ws.iter().map(|&w| (w, cav.t(w).norm())).collect()),
+        Series::new(
+            "|T_A|",
+            ws.iter()
+                .map(|&w| (w, cav.t_with(w, hear).norm()))
+                .collect(),
+        ),
         Series::new(
             "|1 - T_A|",
-            ws.iter().map(|&w| (w, (1.0 - cav.t(w)).norm())).collect(),
+            ws.iter()
+                .map(|&w| (w, (1.0 - cav.t_with(w, hear)).norm()))
+                .collect(),
         ),
     ];
     let seq = &p.sequences[0];
@@ -230,13 +281,13 @@ fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Res
             ));
         }
     }
-    let m = p.tables[0].measures(&cav, p.settings.eta);
+    let m = p.tables[0].measures_heard(&cav, p.settings.eta, hear);
     for n in [m.n_stable, (m.n_stable + 1).min(seq.len())] {
         series.push(Series::new(
             format!("|T_A prod T_i|, {n} humans"),
             ws.iter()
                 .map(|&w| {
-                    let prod = seq[..n].iter().fold(cav.t(w), |acc, &e| {
+                    let prod = seq[..n].iter().fold(cav.t_with(w, hear), |acc, &e| {
                         acc * hdv_t(pool[e].gains, pool[e].tau, w)
                     });
                     (w, prod.norm())
@@ -258,7 +309,7 @@ fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Res
         .grid
         .points
         .iter()
-        .map(|&w| (w, counts_at(&humans, &cav, p.settings.eta, w)))
+        .map(|&w| (w, counts_at(&humans, &cav, p.settings.eta, w, hear)))
         .collect();
     lines(
         &dir.join("counts.svg"),

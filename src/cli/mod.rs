@@ -11,3 +11,34 @@ pub mod spectra;
 pub mod stability;
 pub mod sumo;
 pub mod sweep;
+
+use crate::model::VStarSource;
+
+/// A `v*` source from the keys of an inline table, as in a scenario's
+/// `cav.v_star` (`source = "ahead", count = 10, range = 200`; docs/vstar.md);
+/// errors name `option`.
+pub fn parse_v_star(option: &str, keys: &str) -> anyhow::Result<VStarSource> {
+    #[derive(serde::Deserialize)]
+    struct Keys {
+        v_star: VStarSource,
+    }
+    let inline = format!("v_star = {{ {keys} }}");
+    let src = toml::from_str::<Keys>(&inline)
+        .map_err(|e| anyhow::anyhow!("{option} '{keys}': {}", e.message().trim()))?
+        .v_star;
+    if let VStarSource::Ahead {
+        count,
+        range,
+        delay,
+        filter,
+    } = src
+    {
+        let ok = count >= 1 && range > 0.0 && delay >= 0.0 && filter >= 0.0;
+        if !(ok && delay.is_finite() && filter.is_finite()) {
+            anyhow::bail!(
+                "{option} '{keys}': count must be >= 1, range > 0, delay and filter >= 0 and finite"
+            );
+        }
+    }
+    Ok(src)
+}

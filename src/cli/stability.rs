@@ -4,7 +4,7 @@
 use crate::calibrate::inventory::Inventory;
 use crate::stability::humans::{draw_many, humans_or_skipped};
 use crate::stability::platoon::{Band, FreqGrid, PlatoonTable, PoolTable};
-use crate::stability::{delay_margin, w0_exact, w0_no_delay, CavGains, GainSource, Human};
+use crate::stability::{delay_margin, w0_exact, w0_no_delay, CavGains, GainSource, Hearing, Human};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
@@ -118,6 +118,13 @@ pub struct StabilityArgs {
     pub freqs: usize,
     #[arg(long, value_enum, default_value_t = Band::Union)]
     pub band: Band,
+    /// `paper`: the CAV's v* constant; `heard`: heard as --v-star says
+    /// (as in `cavsim design`).
+    #[arg(long, value_enum, default_value_t = super::design::Objective::Paper)]
+    pub objective: super::design::Objective,
+    /// For `--objective heard`: the keys of a scenario's cav.v_star.
+    #[arg(long, value_name = "KEYS")]
+    pub v_star: Option<String>,
 }
 
 /// `gains` of a `design.json`.
@@ -237,7 +244,13 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
     }
     let grid = FreqGrid::for_pool(&pool, args.band, args.freqs);
     let table = PlatoonTable::new(&PoolTable::new(&pool, grid), &seq);
-    let m = table.measures(&cav, args.eta);
+    let hearing = super::design::hearing(args.objective, args.v_star.as_deref())?;
+    let m = table.measures_heard(&cav, args.eta, &hearing);
+    if hearing != Hearing::Constant {
+        println!(
+            "v* heard from the leader ({hearing:?}): T_A = (k1 + k3 s + k2 s F) / (s^2 + K s + k1)"
+        );
+    }
     let sat = |n: usize| {
         if n == args.humans {
             " (every drawn human: at least this)"

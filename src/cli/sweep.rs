@@ -165,14 +165,7 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
 /// Set `cav.v_star` of the scenario `text` to the inline table `keys`
 /// (checked on its own first, so that its errors name the option).
 fn override_v_star(path: &Path, text: &mut String, keys: &str) -> anyhow::Result<VStarSource> {
-    #[derive(serde::Deserialize)]
-    struct Keys {
-        v_star: VStarSource,
-    }
-    let inline = format!("v_star = {{ {keys} }}");
-    let src = toml::from_str::<Keys>(&inline)
-        .map_err(|e| anyhow::anyhow!("--v-star '{keys}': {}", e.message().trim()))?
-        .v_star;
+    let src = super::parse_v_star("--v-star", keys)?;
     let mut doc: toml::Table = toml::from_str(text)
         .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message().trim()))?;
     let cav = doc

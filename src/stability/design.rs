@@ -9,8 +9,9 @@
 //! robust objective; the paper uses one sequence).
 
 use super::humans::{draw_many, Human};
-use super::platoon::{Band, CavRow, FreqGrid, Measures, PlatoonTable, PoolTable};
-use super::tf::CavGains;
+use super::platoon::{hearing_row, Band, CavRow, FreqGrid, Measures, PlatoonTable, PoolTable};
+use super::tf::{CavGains, Hearing};
+use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +37,10 @@ pub struct Settings {
     pub lambda2: f64,
     /// Run the compass search after the grid.
     pub refine: bool,
+    /// How the CAV's `v*` moves: constant (the paper's objective) or heard
+    /// from its leader (docs/stability.md, "v* heard from ahead").
+    #[serde(default)]
+    pub hearing: Hearing,
 }
 
 impl Default for Settings {
@@ -52,6 +57,7 @@ impl Default for Settings {
             eta: 2.0,
             lambda2: 0.0,
             refine: true,
+            hearing: Hearing::Constant,
         }
     }
 }
@@ -83,6 +89,18 @@ pub struct Problem {
     pub grid: FreqGrid,
     pub sequences: Vec<Vec<usize>>,
     pub tables: Vec<PlatoonTable>,
+    /// `F(jw)` of the hearing on the grid, and on [`check_freqs`] for the
+    /// CAV's own `|T_A| <= 1` (both empty for a constant `v*`).
+    f_grid: Vec<Complex64>,
+    f_check: Vec<(f64, Complex64)>,
+}
+
+/// Where a CAV with a heard `v*` is checked for `|T_A(jw)| <= 1` (Eq. 33
+/// has no closed form then): 600 frequencies log-spaced over 1e-3-100 rad/s.
+pub fn check_freqs() -> Vec<f64> {
+    (0..600)
+        .map(|i| 1e-3 * 10f64.powf(5.0 * i as f64 / 599.0))
+        .collect()
 }
 
 impl Problem {
@@ -102,11 +120,18 @@ impl Problem {
             .iter()
             .map(|s| PlatoonTable::new(&pool_table, s))
             .collect();
+        let f_grid = hearing_row(&settings.hearing, &grid.points);
+        let f_check = check_freqs()
+            .into_iter()
+            .filter_map(|w| settings.hearing.f(w).map(|f| (w, f)))
+            .collect();
         Problem {
             settings,
             grid,
             sequences,
             tables,
+            f_grid,
+            f_check,
         }
     }
 
@@ -123,13 +148,8 @@ impl Problem {
         ROW.with(|cell| {
             let mut slot = cell.borrow_mut();
             let (cav, w, eta) = (self.cav(k), &self.grid.points, self.settings.eta);
-            let row = match slot.as_mut() {
-                Some(r) => {
-                    r.fill(&cav, w, eta);
-                    r
-                }
-                None => slot.insert(CavRow::new(&cav, w, eta)),
-            };
+            let row = slot.get_or_insert_with(|| CavRow::new(&cav, w, eta));
+            row.fill_heard(&cav, w, eta, &self.f_grid);
             self.tables.iter().map(|t| t.measures_with(row)).collect()
         })
     }
@@ -137,7 +157,7 @@ impl Problem {
     /// The objective of one triple; infeasible (Eq. 33 or a negative gain)
     /// scores minus infinity.
     pub fn score(&self, k: [f64; 3]) -> Score {
-        if k.iter().any(|&x| x.is_nan() || x < 0.0) || self.cav(k).condition() < 0.0 {
+        if k.iter().any(|&x| x.is_nan() || x < 0.0) || !self.cav_stable(k) {
             return Score::INFEASIBLE;
         }
         let m = self.measures(k);
@@ -149,6 +169,30 @@ impl Problem {
             n_se: pick(&|x| x.n_se as f64),
             feasible: true,
         }
+    }
+
+    /// `|T_A(jw)| <= 1` for every `w`: Eq. 33 for a constant `v*`, the
+    /// check frequencies and the grid for a heard one. A CAV that hears its
+    /// `v*` must also follow its leader (`T_A(0) = 1`, which needs a gain
+    /// other than zero): the all-zero triple never accelerates, and its
+    /// `T_A = 0` would pass every count while its gap drifts without bound.
+    pub fn cav_stable(&self, k: [f64; 3]) -> bool {
+        let cav = self.cav(k);
+        if self.f_check.is_empty() {
+            return cav.condition() >= 0.0;
+        }
+        if k.iter().all(|&x| x == 0.0) {
+            return false;
+        }
+        let grid = self.grid.points.iter().zip(&self.f_grid);
+        self.f_check
+            .iter()
+            .map(|(w, f)| (w, f))
+            .chain(grid)
+            .all(|(&w, &f)| {
+                let (a, _, d) = cav.mag2_parts_heard(w, f);
+                a <= d * (1.0 + 1e-12)
+            })
     }
 
     pub fn axis(&self, d: usize) -> Vec<f64> {

@@ -21,4 +21,4 @@ pub mod tf;
 pub use critical::{delay_margin, w0_exact, w0_no_delay};
 pub use humans::{draw_sequence, GainSource, Human};
 pub use platoon::{FreqGrid, Measures, PlatoonTable};
-pub use tf::{cav_condition, CavGains};
+pub use tf::{cav_condition, CavGains, Hearing};

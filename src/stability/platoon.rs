@@ -19,8 +19,9 @@
 //! (a lower bound on the true number).
 
 use super::humans::Human;
-use super::tf::{hdv_log_abs, CavGains};
+use super::tf::{hdv_log_abs, CavGains, Hearing};
 use super::w0_exact;
+use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 
 /// Which band of frequencies the minimum runs over.
@@ -250,6 +251,14 @@ impl PlatoonTable {
         self.measures_with(&mut CavRow::new(cav, &self.w, eta))
     }
 
+    /// The same with the CAV's `v*` heard as `hearing` says.
+    pub fn measures_heard(&self, cav: &CavGains, eta: f64, hearing: &Hearing) -> Measures {
+        let f = hearing_row(hearing, &self.w);
+        let mut row = CavRow::new(cav, &self.w, eta);
+        row.fill_heard(cav, &self.w, eta, &f);
+        self.measures_with(&mut row)
+    }
+
     /// The same from a CAV's precomputed row on this table's frequencies
     /// (shared between the sequences evaluated for one gain triple).
     pub fn measures_with(&self, row: &mut CavRow) -> Measures {
@@ -326,6 +335,12 @@ impl CavRow {
     /// Refill for another CAV, reusing the buffers (the search calls this
     /// once per gain triple).
     pub fn fill(&mut self, cav: &CavGains, w: &[f64], eta: f64) {
+        self.fill_heard(cav, w, eta, &[]);
+    }
+
+    /// [`CavRow::fill`] with the CAV's `v*` heard through `f[k] = F(jw_k)`
+    /// ([`hearing_row`]); empty for a constant `v*` (Eq. 26 as it was).
+    pub fn fill_heard(&mut self, cav: &CavGains, w: &[f64], eta: f64, f: &[Complex64]) {
         for v in [
             &mut self.a,
             &mut self.b,
@@ -335,8 +350,11 @@ impl CavRow {
         ] {
             v.clear();
         }
-        for &x in w {
-            let (p, q, r) = cav.mag2_parts(x);
+        for (k, &x) in w.iter().enumerate() {
+            let (p, q, r) = match f.get(k) {
+                Some(&fk) => cav.mag2_parts_heard(x, fk),
+                None => cav.mag2_parts(x),
+            };
             self.a.push(p);
             self.b.push(q);
             self.d.push(r);
@@ -346,6 +364,12 @@ impl CavRow {
         self.eta2 = eta * eta;
         self.log_eta = eta.ln();
     }
+}
+
+/// `F(jw)` of `hearing` at every `w` (empty for a constant `v*`), computed
+/// once per grid: it does not depend on the gains.
+pub fn hearing_row(hearing: &Hearing, w: &[f64]) -> Vec<Complex64> {
+    w.iter().filter_map(|&x| hearing.f(x)).collect()
 }
 
 /// `ln x` for finite `x > 0` to about 1e-9 absolute, several times faster
@@ -374,7 +398,13 @@ pub fn fast_ln(x: f64) -> f64 {
 /// `n_stable(w)` and `n_s/e(w)` at one frequency, directly from the
 /// definition in `O(N)` logarithms: the reference the fast path is tested
 /// against, and what the time-domain comparison predicts.
-pub fn counts_at(humans: &[&Human], cav: &CavGains, eta: f64, w: f64) -> (usize, usize) {
+pub fn counts_at(
+    humans: &[&Human],
+    cav: &CavGains,
+    eta: f64,
+    w: f64,
+    hearing: &Hearing,
+) -> (usize, usize) {
     let first_break = |start: f64, bound: f64| {
         if start > bound {
             return 0;
@@ -388,10 +418,14 @@ pub fn counts_at(humans: &[&Human], cav: &CavGains, eta: f64, w: f64) -> (usize,
         }
         humans.len()
     };
-    (
-        first_break(cav.log_abs(w), 0.0),
-        first_break(cav.log_abs_one_minus(w), eta.ln()),
-    )
+    let (la, lb) = match hearing.f(w) {
+        None => (cav.log_abs(w), cav.log_abs_one_minus(w)),
+        Some(f) => {
+            let t = cav.t_heard(w, f);
+            (t.norm().ln(), (1.0 - t).norm().ln())
+        }
+    };
+    (first_break(la, 0.0), first_break(lb, eta.ln()))
 }
 
 #[cfg(test)]

@@ -78,6 +78,72 @@ impl CavGains {
     }
 }
 
+/// How the CAV's `v*` moves in the linear theory (docs/stability.md,
+/// "v* heard from ahead").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "v_star", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Hearing {
+    /// Does not move: a given constant (the paper's objective), or the
+    /// ring-wide mean of a long ring, which one vehicle moves by `1/n`.
+    #[default]
+    Constant,
+    /// The leader's speed heard `delay` s late through a first-order filter
+    /// of `filter` s: `v* = F(s) v_leader`, `F(s) = e^{-s delay} / (1 + s filter)`.
+    Leader { delay: f64, filter: f64 },
+}
+
+impl Hearing {
+    /// The hearing of a scenario's `v*` source: `ahead` is heard from the
+    /// leader (exact for `count = 1`; the vehicles further ahead are taken
+    /// to move as the leader does), the others are constant.
+    pub fn of(src: &crate::model::VStarSource) -> Hearing {
+        match *src {
+            crate::model::VStarSource::Ahead { delay, filter, .. } => {
+                Hearing::Leader { delay, filter }
+            }
+            _ => Hearing::Constant,
+        }
+    }
+
+    /// `F(jw)`, the heard `v*` over the leader's speed; `None` if constant.
+    pub fn f(&self, w: f64) -> Option<Complex64> {
+        match *self {
+            Hearing::Constant => None,
+            Hearing::Leader { delay, filter } => {
+                let s = Complex64::new(0.0, w);
+                Some((-s * delay).exp() / (1.0 + s * filter))
+            }
+        }
+    }
+}
+
+impl CavGains {
+    /// `T_A(jw)` with `v* = F v_leader` (docs/stability.md, Eq. S-V1):
+    /// `(k1 + k3 s + k2 s F) / (s^2 + K s + k1)`; `F = 0` is Eq. 26.
+    pub fn t_heard(&self, w: f64, f: Complex64) -> Complex64 {
+        let s = Complex64::new(0.0, w);
+        (self.k1 + self.k3 * s + self.k2 * s * f) / (s * s + self.big_k() * s + self.k1)
+    }
+
+    /// [`CavGains::mag2_parts`] with `v*` heard through `f` (`F(jw)`):
+    /// `1 - T_A = s (s + k2 (1 - F) + k1 lambda2) / den`.
+    pub fn mag2_parts_heard(&self, w: f64, f: Complex64) -> (f64, f64, f64) {
+        let s = Complex64::new(0.0, w);
+        let den = s * s + self.big_k() * s + self.k1;
+        let num_a = self.k1 + self.k3 * s + self.k2 * s * f;
+        let num_b = s * (s + self.k2 * (1.0 - f) + self.k1 * self.lambda2);
+        (num_a.norm_sqr(), num_b.norm_sqr(), den.norm_sqr())
+    }
+
+    /// `T_A(jw)` under `hearing`.
+    pub fn t_with(&self, w: f64, hearing: &Hearing) -> Complex64 {
+        match hearing.f(w) {
+            Some(f) => self.t_heard(w, f),
+            None => self.t(w),
+        }
+    }
+}
+
 /// Eq. 33: `k2^2 + k1^2 l2^2 + 2 k2 k3 + 2 k1 k2 l2 + 2 k1 k3 l2 - 2 k1`.
 pub fn cav_condition(k1: f64, k2: f64, k3: f64, lambda2: f64) -> f64 {
     k2 * k2
@@ -151,6 +217,43 @@ mod tests {
             let t = c.t(w);
             assert!((t.norm().ln() - c.log_abs(w)).abs() < 1e-12);
             assert!(((1.0 - t).norm().ln() - c.log_abs_one_minus(w)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn heard_v_star_reduces_to_eq26_and_passes_the_leader_through_k2() {
+        let c = CavGains::new(0.4, 0.7, 0.5, 0.8);
+        let zero = Complex64::new(0.0, 0.0);
+        for i in 1..100 {
+            let w = i as f64 * 0.05;
+            assert!((c.t_heard(w, zero) - c.t(w)).norm() < 1e-12);
+            let (a, b, d) = c.mag2_parts(w);
+            let (a2, b2, d2) = c.mag2_parts_heard(w, zero);
+            assert!(
+                (a - a2).abs() < 1e-9 * a && (b - b2).abs() < 1e-9 * b && (d - d2).abs() < 1e-9 * d
+            );
+            let f = Hearing::Leader {
+                delay: 0.4,
+                filter: 1.5,
+            }
+            .f(w)
+            .unwrap();
+            let t = c.t_heard(w, f);
+            let (a3, b3, d3) = c.mag2_parts_heard(w, f);
+            assert!((t.norm_sqr() - a3 / d3).abs() < 1e-12);
+            assert!(((1.0 - t).norm_sqr() - b3 / d3).abs() < 1e-12);
+        }
+        // the gap-free CAV tracking a constant v* passes nothing; heard, it
+        // passes its leader through a first-order lag, k2 / (s + k2)
+        let free = CavGains::new(0.0, 0.5, 0.0, 0.0);
+        let leader = Hearing::Leader {
+            delay: 0.0,
+            filter: 0.0,
+        };
+        for w in [0.05, 0.3, 1.0] {
+            assert_eq!(free.t(w).norm(), 0.0);
+            let want = 0.5 / (w * w + 0.25f64).sqrt();
+            assert!((free.t_with(w, &leader).norm() - want).abs() < 1e-12);
         }
     }
 

@@ -206,3 +206,67 @@ fn run_writes_the_measure_and_its_plot_on_a_straight_road_only() {
     assert!(j["std_along_platoon"].is_null(), "{j}");
     assert!(!ring.join("std_along_platoon.svg").exists());
 }
+
+#[test]
+fn variance_propagation_matches_a_noisy_delayed_platoon() {
+    use cavsim::model::{Fvdm, Gains, Model};
+    use cavsim::stability::variance::{VarianceSettings, VarianceTable};
+    use cavsim::stability::Human;
+    // four delayed noisy followers behind a constant head: the theory's
+    // S_n = |T_n|^2 S_(n-1) + |G_n|^2 S_xi with S_0 = 0 (docs/stability.md)
+    let (sigma, tau_n, tau) = (0.05, 2.0, 0.3);
+    let text = platoon(
+        4,
+        "profile = \"constant\"\nspeed = 5.0",
+        &format!("noise = {{ sigma = {sigma}, tau = {tau_n} }}"),
+        "dt = 0.02\nduration = 40100.0\nwarmup = 100.0",
+    )
+    .replace("tau = 0.0", &format!("tau = {tau}"));
+    let stds = summary_of(&text).std_along_platoon.unwrap();
+    let law = Fvdm {
+        alpha: ALPHA,
+        beta: BETA,
+        v0: V0,
+        m: M,
+        bf: BF,
+        bc: BC,
+    };
+    let h = Human {
+        entry: 0,
+        pair_id: "linear".into(),
+        gains: Gains {
+            k1: k1_at_5(),
+            k2: ALPHA,
+            k3: BETA,
+        },
+        tau,
+        headway: 0.0,
+        model: Model::Fvdm(law),
+    };
+    let humans = vec![&h; 4];
+    let s = VarianceSettings {
+        band: [1e-4, 40.0],
+        head_std: 0.0,
+        sigma,
+        tau_n,
+        ratio: 1.0,
+        points: 200_000,
+    };
+    let var = VarianceTable::new(&humans, &s).variances(&vec![0.0; 200_000]);
+    for n in 1..=4 {
+        let truth = var[n].sqrt();
+        eprintln!(
+            "follower {n}: simulated std {:.5}, propagated {truth:.5}",
+            stds[n]
+        );
+        // the estimate's own error over 40,000 s is about 1 %; 3 % leaves
+        // room for dt = 0.02 s
+        assert!(
+            (stds[n] - truth).abs() < 0.03 * truth,
+            "follower {n}: {} vs {truth}",
+            stds[n]
+        );
+    }
+    // and the spread grows along the platoon: each follower adds its own
+    assert!(var[4] > var[1]);
+}

@@ -7,6 +7,7 @@ use crate::report::write_json;
 use crate::stability::design::{self, Problem, Settings};
 use crate::stability::platoon::{counts_at, Band};
 use crate::stability::tf::hdv_t;
+use crate::stability::variance::VarianceSettings;
 use crate::stability::{Hearing, Human};
 use std::path::{Path, PathBuf};
 
@@ -65,12 +66,31 @@ pub struct DesignArgs {
     /// default: the leader's speed, without delay or filter.
     #[arg(long, value_name = "KEYS")]
     pub v_star: Option<String>,
+    /// Variance objective: the head's speed std in the band (m/s; default
+    /// the median I-80 leader's over 0.05-1 rad/s, results/dynamics).
+    #[arg(long, default_value_t = 1.7)]
+    pub head_std: f64,
+    /// Variance objective: each human's acceleration noise, std (m/s^2) and
+    /// correlation time (s), as a scenario's humans.noise.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.2, 2.0])]
+    pub noise: Vec<f64>,
+    /// Variance objective: the band (rad/s) whose variance is counted.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.05, 1.0])]
+    pub variance_band: Vec<f64>,
+    /// Variance objective: a human is counted while its band variance is at
+    /// most this multiple of the head's.
+    #[arg(long, default_value_t = 1.0)]
+    pub variance_ratio: f64,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq)]
 pub enum Objective {
+    /// n*_stable and n*_s/e with a constant v* (the paper).
     Paper,
+    /// The same counts with v* heard from ahead (--v-star).
     Heard,
+    /// Humans kept below the head's band variance, noise included, v* heard.
+    Variance,
 }
 
 /// The linear theory's `v*` for `objective` and the `--v-star` keys.
@@ -80,11 +100,11 @@ pub fn hearing(objective: Objective, keys: Option<&str>) -> anyhow::Result<Heari
         (Objective::Paper, Some(_)) => {
             anyhow::bail!("--v-star: needs --objective heard (the paper's v* is a constant)")
         }
-        (Objective::Heard, None) => Ok(Hearing::Leader {
+        (_, None) => Ok(Hearing::Leader {
             delay: 0.0,
             filter: 0.0,
         }),
-        (Objective::Heard, Some(k)) => match Hearing::of(&super::parse_v_star("--v-star", k)?) {
+        (_, Some(k)) => match Hearing::of(&super::parse_v_star("--v-star", k)?) {
             Hearing::Constant => anyhow::bail!(
                 "--v-star '{k}': a fixed or ring-wide v* is constant in the linear theory: use --objective paper"
             ),
@@ -139,7 +159,38 @@ impl DesignArgs {
             lambda2: self.lambda2,
             refine: !self.no_refine,
             hearing: hearing(self.objective, self.v_star.as_deref())?,
+            variance: self.variance()?,
         })
+    }
+
+    fn variance(&self) -> anyhow::Result<Option<VarianceSettings>> {
+        if self.objective != Objective::Variance {
+            return Ok(None);
+        }
+        let (n, b) = (&self.noise, &self.variance_band);
+        if n.len() != 2 || !(n[0] >= 0.0 && n[1] > 0.0 && n[0].is_finite() && n[1].is_finite()) {
+            anyhow::bail!("--noise: expected sigma >= 0 and tau > 0 (two numbers), found {n:?}");
+        }
+        if b.len() != 2 || !(b[0] > 0.0 && b[1] > b[0] && b[1].is_finite()) {
+            anyhow::bail!("--variance-band: expected 0 < lo < hi (rad/s), found {b:?}");
+        }
+        if !(self.head_std > 0.0 && self.head_std.is_finite()) {
+            anyhow::bail!("--head-std: must be > 0 m/s, found {}", self.head_std);
+        }
+        if !(self.variance_ratio > 0.0 && self.variance_ratio.is_finite()) {
+            anyhow::bail!(
+                "--variance-ratio: must be > 0, found {}",
+                self.variance_ratio
+            );
+        }
+        Ok(Some(VarianceSettings {
+            band: [b[0], b[1]],
+            head_std: self.head_std,
+            sigma: n[0],
+            tau_n: n[1],
+            ratio: self.variance_ratio,
+            ..VarianceSettings::default()
+        }))
     }
 }
 
@@ -168,10 +219,13 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
     if constant && rep.gains.k1 == 0.0 && rep.gains.k3 == 0.0 {
         println!("warning: with k1 = k3 = 0 the CAV ignores its leader (T_A = 0): the objective is saturated on the design draws and the smallest gains won the tie; use more --draws or a lower --percentile");
     }
-    let saturated =
-        rep.n_stable as usize >= rep.settings.humans && rep.n_se as usize >= rep.settings.humans;
+    let all = rep.settings.humans as f64;
+    let saturated = match rep.settings.variance {
+        Some(_) => rep.score >= all,
+        None => rep.n_stable >= all && rep.n_se >= all,
+    };
     if !constant && saturated {
-        println!("warning: the optimum keeps every drawn human in both counts: the objective is saturated (these drivers barely amplify), and the smallest gains won the tie");
+        println!("warning: the optimum keeps every drawn human: the objective is saturated (these drivers barely amplify), and the smallest gains won the tie");
     }
     if rep.band.w0_union == 0.0 {
         println!("no human of the inventory amplifies at any frequency: every gain triple keeps all of them (the search has nothing to optimise)");
@@ -182,6 +236,12 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
         "best gains k1 {:.4}, k2 {:.4}, k3 {:.4} (Eq. 33 = {:.4}): n*_stable {}, n*_s/e {} of {} humans (eta {}, {} draw(s), p{})",
         g.k1, g.k2, g.k3, rep.eq33, rep.n_stable, rep.n_se, rep.settings.humans, rep.eta, rep.settings.draws, rep.settings.percentile
     );
+    if let Some(v) = &rep.settings.variance {
+        println!(
+            "variance objective: {:.2} humans (p{} over the draws) keep a band variance at most {} times the head's ({:.2} m/s std in {}-{} rad/s, noise sigma {} m/s^2, {} s)",
+            rep.score, rep.settings.percentile, v.ratio, v.head_std, v.band[0], v.band[1], v.sigma, v.tau_n
+        );
+    }
     let z = &rep.k1_zero;
     println!(
         "best with k1 = 0: k2 {:.4}, k3 {:.4}, k2/k3 = {:.3} (eta {}), n*_stable {}, n*_s/e {}",

@@ -11,6 +11,7 @@
 use super::humans::{draw_many, Human};
 use super::platoon::{hearing_row, Band, CavRow, FreqGrid, Measures, PlatoonTable, PoolTable};
 use super::tf::{CavGains, Hearing};
+use super::variance::{VarianceSettings, VarianceTable};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -41,6 +42,11 @@ pub struct Settings {
     /// from its leader (docs/stability.md, "v* heard from ahead").
     #[serde(default)]
     pub hearing: Hearing,
+    /// The variance objective (docs/stability.md, "Variance objective"):
+    /// maximise the humans kept below the head's band variance instead of
+    /// `min(n*_stable, n*_s/e)`; `None`: the paper's counts.
+    #[serde(default)]
+    pub variance: Option<VarianceSettings>,
 }
 
 impl Default for Settings {
@@ -58,6 +64,7 @@ impl Default for Settings {
             lambda2: 0.0,
             refine: true,
             hearing: Hearing::Constant,
+            variance: None,
         }
     }
 }
@@ -70,6 +77,8 @@ pub struct Score {
     /// The same percentile of `n*_stable` and of `n*_s/e` separately.
     pub n_stable: f64,
     pub n_se: f64,
+    /// The same percentile of the variance count (variance objective only).
+    pub n_var: Option<f64>,
     pub feasible: bool,
 }
 
@@ -78,6 +87,7 @@ impl Score {
         score: f64::NEG_INFINITY,
         n_stable: -1.0,
         n_se: -1.0,
+        n_var: None,
         feasible: false,
     };
 }
@@ -93,6 +103,8 @@ pub struct Problem {
     /// CAV's own `|T_A| <= 1` (both empty for a constant `v*`).
     f_grid: Vec<Complex64>,
     f_check: Vec<(f64, Complex64)>,
+    /// Per sequence, for the variance objective.
+    var_tables: Vec<VarianceTable>,
 }
 
 /// Where a CAV with a heard `v*` is checked for `|T_A(jw)| <= 1` (Eq. 33
@@ -125,6 +137,16 @@ impl Problem {
             .into_iter()
             .filter_map(|w| settings.hearing.f(w).map(|f| (w, f)))
             .collect();
+        let var_tables = match &settings.variance {
+            Some(v) => sequences
+                .iter()
+                .map(|seq| {
+                    let humans: Vec<&Human> = seq.iter().map(|&e| &pool[e]).collect();
+                    VarianceTable::new(&humans, v)
+                })
+                .collect(),
+            None => Vec::new(),
+        };
         Problem {
             settings,
             grid,
@@ -132,6 +154,7 @@ impl Problem {
             tables,
             f_grid,
             f_check,
+            var_tables,
         }
     }
 
@@ -163,12 +186,36 @@ impl Problem {
         let m = self.measures(k);
         let p = self.settings.percentile;
         let pick = |f: &dyn Fn(&Measures) -> f64| percentile(m.iter().map(f).collect(), p);
+        let counts = self.variance_counts(k);
+        let n_var = counts.as_ref().map(|c| percentile(c.clone(), p));
+        // the variance count in place of n*_stable; the headway bound
+        // (n*_s/e) still holds the CAV to its gap
+        let score = match counts {
+            Some(c) => percentile(
+                c.iter().zip(&m).map(|(v, x)| v.min(x.n_se_frac)).collect(),
+                p,
+            ),
+            None => pick(&|x| x.n_stable_frac.min(x.n_se_frac)),
+        };
         Score {
-            score: pick(&|x| x.n_stable_frac.min(x.n_se_frac)),
+            score,
             n_stable: pick(&|x| x.n_stable as f64),
             n_se: pick(&|x| x.n_se as f64),
+            n_var,
             feasible: true,
         }
+    }
+
+    /// Per-draw variance counts of one triple (variance objective only).
+    pub fn variance_counts(&self, k: [f64; 3]) -> Option<Vec<f64>> {
+        let first = self.var_tables.first()?;
+        let cav = self.cav(k);
+        let t2: Vec<f64> = first
+            .w
+            .iter()
+            .map(|&w| cav.t_with(w, &self.settings.hearing).norm_sqr())
+            .collect();
+        Some(self.var_tables.iter().map(|t| t.count(&t2)).collect())
     }
 
     /// `|T_A(jw)| <= 1` for every `w`: Eq. 33 for a constant `v*`, the

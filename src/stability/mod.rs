@@ -10,6 +10,8 @@
 //!   ordered sequence of humans behind the CAV, over a frequency grid.
 //! - [`humans`]: humans from an inventory, with their gains taken from the
 //!   file or recomputed at an equilibrium.
+//! - [`variance`]: speed variance along a platoon of noisy humans (the
+//!   variance objective).
 //! - [`design`]: the gain search (grid, then local refinement).
 
 pub mod critical;
@@ -17,6 +19,7 @@ pub mod design;
 pub mod humans;
 pub mod platoon;
 pub mod tf;
+pub mod variance;
 
 pub use critical::{delay_margin, w0_exact, w0_no_delay};
 pub use humans::{draw_sequence, GainSource, Human};

@@ -238,7 +238,7 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
     );
     if let Some(v) = &rep.settings.variance {
         println!(
-            "variance objective: {:.2} humans (p{} over the draws) keep a band variance at most {} times the head's ({:.2} m/s std in {}-{} rad/s, noise sigma {} m/s^2, {} s)",
+            "variance objective: score {:.2} = p{} over the draws of min(humans whose band variance stays at most {} times the head's, n*_s/e) (head {:.2} m/s std in {}-{} rad/s, noise sigma {} m/s^2, {} s)",
             rep.score, rep.settings.percentile, v.ratio, v.head_std, v.band[0], v.band[1], v.sigma, v.tau_n
         );
     }

@@ -8,6 +8,7 @@ pub mod pairs;
 pub mod read;
 pub mod sema;
 pub mod smooth;
+pub mod trace;
 pub mod write;
 
 pub use load::{load_pairs, LoadReport, PairOptions};

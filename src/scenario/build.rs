@@ -1,0 +1,389 @@
+//! What a scenario becomes for one seed: where the CAVs go, each vehicle's
+//! drawn law and delay, and the initial state (common speed, headways, the
+//! perturbation). Every draw of `build` comes from one ChaCha8 stream of the
+//! seed in a fixed order (placement, then the humans front to back), so a
+//! seed gives the same vehicles on every run.
+
+use super::draw;
+use super::schema::*;
+use super::{Built, Scenario, ScenarioError};
+use crate::model::{CavController, Model, VStarSource};
+use crate::sim::{Kind, LeaderProfile, Sim, Topology, VehicleSpec};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// The vehicle that vehicle `i` of `n` follows: the one before it, and on a
+/// ring the last for the first. The head of a straight platoon follows its
+/// leader profile, no vehicle.
+fn leader(i: usize, n: usize, ring: bool) -> Option<usize> {
+    match i {
+        0 if ring => Some(n - 1),
+        0 => None,
+        _ => Some(i - 1),
+    }
+}
+
+/// For each vehicle, its place behind the nearest CAV ahead in following
+/// order (1 directly behind it, `usize::MAX` with no CAV ahead). Two passes,
+/// so that on a ring the count carries over the wrap.
+fn since_cav(is_cav: &[bool], ring: bool) -> Vec<usize> {
+    let n = is_cav.len();
+    let mut since = vec![usize::MAX; n];
+    if !is_cav.contains(&true) {
+        return since;
+    }
+    for _ in 0..2 {
+        for i in 0..n {
+            let Some(lead) = leader(i, n, ring) else {
+                continue;
+            };
+            since[i] = if is_cav[lead] {
+                1
+            } else {
+                since[lead].saturating_add(1)
+            };
+        }
+    }
+    since
+}
+
+impl Scenario {
+    /// The CAV law with its gains (target headway filled in by `build`).
+    fn cav_law(&self) -> Option<CavController> {
+        let c = self.file.cav.as_ref()?;
+        let g = match (&c.gains, &self.design_gains) {
+            (Some(g), _) => crate::model::Gains {
+                k1: g.k1,
+                k2: g.k2,
+                k3: g.k3,
+            },
+            (None, Some(g)) => *g,
+            _ => return None,
+        };
+        Some(CavController {
+            k1: g.k1,
+            k2: g.k2,
+            k3: g.k3,
+            lambda2: c.lambda2,
+            lambda3: c.lambda3.unwrap_or(f64::NAN),
+        })
+    }
+
+    /// Draw everything for `seed` and set up the simulation.
+    pub fn build(&self, seed: u64) -> Result<Built, ScenarioError> {
+        let f = &self.file;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let placement = f.cav.as_ref().map(|c| c.placement).unwrap_or_default();
+        let cav_idx = draw::place(self.eligible(), self.cav_count(), placement, &mut rng);
+        let mut specs = self.draw_specs(&cav_idx, &mut rng);
+        let v_star_source = f.cav.as_ref().map(|c| c.v_star).unwrap_or_default();
+        let topology = match &f.road {
+            Road::Ring { length } => Topology::Ring { length: *length },
+            Road::Straight => Topology::Straight {
+                leader: f.leader.clone().unwrap(),
+            },
+        };
+        self.initial_state(&mut specs, &topology, v_star_source)?;
+        let mut sim = Sim::new(topology, specs, f.time.dt, f.time.update, v_star_source);
+        self.attach_realism(&mut sim, seed);
+        Ok(Built {
+            sim,
+            seed,
+            duration: f.time.duration,
+            warmup: f.time.warmup,
+            interval: f.output.interval,
+            trajectories: f.output.trajectories,
+            plots: f.output.plots,
+            cav_indices: cav_idx,
+        })
+    }
+
+    /// Every vehicle's spec, not yet placed: CAVs at `cav_idx`, humans drawn
+    /// front to back.
+    fn draw_specs(&self, cav_idx: &[usize], rng: &mut ChaCha8Rng) -> Vec<VehicleSpec> {
+        let n = self.vehicle_count();
+        let mut is_cav = vec![false; n];
+        for &i in cav_idx {
+            is_cav[i] = true;
+        }
+        let since_cav = since_cav(&is_cav, self.is_ring());
+        (0..n)
+            .map(|i| {
+                if is_cav[i] {
+                    self.cav_spec()
+                } else {
+                    self.human_spec(since_cav[i], rng)
+                }
+            })
+            .collect()
+    }
+
+    fn cav_spec(&self) -> VehicleSpec {
+        let f = &self.file;
+        let c = f.cav.as_ref().unwrap();
+        VehicleSpec {
+            kind: Kind::Cav,
+            model: Model::Cav(self.cav_law().unwrap()),
+            tau: c.tau,
+            length: f.vehicles.cav_length.unwrap_or(f.vehicles.length),
+            accel_min: c.accel_min,
+            accel_max: c.accel_max,
+            x0: 0.0,
+            v0: 0.0,
+        }
+    }
+
+    /// A human `since_cav` places behind the nearest CAV ahead (see
+    /// [`since_cav`]): its law and delay, with the `humans.behind_cav`
+    /// overrides when it is close enough.
+    fn human_spec(&self, since_cav: usize, rng: &mut ChaCha8Rng) -> VehicleSpec {
+        let h = &self.file.humans;
+        let (mut model, mut tau) = self.human_law(rng);
+        if let Some(spec) = &h.tau {
+            tau = draw::sample(spec, rng).max(0.0);
+        }
+        if let Some(b) = &h.behind_cav {
+            if since_cav <= b.count {
+                draw::apply_overrides(&mut model, &b.params, rng);
+                if let Some(spec) = &b.tau {
+                    tau = draw::sample(spec, rng).max(0.0);
+                }
+            }
+        }
+        VehicleSpec {
+            kind: Kind::Hdv,
+            model,
+            tau,
+            length: self.file.vehicles.length,
+            accel_min: h.accel_min,
+            accel_max: h.accel_max,
+            x0: 0.0,
+            v0: 0.0,
+        }
+    }
+
+    /// A human's law and delay: an inventory driver (its best fit, or one of
+    /// its ensemble's), or a law drawn from `humans.params` with no delay.
+    fn human_law(&self, rng: &mut ChaCha8Rng) -> (Model, f64) {
+        match &self.inventory {
+            Some(inv) => {
+                let e = draw::pick(&inv.entries, rng);
+                if self.ensemble {
+                    let m = draw::pick(&e.ensemble, rng);
+                    (m.params, m.tau)
+                } else {
+                    (e.params, e.tau)
+                }
+            }
+            None => {
+                let name = self.file.humans.model.as_deref().unwrap();
+                (draw::model(name, &self.file.humans.params, rng), 0.0)
+            }
+        }
+    }
+
+    /// Initial positions and speeds (and the CAVs' default target headway).
+    fn initial_state(
+        &self,
+        specs: &mut [VehicleSpec],
+        topology: &Topology,
+        vsrc: VStarSource,
+    ) -> Result<(), ScenarioError> {
+        let n = specs.len();
+        let ring = matches!(topology, Topology::Ring { .. });
+        let eq = Equilibria {
+            specs: &*specs,
+            ring,
+            fixed_vstar: vsrc.fixed(),
+        };
+        let (v_common, heads) = match topology {
+            Topology::Ring { length } => self.ring_start(&eq, *length),
+            Topology::Straight { leader } => self.straight_start(&eq, leader)?,
+        };
+        for (i, s) in specs.iter_mut().enumerate() {
+            if let Model::Cav(c) = &mut s.model {
+                if c.lambda3.is_nan() {
+                    let h = if leader(i, n, ring).is_none() {
+                        0.0
+                    } else {
+                        heads[i]
+                    };
+                    c.lambda3 = h - c.lambda2 * v_common;
+                }
+            }
+        }
+        specs[0].x0 = 0.0;
+        for i in 1..n {
+            specs[i].x0 = specs[i - 1].x0 - heads[i];
+        }
+        for s in specs.iter_mut() {
+            s.v0 = v_common;
+        }
+        if let Some(p) = &self.file.initial.perturbation {
+            specs[p.vehicle].x0 += p.dx;
+            specs[p.vehicle].v0 = (specs[p.vehicle].v0 + p.dv).max(0.0);
+        }
+        Ok(())
+    }
+
+    /// A ring's common speed (`initial.speed`, or the speed at which the
+    /// mean equilibrium headway fills the ring) and headways (uniform, or
+    /// each vehicle's equilibrium headway rescaled to close the ring
+    /// exactly).
+    fn ring_start(&self, eq: &Equilibria, length: f64) -> (f64, Vec<f64>) {
+        let n = eq.specs.len();
+        let init = &self.file.initial;
+        let target = length / n as f64;
+        let v = match &init.speed {
+            Some(SpeedInit::Value(v)) => *v,
+            // no vehicle has an equilibrium law (only gap-free CAVs):
+            // the speed the scenario's humans would have
+            _ if (0..n).all(|i| eq.headway(i, 1.0).is_none()) => match eq.fixed_vstar {
+                Some(v) => v,
+                None => self.reference_human_speed(target),
+            },
+            _ => solve_speed(|v| eq.mean(v), target),
+        };
+        let equilibrium = init.spacing == Some(Spacing::Named(SpacingRule::Equilibrium));
+        let heads = (0..n)
+            .map(|i| {
+                if equilibrium {
+                    eq.headway(i, v).or_else(|| eq.mean(v)).unwrap_or(target)
+                } else {
+                    target
+                }
+            })
+            .collect::<Vec<f64>>();
+        let total: f64 = heads.iter().sum();
+        (v, heads.iter().map(|h| h * length / total).collect())
+    }
+
+    /// A straight platoon's common speed (`initial.speed`, or the leader
+    /// profile's) and headways (`initial.spacing` in metres, or each
+    /// vehicle's equilibrium headway at that speed).
+    fn straight_start(
+        &self,
+        eq: &Equilibria,
+        profile: &LeaderProfile,
+    ) -> Result<(f64, Vec<f64>), ScenarioError> {
+        let init = &self.file.initial;
+        let v = match &init.speed {
+            Some(SpeedInit::Value(v)) => *v,
+            _ => profile.initial_speed(),
+        };
+        let heads = (0..eq.specs.len())
+            .map(|i| match init.spacing {
+                Some(Spacing::Headway(h)) => Ok(h),
+                _ if i == 0 => Ok(f64::INFINITY),
+                _ => eq.headway(i, v).or_else(|| eq.mean(v)).ok_or_else(|| {
+                    self.err(
+                        "initial.spacing",
+                        format!("no equilibrium headway exists at the leader's speed {v} m/s: give a headway in metres"),
+                    )
+                }),
+            })
+            .collect::<Result<Vec<f64>, _>>()?;
+        Ok((v, heads))
+    }
+
+    /// Equilibrium speed at headway `h` of the scenario's typical human: the
+    /// mean over the inventory, or the central value of each parameter.
+    fn reference_human_speed(&self, h: f64) -> f64 {
+        let l = self.file.vehicles.length;
+        if let Some(inv) = &self.inventory {
+            let s: f64 = inv
+                .entries
+                .iter()
+                .map(|e| e.params.equilibrium_speed(h, l, 0.0))
+                .sum();
+            return s / inv.entries.len() as f64;
+        }
+        let central: std::collections::BTreeMap<String, ParamSpec> = self
+            .file
+            .humans
+            .params
+            .iter()
+            .map(|(k, p)| {
+                let c = match p {
+                    ParamSpec::Fixed(x) => *x,
+                    ParamSpec::Dist(Dist::Normal { mean, min, max, .. }) => mean.clamp(*min, *max),
+                    ParamSpec::Dist(Dist::Uniform { low, high }) => 0.5 * (low + high),
+                    ParamSpec::Dist(Dist::Lognormal { median, .. }) => *median,
+                };
+                (k.clone(), ParamSpec::Fixed(c))
+            })
+            .collect();
+        let name = self.file.humans.model.as_deref().unwrap_or("fvdm");
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        draw::model(name, &central, &mut rng).equilibrium_speed(h, l, 0.0)
+    }
+}
+
+/// The vehicles' equilibrium headways at a common speed, before their
+/// placement.
+struct Equilibria<'a> {
+    specs: &'a [VehicleSpec],
+    ring: bool,
+    /// A fixed `v*` is the CAVs' target speed whatever the common speed.
+    fixed_vstar: Option<f64>,
+}
+
+impl Equilibria<'_> {
+    /// Equilibrium headway of vehicle `i` at common speed `v`, if it has
+    /// one: not the head of a straight platoon, nor a CAV without a target
+    /// headway or a gap term.
+    fn headway(&self, i: usize, v: f64) -> Option<f64> {
+        let lead = leader(i, self.specs.len(), self.ring)?;
+        match &self.specs[i].model {
+            Model::Cav(c) if c.lambda3.is_nan() || c.k1 == 0.0 => None,
+            m => m.equilibrium_headway(v, self.specs[lead].length, self.fixed_vstar.unwrap_or(v)),
+        }
+    }
+
+    /// The mean equilibrium headway at `v` over the vehicles that have one.
+    fn mean(&self, v: f64) -> Option<f64> {
+        let mut s = 0.0;
+        let mut c = 0;
+        for i in 0..self.specs.len() {
+            if let Some(h) = self.headway(i, v) {
+                s += h;
+                c += 1;
+            }
+        }
+        (c > 0).then(|| s / c as f64)
+    }
+}
+
+/// The common speed at which the mean equilibrium headway equals `target`,
+/// by bisection (the headway grows with speed for every law here). Falls
+/// back to the ends of the speed range when no such speed exists.
+fn solve_speed(mean_eq: impl Fn(f64) -> Option<f64>, target: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, 0.0f64);
+    // largest speed with a defined mean headway
+    let mut probe = 1.0;
+    while probe < 200.0 && mean_eq(probe).is_some() {
+        hi = probe;
+        probe *= 1.5;
+    }
+    let mut step = probe - hi;
+    for _ in 0..60 {
+        step *= 0.5;
+        if mean_eq(hi + step).is_some() {
+            hi += step;
+        }
+    }
+    match (mean_eq(lo), mean_eq(hi)) {
+        (Some(h0), _) if h0 >= target => return 0.0,
+        (_, Some(h1)) if h1 <= target => return hi,
+        (None, _) => return 0.0,
+        _ => {}
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        match mean_eq(mid) {
+            Some(h) if h < target => lo = mid,
+            _ => hi = mid,
+        }
+    }
+    0.5 * (lo + hi)
+}

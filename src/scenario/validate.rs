@@ -1,0 +1,389 @@
+//! Validation of a parsed scenario, one function per section. The sections
+//! are checked in the order of [`Scenario::validate`], so a file with several
+//! mistakes reports the same first one (`tests/bad_scenarios/`).
+//!
+//! Validation also completes the scenario from the files it names: the
+//! leader's trace, the driver inventory and the design's gains.
+
+use super::draw;
+use super::load;
+use super::schema::*;
+use super::{Scenario, ScenarioError};
+use crate::model::VStarSource;
+use crate::sim::LeaderProfile;
+
+impl Scenario {
+    pub(super) fn validate(&mut self) -> Result<(), ScenarioError> {
+        self.validate_time()?;
+        self.validate_vehicles()?;
+        self.validate_road()?;
+        self.validate_initial()?;
+        self.validate_leader()?;
+        self.validate_humans()?;
+        self.validate_cav()?;
+        self.validate_realism()
+    }
+
+    fn validate_time(&self) -> Result<(), ScenarioError> {
+        let t = &self.file.time;
+        if !(t.dt > 0.0 && t.dt.is_finite()) {
+            return Err(self.err(
+                "time.dt",
+                format!("must be a positive number of seconds, found {}", t.dt),
+            ));
+        }
+        if !(t.duration > 0.0 && t.duration.is_finite()) {
+            return Err(self.err(
+                "time.duration",
+                format!("must be positive, found {}", t.duration),
+            ));
+        }
+        if !(t.warmup >= 0.0 && t.warmup < t.duration) {
+            return Err(self.err(
+                "time.warmup",
+                format!(
+                    "must be in [0, duration = {}), found {}",
+                    t.duration, t.warmup
+                ),
+            ));
+        }
+        let interval = self.file.output.interval;
+        if !(interval >= t.dt - 1e-12 && interval.is_finite()) {
+            return Err(self.err(
+                "output.interval",
+                format!("must be at least dt = {}, found {}", t.dt, interval),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_vehicles(&self) -> Result<(), ScenarioError> {
+        let v = &self.file.vehicles;
+        if v.count == 0 {
+            return Err(self.err("vehicles.count", "must be at least 1"));
+        }
+        if !(v.length > 0.0 && v.length.is_finite()) {
+            return Err(self.err(
+                "vehicles.length",
+                format!("must be positive, found {}", v.length),
+            ));
+        }
+        if let Some(l) = v.cav_length {
+            if !(l > 0.0 && l.is_finite()) {
+                return Err(self.err(
+                    "vehicles.cav_length",
+                    format!("must be positive, found {l}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The road against its leader and the initial spacing it allows.
+    fn validate_road(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        let v = &f.vehicles;
+        match (&f.road, &f.leader) {
+            (Road::Ring { length }, leader) => {
+                if leader.is_some() {
+                    return Err(self.err("leader", "a ring has no leader profile: remove [leader]"));
+                }
+                let lmax = v.length.max(v.cav_length.unwrap_or(v.length));
+                let need = v.count as f64 * lmax;
+                if *length <= need || length.is_nan() {
+                    return Err(self.err(
+                        "road.length",
+                        format!(
+                            "a ring of {length} m is too short for {} vehicles of {lmax} m (they need more than {need} m)",
+                            v.count
+                        ),
+                    ));
+                }
+                if let Some(Spacing::Headway(_)) = f.initial.spacing {
+                    return Err(self.err(
+                        "initial.spacing",
+                        "on a ring the spacing is \"uniform\" or \"equilibrium\", not a number",
+                    ));
+                }
+            }
+            (Road::Straight, None) => {
+                return Err(self.err("leader", "a straight road needs a [leader] profile"));
+            }
+            (Road::Straight, Some(_)) => {
+                if let Some(Spacing::Named(SpacingRule::Uniform)) = f.initial.spacing {
+                    return Err(self.err(
+                        "initial.spacing",
+                        "on a straight road give a headway in metres or \"equilibrium\"",
+                    ));
+                }
+                if let Some(Spacing::Headway(h)) = f.initial.spacing {
+                    if h <= v.length || h.is_nan() {
+                        return Err(self.err(
+                            "initial.spacing",
+                            format!(
+                                "a headway of {h} m is not longer than a vehicle ({} m)",
+                                v.length
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The perturbation's vehicle and the initial speed (the spacing is
+    /// checked with the road).
+    fn validate_initial(&self) -> Result<(), ScenarioError> {
+        let init = &self.file.initial;
+        if let Some(p) = &init.perturbation {
+            if p.vehicle >= self.vehicle_count() {
+                return Err(self.err(
+                    "initial.perturbation.vehicle",
+                    format!(
+                        "there is no vehicle {} (ids are 0..{})",
+                        p.vehicle,
+                        self.vehicle_count() - 1
+                    ),
+                ));
+            }
+        }
+        if let Some(SpeedInit::Value(s)) = init.speed {
+            if !(s >= 0.0 && s.is_finite()) {
+                return Err(self.err("initial.speed", format!("must be >= 0, found {s}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads a trace leader's file into the profile.
+    fn validate_leader(&mut self) -> Result<(), ScenarioError> {
+        if let Some(LeaderProfile::Trace { file, .. }) = &self.file.leader {
+            let path = self.resolve(file);
+            let (t, vs) = load::read_trace(&path).map_err(|m| self.err("leader.file", m))?;
+            if let Some(LeaderProfile::Trace { t: tt, v: vv, .. }) = &mut self.file.leader {
+                *tt = t;
+                *vv = vs;
+            }
+        }
+        if let Some(LeaderProfile::Sine { period, .. }) = &self.file.leader {
+            if *period <= 0.0 || period.is_nan() {
+                return Err(self.err("leader.period", format!("must be positive, found {period}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// The humans' law (an inventory, or a model with its parameters), their
+    /// delay and the overrides behind a CAV.
+    fn validate_humans(&mut self) -> Result<(), ScenarioError> {
+        let inventory = self.file.humans.inventory.as_ref().map(|p| self.resolve(p));
+        match inventory {
+            Some(path) => self.validate_inventory(&path)?,
+            None => self.validate_human_law()?,
+        }
+        let h = &self.file.humans;
+        if let Some(tau) = &h.tau {
+            draw::check_spec(tau, 0.0).map_err(|m| self.err("humans.tau", m))?;
+        }
+        if let Some(b) = &h.behind_cav {
+            let model = match (&self.inventory, h.model.as_deref()) {
+                (Some(inv), _) => inv.entries[0].params.name().to_string(),
+                (None, Some(m)) => m.to_string(),
+                (None, None) => unreachable!("checked above"),
+            };
+            draw::check_params(&model, &b.params, false)
+                .map_err(|(k, m)| self.err(&format!("humans.behind_cav.params.{k}"), m))?;
+            if let Some(tau) = &b.tau {
+                draw::check_spec(tau, 0.0).map_err(|m| self.err("humans.behind_cav.tau", m))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads `humans.inventory`, keeps its stable drivers if asked and
+    /// checks the sampling.
+    fn validate_inventory(&mut self, path: &std::path::Path) -> Result<(), ScenarioError> {
+        let h = &self.file.humans;
+        if !path.exists() {
+            return Err(self.err(
+                "humans.inventory",
+                format!("file not found: {}", path.display()),
+            ));
+        }
+        if h.model.is_some() || !h.params.is_empty() {
+            return Err(self.err(
+                "humans.inventory",
+                "give either an inventory or model and params, not both",
+            ));
+        }
+        let mut inv = load::read_inventory(path).map_err(|m| self.err("humans.inventory", m))?;
+        if h.stable_only {
+            let all = inv.entries.len();
+            inv.entries.retain(|e| e.tau < e.gains.delay_margin());
+            if inv.entries.is_empty() {
+                return Err(self.err(
+                    "humans.stable_only",
+                    format!(
+                        "none of the {all} drivers of {} is locally stable",
+                        path.display()
+                    ),
+                ));
+            }
+        }
+        match h.sampling.as_deref() {
+            None | Some("best") => {}
+            Some("ensemble") => {
+                if let Some(e) = inv.entries.iter().find(|e| e.ensemble.is_empty()) {
+                    return Err(self.err(
+                        "humans.sampling",
+                        format!(
+                            "driver {} of {} has no ensemble: calibrate with --restarts K (K > 1), or sample the best fits",
+                            e.pair_id,
+                            path.display()
+                        ),
+                    ));
+                }
+                if h.stable_only {
+                    for e in &mut inv.entries {
+                        e.ensemble.retain(|m| m.within_delay_margin);
+                    }
+                    inv.entries.retain(|e| !e.ensemble.is_empty());
+                }
+                self.ensemble = true;
+            }
+            Some(other) => {
+                return Err(self.err(
+                    "humans.sampling",
+                    format!("expected \"best\" or \"ensemble\", found \"{other}\""),
+                ))
+            }
+        }
+        self.inventory = Some(inv);
+        Ok(())
+    }
+
+    /// `humans.model` and its parameters, when there is no inventory.
+    fn validate_human_law(&self) -> Result<(), ScenarioError> {
+        let h = &self.file.humans;
+        let model = h.model.as_deref().ok_or_else(|| {
+            self.err(
+                "humans.model",
+                "missing: give a model (fvdm, ovm, idm, krauss) or an inventory",
+            )
+        })?;
+        draw::check_params(model, &h.params, true).map_err(|(k, m)| {
+            let key = if k.is_empty() {
+                "humans.model".into()
+            } else {
+                format!("humans.params.{k}")
+            };
+            self.err(&key, m)
+        })?;
+        // the emergency deceleration must allow the law's own braking
+        if model == "krauss" {
+            if let Some(d) = draw::largest(&h.params, "decel") {
+                if h.accel_min > -d {
+                    return Err(self.err(
+                        "humans.accel_min",
+                        format!(
+                            "a Krauss driver brakes at up to decel = {d} m/s^2 in normal driving, so the \
+                             emergency bound accel_min must be at most -{d}, found {}",
+                            h.accel_min
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// How many CAVs, their gains (inline or from a design file), delay and
+    /// `v*` source.
+    fn validate_cav(&mut self) -> Result<(), ScenarioError> {
+        let Some(c) = &self.file.cav else {
+            return Ok(());
+        };
+        match (c.count, c.penetration) {
+            (Some(_), Some(_)) => {
+                return Err(self.err("cav", "give count or penetration, not both"));
+            }
+            (None, None) => return Err(self.err("cav", "give count or penetration")),
+            (None, Some(p)) if !(0.0..=1.0).contains(&p) => {
+                return Err(self.err("cav.penetration", format!("must be in [0, 1], found {p}")));
+            }
+            _ => {}
+        }
+        let n = self.cav_count();
+        let eligible = self.eligible().len();
+        if n > eligible {
+            return Err(self.err(
+                "cav.count",
+                format!("{n} CAVs do not fit among {eligible} vehicles"),
+            ));
+        }
+        self.validate_gains()?;
+        let c = self.file.cav.as_ref().unwrap();
+        if !(c.tau >= 0.0 && c.tau.is_finite()) {
+            return Err(self.err("cav.tau", format!("must be >= 0, found {}", c.tau)));
+        }
+        self.validate_v_star(c.v_star)
+    }
+
+    /// `cav.gains` or `cav.design`, the design's gains read into the
+    /// scenario.
+    fn validate_gains(&mut self) -> Result<(), ScenarioError> {
+        let c = self.file.cav.as_ref().unwrap();
+        match (&c.gains, &c.design) {
+            (Some(_), Some(_)) => Err(self.err("cav", "give gains or design, not both")),
+            (None, None) => Err(self.err("cav.gains", "missing: give gains or a design file")),
+            (Some(g), None) => {
+                for (k, x) in [("k1", g.k1), ("k2", g.k2), ("k3", g.k3)] {
+                    if !x.is_finite() {
+                        return Err(self.err(&format!("cav.gains.{k}"), "must be a finite number"));
+                    }
+                }
+                Ok(())
+            }
+            (None, Some(d)) => {
+                let path = self.resolve(d);
+                let gains = load::read_design(&path).map_err(|m| self.err("cav.design", m))?;
+                self.design_gains = Some(gains);
+                Ok(())
+            }
+        }
+    }
+
+    fn validate_v_star(&self, src: VStarSource) -> Result<(), ScenarioError> {
+        let at_least = |key: &str, x: f64, low: f64| {
+            if x >= low && x.is_finite() {
+                Ok(())
+            } else {
+                Err(self.err(
+                    &format!("cav.v_star.{key}"),
+                    format!("must be >= {low}, found {x}"),
+                ))
+            }
+        };
+        match src {
+            VStarSource::Fixed { value } => at_least("value", value, 0.0),
+            VStarSource::MeanSpeed => Ok(()),
+            VStarSource::Ahead {
+                count,
+                range,
+                delay,
+                filter,
+            } => {
+                if count == 0 {
+                    return Err(self.err("cav.v_star.count", "must be >= 1, found 0"));
+                }
+                if range.is_nan() || range <= 0.0 {
+                    let msg = format!("must be > 0 (metres), found {range}");
+                    return Err(self.err("cav.v_star.range", msg));
+                }
+                at_least("delay", delay, 0.0)?;
+                at_least("filter", filter, 0.0)
+            }
+        }
+    }
+}

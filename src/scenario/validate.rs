@@ -1,6 +1,7 @@
 //! Validation of a parsed scenario, one function per section. The sections
-//! are checked in the order of [`Scenario::validate`], so a file with several
-//! mistakes reports the same first one (`tests/bad_scenarios/`).
+//! are checked in the order of `validate` below, and a file with several
+//! mistakes reports the first in that order (each file of
+//! `tests/bad_scenarios/` names the message it expects).
 //!
 //! Validation also completes the scenario from the files it names: the
 //! leader's trace, the driver inventory and the design's gains.

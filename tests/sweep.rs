@@ -233,7 +233,10 @@ fn v_star_option_equals_editing_the_file_and_is_recorded() {
     sweep(&sc, &a, &["--v-star", keys]);
     sweep(&edited, &b, &[]);
     let rows = |d: &Path| {
-        let mut l: Vec<String> = read(&d.join("sweep.csv")).lines().map(String::from).collect();
+        let mut l: Vec<String> = read(&d.join("sweep.csv"))
+            .lines()
+            .map(String::from)
+            .collect();
         l.sort();
         l
     };
@@ -250,5 +253,8 @@ fn v_star_option_equals_editing_the_file_and_is_recorded() {
         .output()
         .unwrap();
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && e.contains("--v-star") && e.contains("range"), "{e}");
+    assert!(
+        !o.status.success() && e.contains("--v-star") && e.contains("range"),
+        "{e}"
+    );
 }

@@ -18,8 +18,11 @@ pub struct SafeSpeed {
     /// `1 / (2 b_l)` with `b_l` the one it assumes its leader capable of,
     /// `tau / 2 + theta` and `tau / 2`, with `tau` the reaction time (the
     /// driver's delay) and `theta` the time the new speed is kept before
-    /// braking (the step). Five numbers, so the engine's stride stays short.
+    /// braking (the step).
     k: [f64; 4],
+    /// `b` again, as `0.5 / k[0]` (the same bits as forming it when the cap
+    /// binds, one division fewer there).
+    b: f64,
 }
 
 impl SafeSpeed {
@@ -27,14 +30,16 @@ impl SafeSpeed {
     /// brake at `leader_decel` (m/s^2), stopping `min_gap` behind it (m),
     /// reacting after `reaction` and keeping its new speed `margin` (s).
     pub fn new(decel: f64, leader_decel: f64, min_gap: f64, reaction: f64, margin: f64) -> Self {
+        let k = [
+            0.5 / decel,
+            0.5 / leader_decel,
+            0.5 * reaction + margin,
+            0.5 * reaction,
+        ];
         SafeSpeed {
             min_gap,
-            k: [
-                0.5 / decel,
-                0.5 / leader_decel,
-                0.5 * reaction + margin,
-                0.5 * reaction,
-            ],
+            k,
+            b: 0.5 / k[0],
         }
     }
 
@@ -49,7 +54,7 @@ impl SafeSpeed {
 
     /// The driver's braking deceleration `b` (m/s^2).
     pub fn decel(&self) -> f64 {
-        0.5 / self.k[0]
+        self.b
     }
 
     /// The deceleration `b_l` it assumes its leader capable of (m/s^2).
@@ -77,18 +82,29 @@ impl SafeSpeed {
     /// <= R` (Eq. S1 before solving for `u`).
     #[inline(always)]
     pub fn allows(&self, u: f64, s: f64, v: f64, vl: f64) -> bool {
-        u * (self.k[2] + u * self.k[0]) <= self.room(s, v, vl)
+        self.allows_in(u, self.room(s, v, vl))
+    }
+
+    /// [`SafeSpeed::allows`] given the room `r`.
+    #[inline(always)]
+    fn allows_in(&self, u: f64, r: f64) -> bool {
+        u * (self.k[2] + u * self.k[0]) <= r
     }
 
     /// The safe speed: the positive root of Eq. S1, or 0 when even a
     /// standing start is not safe.
     #[inline(always)]
     pub fn speed(&self, s: f64, v: f64, vl: f64) -> f64 {
-        let r = self.room(s, v, vl);
+        self.speed_in(self.room(s, v, vl))
+    }
+
+    /// [`SafeSpeed::speed`] given the room `r`.
+    #[inline(always)]
+    fn speed_in(&self, r: f64) -> f64 {
         if r <= 0.0 {
             return 0.0;
         }
-        let (k, b) = (self.k[2], self.decel());
+        let (k, b) = (self.k[2], self.b);
         b * ((k * k + 2.0 * r / b).sqrt() - k)
     }
 
@@ -102,10 +118,19 @@ impl SafeSpeed {
         // a negative u may fail the test; the safe speed, >= 0, then
         // leaves `a` as it is
         let u = v_now + a * dt;
-        if self.allows(u, s, v, vl) {
+        let r = self.room(s, v, vl);
+        if self.allows_in(u, r) {
             return a;
         }
-        a.min((self.speed(s, v, vl) - v_now) / dt)
+        self.bind(a, r, v_now, dt)
+    }
+
+    /// The binding cap given the room `r`, out of line: rare in flow, and
+    /// the test above then reads the constants straight from memory.
+    #[cold]
+    #[inline(never)]
+    fn bind(&self, a: f64, r: f64, v_now: f64, dt: f64) -> f64 {
+        a.min((self.speed_in(r) - v_now) / dt)
     }
 }
 

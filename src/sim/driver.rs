@@ -99,6 +99,11 @@ impl Extras {
         self.on = self.noisy || self.safety.iter().any(|s| !s.is_none());
     }
 
+    /// Whether any driver has noise.
+    pub fn noisy(&self) -> bool {
+        self.noisy
+    }
+
     /// The current noise term of vehicle `i` (m/s^2).
     pub fn noise_of(&self, i: usize) -> f64 {
         self.xi[i]

@@ -349,24 +349,41 @@ impl Sim {
             dt,
             t_new,
         };
-        // monomorphised per delay presence, update rule, safety rule or noise
-        // (extras) and SUMO view, so the loop carries no per-vehicle branch on
-        // any; without a view the hook is an empty closure and the code that
-        // of an engine without views
+        // monomorphised per delay presence, update rule, safety rule, noise
+        // and SUMO view, so the loop carries no per-vehicle branch on any;
+        // without a view the hook is an empty closure and the code that of an
+        // engine without views. Noise runs cap too (some drivers may have a
+        // rule); rules without noise skip the noise term.
         use UpdateRule::{Ballistic, Euler};
         let none = |_: lanes::ViewIn<'_>| {};
-        let on = extras.on;
+        let (cap, noisy) = (extras.on, extras.noisy());
         match (hist.as_mut(), rule, view.as_ref()) {
-            (Some(hs), Ballistic, None) if on => {
-                pass.run::<true, true, true>(first, Some(hs), none)
+            (Some(hs), Ballistic, None) if noisy => {
+                pass.run::<true, true, true, true>(first, Some(hs), none)
             }
-            (Some(hs), Euler, None) if on => pass.run::<true, false, true>(first, Some(hs), none),
-            (None, Ballistic, None) if on => pass.run::<false, true, true>(first, None, none),
-            (None, Euler, None) if on => pass.run::<false, false, true>(first, None, none),
-            (Some(hs), Ballistic, None) => pass.run::<true, true, false>(first, Some(hs), none),
-            (Some(hs), Euler, None) => pass.run::<true, false, false>(first, Some(hs), none),
-            (None, Ballistic, None) => pass.run::<false, true, false>(first, None, none),
-            (None, Euler, None) => pass.run::<false, false, false>(first, None, none),
+            (Some(hs), Euler, None) if noisy => {
+                pass.run::<true, false, true, true>(first, Some(hs), none)
+            }
+            (None, Ballistic, None) if noisy => {
+                pass.run::<false, true, true, true>(first, None, none)
+            }
+            (None, Euler, None) if noisy => pass.run::<false, false, true, true>(first, None, none),
+            (Some(hs), Ballistic, None) if cap => {
+                pass.run::<true, true, true, false>(first, Some(hs), none)
+            }
+            (Some(hs), Euler, None) if cap => {
+                pass.run::<true, false, true, false>(first, Some(hs), none)
+            }
+            (None, Ballistic, None) if cap => {
+                pass.run::<false, true, true, false>(first, None, none)
+            }
+            (None, Euler, None) if cap => pass.run::<false, false, true, false>(first, None, none),
+            (Some(hs), Ballistic, None) => {
+                pass.run::<true, true, false, false>(first, Some(hs), none)
+            }
+            (Some(hs), Euler, None) => pass.run::<true, false, false, false>(first, Some(hs), none),
+            (None, Ballistic, None) => pass.run::<false, true, false, false>(first, None, none),
+            (None, Euler, None) => pass.run::<false, false, false, false>(first, None, none),
             (hs, rule, Some(view)) => {
                 pass = pass.run_viewed(first, hs, rule, |st| {
                     view.constrain(st, length, kind, first)
@@ -442,19 +459,27 @@ impl Pass<'_> {
         // SUMO's drivers have no cavsim safety rule or noise: raw laws
         match (hist, rule) {
             (Some(hs), UpdateRule::Ballistic) => {
-                self.run::<true, true, false>(first, Some(hs), &see)
+                self.run::<true, true, false, false>(first, Some(hs), &see)
             }
-            (Some(hs), UpdateRule::Euler) => self.run::<true, false, false>(first, Some(hs), &see),
-            (None, UpdateRule::Ballistic) => self.run::<false, true, false>(first, None, &see),
-            (None, UpdateRule::Euler) => self.run::<false, false, false>(first, None, &see),
+            (Some(hs), UpdateRule::Euler) => {
+                self.run::<true, false, false, false>(first, Some(hs), &see)
+            }
+            (None, UpdateRule::Ballistic) => {
+                self.run::<false, true, false, false>(first, None, &see)
+            }
+            (None, UpdateRule::Euler) => self.run::<false, false, false, false>(first, None, &see),
         }
         self
     }
 
-    /// The law of vehicle `i` from its (delayed) inputs; with `EXTRA`, plus
-    /// its noise and capped by its safety rule.
+    /// The law of vehicle `i` from its (delayed) inputs; with `NOISE`, plus
+    /// its noise; with `CAP`, capped by its safety rule.
     #[inline(always)]
-    fn law<const DELAYED: bool, const EXTRA: bool>(&self, i: usize, hist: Option<&History>) -> f64 {
+    fn law<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+        &self,
+        i: usize,
+        hist: Option<&History>,
+    ) -> f64 {
         let (hd, vd, dvd) = match hist {
             Some(hs) if DELAYED => hs.delayed(i, self.delay[i]),
             _ => (self.h[i], self.v[i], self.dv[i]),
@@ -462,9 +487,12 @@ impl Pass<'_> {
         let ll = self.leader_len[i];
         let mut acc =
             self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star[i], self.law_const[i]);
-        if EXTRA {
+        if NOISE {
+            acc += self.xi[i];
+        }
+        if CAP {
             let vl = vd + dvd;
-            acc = self.safety[i].cap(acc + self.xi[i], hd - ll, vd, vl, self.v[i], self.dt);
+            acc = self.safety[i].cap(acc, hd - ll, vd, vl, self.v[i], self.dt);
         }
         bound(acc, self.a_lo[i], self.a_hi[i])
     }
@@ -486,7 +514,7 @@ impl Pass<'_> {
     /// vehicle `i >= 1` getting its new headway right after its update (its
     /// leader `i - 1` being already updated).
     #[inline(always)]
-    fn run<const DELAYED: bool, const BALLISTIC: bool, const EXTRA: bool>(
+    fn run<const DELAYED: bool, const BALLISTIC: bool, const CAP: bool, const NOISE: bool>(
         &mut self,
         first: usize,
         mut hist: Option<&mut History>,
@@ -494,7 +522,7 @@ impl Pass<'_> {
     ) {
         let n = self.x.len();
         for i in first..n {
-            self.a[i] = self.law::<DELAYED, EXTRA>(i, hist.as_deref());
+            self.a[i] = self.law::<DELAYED, CAP, NOISE>(i, hist.as_deref());
         }
         // between the laws and the updates: SUMO's look-ahead, if any (slices
         // only, so the pass itself does not escape the loops)

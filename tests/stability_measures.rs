@@ -349,3 +349,34 @@ fn a_gap_free_cav_gets_no_free_pass_once_it_hears_its_leader() {
         assert!(heard.n_stable < 100, "k2 {k2}: still saturated");
     }
 }
+
+#[test]
+fn a_design_over_speeds_scores_each_triple_at_its_worst_speed() {
+    let inv = inventory();
+    let at = |v: f64| humans_from_inventory(&inv, GainSource::Speed { speed: v }).unwrap();
+    let s = Settings {
+        grid: 6,
+        freqs: 100,
+        humans: 20,
+        draws: 3,
+        refine: false,
+        ..Settings::default()
+    };
+    let (a, b) = (at(6.0), at(10.0));
+    let mut both = Problem::new(&a, s.clone());
+    both.others = vec![Problem::new(&b, s.clone())];
+    let (alone_a, alone_b) = (Problem::new(&a, s.clone()), Problem::new(&b, s));
+    let mut differ = 0;
+    for k in [
+        [0.0, 0.5, 0.2],
+        [0.0, 2.0, 1.0],
+        [0.3, 1.0, 0.8],
+        [0.1, 3.0, 3.0],
+    ] {
+        let (sa, sb) = (alone_a.score(k).score, alone_b.score(k).score);
+        assert_eq!(both.score(k).score, sa.min(sb), "{k:?}");
+        differ += (sa != sb) as usize;
+    }
+    // the two speeds are different operating points for these drivers
+    assert!(differ > 0);
+}

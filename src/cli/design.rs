@@ -81,6 +81,10 @@ pub struct DesignArgs {
     /// most this multiple of the head's.
     #[arg(long, default_value_t = 1.0)]
     pub variance_ratio: f64,
+    /// Design for the worst of these common speeds (m/s): every human's
+    /// gains recomputed at its equilibrium for each (as --speed does).
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["speed", "headway"])]
+    pub speeds: Vec<f64>,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq)]
@@ -196,14 +200,43 @@ impl DesignArgs {
 
 pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
     let settings = args.settings()?;
-    let (pool, excluded) = args.humans_from.pool()?;
+    let at = |speed: Option<f64>| {
+        let mut g = args.humans_from.clone();
+        if speed.is_some() {
+            g.speed = speed;
+        }
+        g
+    };
+    let from = at(args.speeds.first().copied());
+    let (pool, excluded) = from.pool()?;
+    let others = args
+        .speeds
+        .iter()
+        .skip(1)
+        .map(|&v| Ok(at(Some(v)).pool()?.0));
+    let others: Vec<Vec<Human>> = others.collect::<anyhow::Result<_>>()?;
     let (mut rep, problem, _) = design::run(
         &pool,
         settings,
         args.report_draws,
         &args.humans_from.inventory.display().to_string(),
-        args.humans_from.source()?,
+        from.source()?,
+        &others,
     );
+    if rep.on_box_edge.iter().any(|&e| e) {
+        println!(
+            "warning: the optimum sits on the upper end of the gain box ({:?} of k1, k2, k3 at --k-max {:?}): the box, not the objective, set it; extend --k-max or state the actuator limit that bounds it",
+            rep.on_box_edge, rep.settings.k_max
+        );
+    }
+    if !args.speeds.is_empty() {
+        for (v, s) in args.speeds.iter().zip(&rep.operating_points) {
+            println!(
+                "  at {v} m/s: score {:.2}, n*_stable {}, n*_s/e {}",
+                s.score, s.n_stable, s.n_se
+            );
+        }
+    }
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir)
             .map_err(|e| anyhow::anyhow!("{}: cannot create plot folder: {e}", dir.display()))?;

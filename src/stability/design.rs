@@ -105,6 +105,9 @@ pub struct Problem {
     f_check: Vec<(f64, Complex64)>,
     /// Per sequence, for the variance objective.
     var_tables: Vec<VarianceTable>,
+    /// The same humans at other operating points (`--speeds`): a triple
+    /// scores its worst over these and this one.
+    pub others: Vec<Problem>,
 }
 
 /// Where a CAV with a heard `v*` is checked for `|T_A(jw)| <= 1` (Eq. 33
@@ -155,6 +158,7 @@ impl Problem {
             f_grid,
             f_check,
             var_tables,
+            others: Vec::new(),
         }
     }
 
@@ -177,9 +181,20 @@ impl Problem {
         })
     }
 
-    /// The objective of one triple; infeasible (Eq. 33 or a negative gain)
-    /// scores minus infinity.
+    /// The objective of one triple: its worst over the operating points;
+    /// infeasible (Eq. 33 or a negative gain) scores minus infinity.
     pub fn score(&self, k: [f64; 3]) -> Score {
+        self.others
+            .iter()
+            .map(|o| o.score_here(k))
+            .fold(
+                self.score_here(k),
+                |a, b| if b.score < a.score { b } else { a },
+            )
+    }
+
+    /// The score of one triple at this operating point alone.
+    pub fn score_here(&self, k: [f64; 3]) -> Score {
         if k.iter().any(|&x| x.is_nan() || x < 0.0) || !self.cav_stable(k) {
             return Score::INFEASIBLE;
         }
@@ -458,6 +473,12 @@ pub struct DesignReport {
     pub distribution: DistributionReport,
     /// Inventory drivers left out as locally unstable (set by the caller).
     pub excluded_locally_unstable: Vec<String>,
+    /// The score at `gains` at each operating point (the first is the
+    /// inventory's or `--speed`'s, then `--speeds` in order; set by the caller).
+    pub operating_points: Vec<Score>,
+    /// Whether each gain of the optimum sits on the upper end of its axis:
+    /// the box, not the objective, set it.
+    pub on_box_edge: [bool; 3],
     pub seconds: f64,
 }
 
@@ -499,10 +520,21 @@ pub fn run(
     report_draws: usize,
     inventory: &str,
     gain_source: super::GainSource,
+    others: &[Vec<Human>],
 ) -> (DesignReport, Problem, Vec<Score>) {
     let t0 = std::time::Instant::now();
-    let p = Problem::new(pool, settings.clone());
+    let mut p = Problem::new(pool, settings.clone());
+    p.others = others
+        .iter()
+        .map(|o| Problem::new(o, settings.clone()))
+        .collect();
     let (o, scores) = search(&p);
+    let at_points: Vec<Score> = std::iter::once(&p)
+        .chain(&p.others)
+        .map(|q| q.score_here(o.best))
+        .collect();
+    let on_box_edge: [bool; 3] =
+        std::array::from_fn(|d| o.best[d] >= settings.k_max[d] * (1.0 - 1e-9));
     let report_seed = settings.seed.wrapping_add(1);
     let fresh = draw_many(pool, settings.humans, report_draws, report_seed);
     let q = Problem::with_sequences(pool, settings.clone(), fresh);
@@ -550,6 +582,8 @@ pub fn run(
             n_se: Distribution::of(&ne),
         },
         excluded_locally_unstable: Vec::new(),
+        operating_points: at_points,
+        on_box_edge,
         seconds: t0.elapsed().as_secs_f64(),
         settings,
     };

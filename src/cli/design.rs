@@ -2,6 +2,7 @@
 //! `n*_s/e`, write `design.json` and the plots.
 
 use super::stability::{check_eta, GainArgs};
+use super::{hearing, Objective};
 use crate::report::plot::{heatmap, lines, lines_scaled, Series};
 use crate::report::write_json;
 use crate::stability::design::{self, Problem, Settings};
@@ -85,36 +86,6 @@ pub struct DesignArgs {
     /// gains recomputed at its equilibrium for each (as --speed does).
     #[arg(long, value_delimiter = ',', conflicts_with_all = ["speed", "headway"])]
     pub speeds: Vec<f64>,
-}
-
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq)]
-pub enum Objective {
-    /// n*_stable and n*_s/e with a constant v* (the paper).
-    Paper,
-    /// The same counts with v* heard from ahead (--v-star).
-    Heard,
-    /// Humans kept below the head's band variance, noise included, v* heard.
-    Variance,
-}
-
-/// The linear theory's `v*` for `objective` and the `--v-star` keys.
-pub fn hearing(objective: Objective, keys: Option<&str>) -> anyhow::Result<Hearing> {
-    match (objective, keys) {
-        (Objective::Paper, None) => Ok(Hearing::Constant),
-        (Objective::Paper, Some(_)) => {
-            anyhow::bail!("--v-star: needs --objective heard (the paper's v* is a constant)")
-        }
-        (_, None) => Ok(Hearing::Leader {
-            delay: 0.0,
-            filter: 0.0,
-        }),
-        (_, Some(k)) => match Hearing::of(&super::parse_v_star("--v-star", k)?) {
-            Hearing::Constant => anyhow::bail!(
-                "--v-star '{k}': a fixed or ring-wide v* is constant in the linear theory: use --objective paper"
-            ),
-            h => Ok(h),
-        },
-    }
 }
 
 impl DesignArgs {
@@ -215,7 +186,7 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
         .skip(1)
         .map(|&v| Ok(at(Some(v)).pool()?.0));
     let others: Vec<Vec<Human>> = others.collect::<anyhow::Result<_>>()?;
-    let (mut rep, problem, _) = design::run(
+    let (mut rep, problem, _) = crate::stability::design_report::run(
         &pool,
         settings,
         args.report_draws,

@@ -13,6 +13,7 @@ pub mod sumo;
 pub mod sweep;
 
 use crate::model::VStarSource;
+use crate::stability::Hearing;
 
 /// A `v*` source from the keys of an inline table, as in a scenario's
 /// `cav.v_star` (`source = "ahead", count = 10, range = 200`; docs/vstar.md);
@@ -41,4 +42,34 @@ pub fn parse_v_star(option: &str, keys: &str) -> anyhow::Result<VStarSource> {
         }
     }
     Ok(src)
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq)]
+pub enum Objective {
+    /// n*_stable and n*_s/e with a constant v* (the paper).
+    Paper,
+    /// The same counts with v* heard from ahead (--v-star).
+    Heard,
+    /// Humans kept below the head's band variance, noise included, v* heard.
+    Variance,
+}
+
+/// The linear theory's `v*` for `objective` and the `--v-star` keys.
+pub fn hearing(objective: Objective, keys: Option<&str>) -> anyhow::Result<Hearing> {
+    match (objective, keys) {
+        (Objective::Paper, None) => Ok(Hearing::Constant),
+        (Objective::Paper, Some(_)) => {
+            anyhow::bail!("--v-star: needs --objective heard (the paper's v* is a constant)")
+        }
+        (_, None) => Ok(Hearing::Leader {
+            delay: 0.0,
+            filter: 0.0,
+        }),
+        (_, Some(k)) => match Hearing::of(&parse_v_star("--v-star", k)?) {
+            Hearing::Constant => anyhow::bail!(
+                "--v-star '{k}': a fixed or ring-wide v* is constant in the linear theory: use --objective paper"
+            ),
+            h => Ok(h),
+        },
+    }
 }

@@ -120,8 +120,8 @@ pub struct StabilityArgs {
     pub band: Band,
     /// `paper`: the CAV's v* constant; `heard`: heard as --v-star says
     /// (as in `cavsim design`).
-    #[arg(long, value_enum, default_value_t = super::design::Objective::Paper)]
-    pub objective: super::design::Objective,
+    #[arg(long, value_enum, default_value_t = super::Objective::Paper)]
+    pub objective: super::Objective,
     /// For `--objective heard`: the keys of a scenario's cav.v_star.
     #[arg(long, value_name = "KEYS")]
     pub v_star: Option<String>,
@@ -244,7 +244,7 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
     }
     let grid = FreqGrid::for_pool(&pool, args.band, args.freqs);
     let table = PlatoonTable::new(&PoolTable::new(&pool, grid), &seq);
-    let hearing = super::design::hearing(args.objective, args.v_star.as_deref())?;
+    let hearing = super::hearing(args.objective, args.v_star.as_deref())?;
     let m = table.measures_heard(&cav, args.eta, &hearing);
     if hearing != Hearing::Constant {
         println!(

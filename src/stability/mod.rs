@@ -13,9 +13,11 @@
 //! - [`variance`]: speed variance along a platoon of noisy humans (the
 //!   variance objective).
 //! - [`design`]: the gain search (grid, then local refinement).
+//! - [`design_report`]: what the search reports (`design.json`).
 
 pub mod critical;
 pub mod design;
+pub mod design_report;
 pub mod humans;
 pub mod platoon;
 pub mod tf;

@@ -380,3 +380,25 @@ fn a_design_over_speeds_scores_each_triple_at_its_worst_speed() {
     // the two speeds are different operating points for these drivers
     assert!(differ > 0);
 }
+
+#[test]
+fn the_paper_objective_still_gives_k1_zero_and_k2_near_eta_k3() {
+    // the paper's optimum on the string-unstable test inventory (results/design.md)
+    let pool = pool();
+    for eta in [1.0, 2.0] {
+        let s = Settings {
+            grid: 25,
+            eta,
+            ..Settings::default()
+        };
+        assert_eq!(s.hearing, Hearing::Constant);
+        let (o, _) = search(&Problem::new(&pool, s));
+        let ratio = o.best[1] / o.best[2];
+        eprintln!("eta {eta}: best {:?}, k2/k3 {ratio:.3}", o.best);
+        assert_eq!(o.best[0], 0.0);
+        assert!(
+            (ratio / eta - 1.0).abs() < 0.25,
+            "eta {eta}: k2/k3 = {ratio}"
+        );
+    }
+}

@@ -130,6 +130,31 @@ fn bad_input_fails_cleanly() {
     assert!(e.contains("--gains") && e.contains("three"), "{e}");
     let e = err(&["design", "--inventory", INV, "--eta=-1", "--out", outs]);
     assert!(e.contains("--eta"), "{e}");
+    let d = |extra: &[&str]| {
+        let mut a = vec!["design", "--inventory", INV, "--out", outs];
+        a.extend_from_slice(extra);
+        err(&a)
+    };
+    let e = d(&["--v-star", r#"source = "ahead", count = 2, range = 50"#]);
+    assert!(e.contains("--v-star") && e.contains("--objective"), "{e}");
+    let e = d(&[
+        "--objective",
+        "heard",
+        "--v-star",
+        r#"source = "ahead", count = 2"#,
+    ]);
+    assert!(e.contains("--v-star") && e.contains("range"), "{e}");
+    let e = d(&[
+        "--objective",
+        "heard",
+        "--v-star",
+        r#"source = "mean_speed""#,
+    ]);
+    assert!(e.contains("constant in the linear theory"), "{e}");
+    let e = d(&["--objective", "variance", "--noise", "0.2"]);
+    assert!(e.contains("--noise"), "{e}");
+    let e = d(&["--speeds", "3,-5"]);
+    assert!(e.contains("--speeds") && e.contains("-5"), "{e}");
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, r#"{"format": "cavsim-inventory/1", "entries": [{"pair_id": "a", "params": {"model": "fvdm", "alpha": 1.0}, "mean_headway": 10.0, "gains": {"k1": 1, "k2": 1, "k3": 0}}]}"#).unwrap();
     let e = err(&[

@@ -171,6 +171,9 @@ impl DesignArgs {
 
 pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
     let settings = args.settings()?;
+    if let Some(v) = args.speeds.iter().find(|v| !(**v >= 0.0 && v.is_finite())) {
+        anyhow::bail!("--speeds: every speed must be >= 0 m/s, found {v}");
+    }
     let at = |speed: Option<f64>| {
         let mut g = args.humans_from.clone();
         if speed.is_some() {

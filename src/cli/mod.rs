@@ -59,7 +59,7 @@ pub fn hearing(objective: Objective, keys: Option<&str>) -> anyhow::Result<Heari
     match (objective, keys) {
         (Objective::Paper, None) => Ok(Hearing::Constant),
         (Objective::Paper, Some(_)) => {
-            anyhow::bail!("--v-star: needs --objective heard (the paper's v* is a constant)")
+            anyhow::bail!("--v-star: needs --objective heard or variance (the paper's v* is a constant)")
         }
         (_, None) => Ok(Hearing::Leader {
             delay: 0.0,

@@ -258,3 +258,26 @@ fn v_star_option_equals_editing_the_file_and_is_recorded() {
         "{e}"
     );
 }
+
+#[test]
+fn bad_rate_lists_are_refused_before_anything_runs() {
+    use cavsim::sweep::parse_rates;
+    assert_eq!(
+        parse_rates("0:1:0.25").unwrap(),
+        vec![0.0, 0.25, 0.5, 0.75, 1.0]
+    );
+    assert_eq!(parse_rates("0,0.1").unwrap(), vec![0.0, 0.1]);
+    for (bad, says) in [
+        ("0:inf:1", "stop <= 1"),
+        ("0:1:1e-12", "step of at least 1e-6"),
+        ("0:1:nan", "step"),
+        ("0,0.5,0.5", "given twice"),
+        ("0,1.5", "outside [0, 1]"),
+    ] {
+        let e = parse_rates(bad).unwrap_err().to_string();
+        assert!(
+            e.contains("--penetration") && e.contains(says),
+            "{bad}: {e}"
+        );
+    }
+}

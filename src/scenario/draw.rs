@@ -113,17 +113,27 @@ pub fn check_params(
 pub fn check_spec(spec: &ParamSpec, min: f64) -> Result<(), String> {
     match spec {
         ParamSpec::Fixed(x) if !x.is_finite() || *x < min => Err(format!("invalid value {x}")),
+        // every number finite (bounds may be infinite, not NaN): a NaN or
+        // infinite parameter would reach the samplers, which reject it
         ParamSpec::Dist(Dist::Normal {
+            mean,
             std,
             min: lo,
             max: hi,
-            ..
-        }) if *std < 0.0 || lo >= hi => Err("normal needs std >= 0 and min < max".into()),
-        ParamSpec::Dist(Dist::Uniform { low, high }) if low > high => {
-            Err(format!("uniform needs low <= high, found {low} > {high}"))
+        }) if !(mean.is_finite() && std.is_finite() && *std >= 0.0 && lo < hi) => Err(format!(
+            "normal needs a finite mean, a finite std >= 0 and min < max, found mean {mean}, std {std}, min {lo}, max {hi}"
+        )),
+        ParamSpec::Dist(Dist::Uniform { low, high })
+            if !(low.is_finite() && high.is_finite() && low <= high) =>
+        {
+            Err(format!("uniform needs finite low <= high, found low {low}, high {high}"))
         }
-        ParamSpec::Dist(Dist::Lognormal { median, sigma }) if *median <= 0.0 || *sigma < 0.0 => {
-            Err("lognormal needs median > 0 and sigma >= 0".into())
+        ParamSpec::Dist(Dist::Lognormal { median, sigma })
+            if !(median.is_finite() && sigma.is_finite() && *median > 0.0 && *sigma >= 0.0) =>
+        {
+            Err(format!(
+                "lognormal needs a finite median > 0 and a finite sigma >= 0, found median {median}, sigma {sigma}"
+            ))
         }
         _ => Ok(()),
     }

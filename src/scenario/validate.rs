@@ -15,6 +15,7 @@ use crate::sim::LeaderProfile;
 
 impl Scenario {
     pub(super) fn validate(&mut self) -> Result<(), ScenarioError> {
+        self.validate_name()?;
         self.validate_time()?;
         self.validate_vehicles()?;
         self.validate_road()?;
@@ -23,6 +24,20 @@ impl Scenario {
         self.validate_humans()?;
         self.validate_cav()?;
         self.validate_realism()
+    }
+
+    /// The name picks the default output folder (`results/<name>`), so it
+    /// must be one plain folder name: never a path out of `results/`.
+    fn validate_name(&self) -> Result<(), ScenarioError> {
+        let n = &self.name;
+        let plain = !n.is_empty() && n != "." && n != ".." && !n.contains(['/', '\\', '\0']);
+        if plain {
+            return Ok(());
+        }
+        Err(self.err(
+            "name",
+            format!("must be a plain folder name (no path separators, not empty, `.` or `..`), found {n:?}"),
+        ))
     }
 
     fn validate_time(&self) -> Result<(), ScenarioError> {

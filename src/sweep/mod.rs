@@ -73,8 +73,13 @@ pub fn parse_rates(s: &str) -> anyhow::Result<Vec<f64>> {
             bail!("--penetration: expected start:stop:step, found `{s}`");
         }
         let (a, b, st) = (num(p[0])?, num(p[1])?, num(p[2])?);
-        if st <= 0.0 || b < a {
-            bail!("--penetration: need start <= stop and step > 0 in `{s}`");
+        // rates are shares: the range must lie in [0, 1] before it is
+        // expanded, and a step below 1e-6 would be a million runs per seed
+        let unit = |x: f64| (0.0..=1.0).contains(&x);
+        if !(unit(a) && unit(b) && b >= a && st >= 1e-6 && st.is_finite()) {
+            bail!(
+                "--penetration: need 0 <= start <= stop <= 1 and a step of at least 1e-6 in `{s}`"
+            );
         }
         let n = ((b - a) / st + 1e-9).floor() as usize;
         // rounded to 1e-9 so that 0.1 * 3 is written as 0.3
@@ -87,9 +92,14 @@ pub fn parse_rates(s: &str) -> anyhow::Result<Vec<f64>> {
     if rates.is_empty() {
         bail!("--penetration: no rates in `{s}`");
     }
-    for r in &rates {
+    for (i, r) in rates.iter().enumerate() {
         if !(0.0..=1.0).contains(r) {
             bail!("--penetration: rate {r} is outside [0, 1]");
+        }
+        if rates[..i].contains(r) {
+            bail!(
+                "--penetration: rate {r} is given twice in `{s}`; each would run every seed again"
+            );
         }
     }
     Ok(rates)

@@ -63,12 +63,25 @@ impl Scenario {
                 ),
             ));
         }
+        if t.dt > t.duration {
+            let msg = format!("must not exceed duration = {}, found {}", t.duration, t.dt);
+            return Err(self.err("time.dt", msg));
+        }
         let interval = self.file.output.interval;
         if !(interval >= t.dt - 1e-12 && interval.is_finite()) {
             return Err(self.err(
                 "output.interval",
                 format!("must be at least dt = {}, found {}", t.dt, interval),
             ));
+        }
+        // a sample interval longer than the measured window leaves no sample
+        // for the speed statistics (they would read 0)
+        let window = t.duration - t.warmup;
+        if interval > window + 1e-9 {
+            let msg = format!(
+                "must not exceed the measured window duration - warmup = {window}, found {interval}"
+            );
+            return Err(self.err("output.interval", msg));
         }
         Ok(())
     }

@@ -27,20 +27,8 @@ pub fn parse_v_star(option: &str, keys: &str) -> anyhow::Result<VStarSource> {
     let src = toml::from_str::<Keys>(&inline)
         .map_err(|e| anyhow::anyhow!("{option} '{keys}': {}", e.message().trim()))?
         .v_star;
-    if let VStarSource::Ahead {
-        count,
-        range,
-        delay,
-        filter,
-    } = src
-    {
-        let ok = count >= 1 && range > 0.0 && delay >= 0.0 && filter >= 0.0;
-        if !(ok && delay.is_finite() && filter.is_finite()) {
-            anyhow::bail!(
-                "{option} '{keys}': count must be >= 1, range > 0, delay and filter >= 0 and finite"
-            );
-        }
-    }
+    src.check()
+        .map_err(|(key, msg)| anyhow::anyhow!("{option} '{keys}': `{key}` {msg}"))?;
     Ok(src)
 }
 

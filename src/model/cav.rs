@@ -33,6 +33,37 @@ impl VStarSource {
             _ => None,
         }
     }
+
+    /// The first key out of range and what is wrong with it, for the
+    /// scenario's `cav.v_star` and the `--v-star` options alike.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        let at_least = |key: &'static str, x: f64| {
+            if x >= 0.0 && x.is_finite() {
+                Ok(())
+            } else {
+                Err((key, format!("must be >= 0, found {x}")))
+            }
+        };
+        match *self {
+            VStarSource::Fixed { value } => at_least("value", value),
+            VStarSource::MeanSpeed => Ok(()),
+            VStarSource::Ahead {
+                count,
+                range,
+                delay,
+                filter,
+            } => {
+                if count == 0 {
+                    return Err(("count", "must be >= 1, found 0".into()));
+                }
+                if range.is_nan() || range <= 0.0 {
+                    return Err(("range", format!("must be > 0 (metres), found {range}")));
+                }
+                at_least("delay", delay)?;
+                at_least("filter", filter)
+            }
+        }
+    }
 }
 
 /// The CAV's linear controller (Eq. 24, sign corrected in model-notes):

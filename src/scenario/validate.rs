@@ -384,35 +384,7 @@ impl Scenario {
     }
 
     fn validate_v_star(&self, src: VStarSource) -> Result<(), ScenarioError> {
-        let at_least = |key: &str, x: f64, low: f64| {
-            if x >= low && x.is_finite() {
-                Ok(())
-            } else {
-                Err(self.err(
-                    &format!("cav.v_star.{key}"),
-                    format!("must be >= {low}, found {x}"),
-                ))
-            }
-        };
-        match src {
-            VStarSource::Fixed { value } => at_least("value", value, 0.0),
-            VStarSource::MeanSpeed => Ok(()),
-            VStarSource::Ahead {
-                count,
-                range,
-                delay,
-                filter,
-            } => {
-                if count == 0 {
-                    return Err(self.err("cav.v_star.count", "must be >= 1, found 0"));
-                }
-                if range.is_nan() || range <= 0.0 {
-                    let msg = format!("must be > 0 (metres), found {range}");
-                    return Err(self.err("cav.v_star.range", msg));
-                }
-                at_least("delay", delay, 0.0)?;
-                at_least("filter", filter, 0.0)
-            }
-        }
+        src.check()
+            .map_err(|(key, msg)| self.err(&format!("cav.v_star.{key}"), msg))
     }
 }

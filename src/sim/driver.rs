@@ -104,11 +104,6 @@ impl Extras {
         self.noisy
     }
 
-    /// The current noise term of vehicle `i` (m/s^2).
-    pub fn noise_of(&self, i: usize) -> f64 {
-        self.xi[i]
-    }
-
     /// Advance every noise process one step (after every law has read it).
     pub fn advance_noise(&mut self) {
         if !self.noisy {
@@ -137,13 +132,13 @@ impl Sim {
         self.extras.set_noise(noise, dt, seed);
     }
 
+    /// Vehicle `i`'s current noise term (m/s^2; 0 without noise).
+    pub fn noise_of(&self, i: usize) -> f64 {
+        self.extras.xi[i]
+    }
+
     /// Vehicle `i`'s safety rule.
     pub fn safety_of(&self, i: usize) -> &SafeSpeed {
         &self.extras.safety[i]
-    }
-
-    /// Vehicle `i`'s current noise term (m/s^2; 0 without noise).
-    pub fn noise_of(&self, i: usize) -> f64 {
-        self.extras.noise_of(i)
     }
 }

@@ -21,7 +21,7 @@ pub use history::{Delay, History};
 pub use integrate::UpdateRule;
 pub use lanes::LaneView;
 pub use leader::LeaderProfile;
-pub use vstar::{heard, VStarFeed};
+pub use vstar::VStarFeed;
 
 use crate::model::{Model, SafeSpeed, VStarSource};
 use serde::{Deserialize, Serialize};
@@ -100,7 +100,6 @@ pub struct Sim {
     a_hi: Vec<f64>,
     hist: Option<History>,
     v_star_feed: VStarFeed,
-    has_cav: bool,
     /// The `v*` each CAV was given in the last step (humans: unused).
     v_star: Vec<f64>,
     in_collision: Vec<bool>,
@@ -177,7 +176,6 @@ impl Sim {
                 (0..n).filter(|&i| vehicles[i].kind == Kind::Cav).collect(),
                 dt,
             ),
-            has_cav: vehicles.iter().any(|s| s.kind == Kind::Cav),
             v_star: vec![0.0; n],
             in_collision: vec![false; n],
             collisions: Vec::with_capacity(64),
@@ -212,11 +210,6 @@ impl Sim {
     /// The `v*` CAV `i` was given in the last step.
     pub fn v_star_of(&self, i: usize) -> f64 {
         self.v_star[i]
-    }
-
-    /// How the CAVs' `v*` is formed.
-    pub fn v_star_source(&self) -> VStarSource {
-        self.v_star_feed.source()
     }
 
     pub fn leader_len(&self, i: usize) -> f64 {
@@ -272,9 +265,7 @@ impl Sim {
     /// law, update, then the new headway (its leader, `i - 1`, is already
     /// updated), so the state is read and written once.
     pub fn step(&mut self) {
-        if self.has_cav {
-            self.v_star_feed.update(&self.v, &self.h, &mut self.v_star);
-        }
+        self.v_star_feed.update(&self.v, &self.h, &mut self.v_star);
         let n = self.n;
         let dt = self.dt;
         let t_new = (self.steps + 1) as f64 * dt;

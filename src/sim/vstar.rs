@@ -52,16 +52,15 @@ impl VStarFeed {
         }
     }
 
-    pub fn source(&self) -> VStarSource {
-        self.source
-    }
-
     /// Write each CAV's `v*` for the current state into `out[i]`. `v` and
     /// `h` are the engine's speeds and front-to-front headways (vehicle `i`
     /// follows `i - 1`, vehicle 0 the last on a ring; `h[0]` is infinite on
     /// a straight road, which ends every look-ahead at the head). Called
-    /// once per step, before the laws.
+    /// once per step, before the laws; without CAVs it does nothing.
     pub fn update(&mut self, v: &[f64], h: &[f64], out: &mut [f64]) {
+        if self.cavs.is_empty() {
+            return;
+        }
         match self.source {
             VStarSource::Fixed { value } => self.cavs.iter().for_each(|&i| out[i] = value),
             VStarSource::MeanSpeed => {
@@ -100,7 +99,7 @@ impl VStarFeed {
 /// the CAV's own speed (so that its `v*` term vanishes). On a ring the
 /// `n`-th vehicle ahead is `i` itself, one lap on: `count >= n` with
 /// `range >= L` gives the ring-wide mean.
-pub fn heard(v: &[f64], h: &[f64], i: usize, count: usize, range: f64) -> f64 {
+fn heard(v: &[f64], h: &[f64], i: usize, count: usize, range: f64) -> f64 {
     let n = v.len();
     let (mut sum, mut k, mut dist) = (0.0, 0, 0.0);
     let mut j = i;

@@ -175,8 +175,13 @@ impl Problem {
         ROW.with(|cell| {
             let mut slot = cell.borrow_mut();
             let (cav, w, eta) = (self.cav(k), &self.grid.points, self.settings.eta);
-            let row = slot.get_or_insert_with(|| CavRow::new(&cav, w, eta));
-            row.fill_heard(&cav, w, eta, &self.f_grid);
+            let row = match slot.as_mut() {
+                Some(r) => {
+                    r.fill_heard(&cav, w, eta, &self.f_grid);
+                    r
+                }
+                None => slot.insert(CavRow::heard(&cav, w, eta, &self.f_grid)),
+            };
             self.tables.iter().map(|t| t.measures_with(row)).collect()
         })
     }
@@ -246,15 +251,16 @@ impl Problem {
         if k.iter().all(|&x| x == 0.0) {
             return false;
         }
-        let grid = self.grid.points.iter().zip(&self.f_grid);
-        self.f_check
+        let grid = self
+            .grid
+            .points
             .iter()
-            .map(|(w, f)| (w, f))
-            .chain(grid)
-            .all(|(&w, &f)| {
-                let (a, _, d) = cav.mag2_parts_heard(w, f);
-                a <= d * (1.0 + 1e-12)
-            })
+            .copied()
+            .zip(self.f_grid.iter().copied());
+        self.f_check.iter().copied().chain(grid).all(|(w, f)| {
+            let (a, _, d) = cav.mag2_parts_heard(w, f);
+            a <= d * (1.0 + 1e-12)
+        })
     }
 
     pub fn axis(&self, d: usize) -> Vec<f64> {

@@ -254,9 +254,7 @@ impl PlatoonTable {
     /// The same with the CAV's `v*` heard as `hearing` says.
     pub fn measures_heard(&self, cav: &CavGains, eta: f64, hearing: &Hearing) -> Measures {
         let f = hearing_row(hearing, &self.w);
-        let mut row = CavRow::new(cav, &self.w, eta);
-        row.fill_heard(cav, &self.w, eta, &f);
-        self.measures_with(&mut row)
+        self.measures_with(&mut CavRow::heard(cav, &self.w, eta, &f))
     }
 
     /// The same from a CAV's precomputed row on this table's frequencies
@@ -319,6 +317,11 @@ pub struct CavRow {
 
 impl CavRow {
     pub fn new(cav: &CavGains, w: &[f64], eta: f64) -> CavRow {
+        CavRow::heard(cav, w, eta, &[])
+    }
+
+    /// [`CavRow::new`] with the CAV's `v*` heard through `f` ([`CavRow::fill_heard`]).
+    pub fn heard(cav: &CavGains, w: &[f64], eta: f64, f: &[Complex64]) -> CavRow {
         let mut row = CavRow {
             a: Vec::new(),
             b: Vec::new(),
@@ -328,7 +331,7 @@ impl CavRow {
             eta2: 0.0,
             log_eta: 0.0,
         };
-        row.fill(cav, w, eta);
+        row.fill_heard(cav, w, eta, f);
         row
     }
 

@@ -70,8 +70,8 @@ pub fn ou_spectrum(sigma: f64, tau_n: f64, w: f64) -> f64 {
 /// `int |T_A|^2 S_0 P_n dw + Q_n`, so a CAV costs `O(N W)` multiply-adds.
 pub struct VarianceTable {
     pub w: Vec<f64>,
-    /// Midpoint weight times the head's spectrum, per frequency.
-    head: Vec<f64>,
+    /// Midpoint weight times the head's (flat) spectrum.
+    head: f64,
     /// `[n * W + k]`: `P_(n+1)(w_k)` for human `n = 0..N`.
     p: Vec<f64>,
     q: Vec<f64>,
@@ -101,7 +101,7 @@ impl VarianceTable {
             q.push(nk.iter().sum::<f64>() * dw);
         }
         VarianceTable {
-            head: vec![s0 * dw; m],
+            head: s0 * dw,
             head_var: s.head_std * s.head_std,
             ratio: s.ratio,
             p,
@@ -114,11 +114,11 @@ impl VarianceTable {
     /// `|T_A(jw_k)|^2` is `t2[k]`), then each human.
     pub fn variances(&self, t2: &[f64]) -> Vec<f64> {
         let m = self.w.len();
-        let cav: f64 = (0..m).map(|k| self.head[k] * t2[k]).sum();
+        let cav = self.head * t2.iter().sum::<f64>();
         let mut out = vec![cav];
         for (n, q) in self.q.iter().enumerate() {
             let pn = &self.p[n * m..(n + 1) * m];
-            out.push((0..m).map(|k| self.head[k] * t2[k] * pn[k]).sum::<f64>() + q);
+            out.push(self.head * (0..m).map(|k| t2[k] * pn[k]).sum::<f64>() + q);
         }
         out
     }

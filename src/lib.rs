@@ -12,3 +12,4 @@ pub mod spectra;
 pub mod stability;
 pub mod sumo;
 pub mod sweep;
+pub mod verify;

@@ -41,6 +41,8 @@ enum Cmd {
     Pairs(cli::pairs::PairsArgs),
     /// Co-simulation with SUMO: compare, couple, mirror, bench.
     Sumo(cli::sumo::SumoArgs),
+    /// Check a CAV design in the nonlinear simulator: recorded-leader platoons, ring sweeps.
+    Verify(cli::verify::VerifyArgs),
 }
 
 fn main() -> ExitCode {
@@ -63,6 +65,7 @@ fn main() -> ExitCode {
         Cmd::Spectra(a) => cli::spectra::execute(a),
         Cmd::Calibrate(a) => cli::calibrate::execute(a),
         Cmd::Sumo(a) => cli::sumo::execute(a),
+        Cmd::Verify(a) => cli::verify::execute(a),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

@@ -11,6 +11,7 @@ pub mod spectra;
 pub mod stability;
 pub mod sumo;
 pub mod sweep;
+pub mod verify;
 
 use crate::model::VStarSource;
 use crate::stability::Hearing;

@@ -4,8 +4,8 @@
 //! seed in a fixed order (placement, then the humans front to back), so a
 //! seed gives the same vehicles on every run.
 
-use super::draw;
 use super::schema::*;
+use super::{draw, realism};
 use super::{Built, Scenario, ScenarioError};
 use crate::model::{CavController, Model, VStarSource};
 use crate::sim::{Kind, LeaderProfile, Sim, Topology, VehicleSpec};
@@ -275,15 +275,34 @@ impl Scenario {
             .map(|i| match init.spacing {
                 Some(Spacing::Headway(h)) => Ok(h),
                 _ if i == 0 => Ok(f64::INFINITY),
-                _ => eq.headway(i, v).or_else(|| eq.mean(v)).ok_or_else(|| {
-                    self.err(
-                        "initial.spacing",
-                        format!("no equilibrium headway exists at the leader's speed {v} m/s: give a headway in metres"),
-                    )
-                }),
+                _ => eq
+                    .headway(i, v)
+                    .or_else(|| eq.mean(v))
+                    .map(|h| h.max(self.start_floor(eq.specs, i, v)))
+                    .ok_or_else(|| {
+                        self.err(
+                            "initial.spacing",
+                            format!("no equilibrium headway exists at the leader's speed {v} m/s: give a headway in metres"),
+                        )
+                    }),
             })
             .collect::<Result<Vec<f64>, _>>()?;
         Ok((v, heads))
+    }
+
+    /// The smallest equilibrium start of vehicle `i` behind vehicle `i - 1`
+    /// at speed `v` that its safety rule allows: below it the rule would
+    /// brake from the first step, or the platoon would start overlapping
+    /// where a law's equilibrium at a near standstill is shorter than a car
+    /// (docs/safety.md, "Starting gaps").
+    fn start_floor(&self, specs: &[VehicleSpec], i: usize, v: f64) -> f64 {
+        let f = &self.file;
+        let rule = match specs[i].kind {
+            Kind::Cav => f.cav.as_ref().map(|c| &c.safety),
+            _ => Some(&f.humans.safety),
+        };
+        let gap = rule.map_or(0.0, |r| realism::start_gap(r, v, specs[i].tau, f.time.dt));
+        specs[i - 1].length + gap
     }
 
     /// Equilibrium speed at headway `h` of the scenario's typical human: the

@@ -211,3 +211,20 @@ fn a_cav_with_the_rule_stops_behind_its_leader_and_without_it_collides() {
     assert!(safe.collisions.is_empty(), "{:?}", safe.collisions);
     assert!(safe.v[cav] < 1e-6 && safe.h[cav] > safe.leader_len(cav));
 }
+
+/// The braking platoon with drivers of a long delay (2 s, as some I-80
+/// fits have): 2 s after the head has stopped they still perceive it
+/// moving. A rule that judged by those stale perceptions let such drivers
+/// accelerate into stopped leaders (docs/safety.md, "What the rule sees").
+#[test]
+fn drivers_with_a_long_delay_stop_behind_their_leaders_with_the_rule() {
+    let text = braking_platoon("{ decel = 6.0, leader_decel = 6.0, min_gap = 1.0 }")
+        .replace("tau = 1.0", "tau = 2.0");
+    let raw = run_to_end(&text.replace(
+        "safety = { decel = 6.0, leader_decel = 6.0, min_gap = 1.0 }",
+        "safety = \"none\"",
+    ));
+    assert!(raw.collisions.len() >= 5, "{:?}", raw.collisions);
+    let safe = run_to_end(&text);
+    assert!(safe.collisions.is_empty(), "{:?}", safe.collisions);
+}

@@ -1,15 +1,15 @@
 //! The safety rule every human law may be capped by (docs/safety.md): a
-//! Gipps-style safe speed. Pure functions of the driver's perceived inputs,
-//! like the laws.
+//! Gipps-style safe speed. Pure functions of the present gap and speeds.
 
 /// One driver's safe-speed rule, with the constants the engine needs each
-/// step computed once. The driver perceives, `tau` late, the gap `s`
-/// (bumper to bumper), its own speed `v` and its leader's speed `vl`; it
-/// assumes the leader may brake at `leader_decel` from then on, and itself
-/// reacts after `tau` (its speed changing linearly from `v` to the new
-/// speed `u` meanwhile), keeps `u` for one more step and then brakes at
-/// `decel`, stopping `min_gap` behind the leader. The largest such `u`
-/// (docs/safety.md, Eq. S1) caps the acceleration.
+/// step computed once. From the present gap `s` (bumper to bumper), its
+/// own speed `v` and its leader's speed `vl` (not the law's delayed
+/// inputs: docs/safety.md, "What the rule sees"), the driver assumes the
+/// leader may brake at `leader_decel` from now on, and itself reacts after
+/// `tau` (its speed changing linearly from `v` to the new speed `u`
+/// meanwhile), keeps `u` for one more step and then brakes at `decel`,
+/// stopping `min_gap` behind the leader. The largest such `u` (Eq. S1)
+/// caps the acceleration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafeSpeed {
     /// Gap kept at standstill `s0` (m).
@@ -109,20 +109,19 @@ impl SafeSpeed {
     }
 
     /// The law's acceleration `a` capped so that the speed after the step
-    /// `v_now + a dt` does not exceed the safe speed (`v_now` is the
-    /// vehicle's actual speed, the one the acceleration changes). Below the
-    /// cap (uniform flow, small perturbations) `a` is returned unchanged,
-    /// without computing the root.
+    /// `v + a dt` does not exceed the safe speed. Below the cap (uniform
+    /// flow, small perturbations) `a` is returned unchanged, without
+    /// computing the root.
     #[inline(always)]
-    pub fn cap(&self, a: f64, s: f64, v: f64, vl: f64, v_now: f64, dt: f64) -> f64 {
+    pub fn cap(&self, a: f64, s: f64, v: f64, vl: f64, dt: f64) -> f64 {
         // a negative u may fail the test; the safe speed, >= 0, then
         // leaves `a` as it is
-        let u = v_now + a * dt;
+        let u = v + a * dt;
         let r = self.room(s, v, vl);
         if self.allows_in(u, r) {
             return a;
         }
-        self.bind(a, r, v_now, dt)
+        self.bind(a, r, v, dt)
     }
 
     /// The binding cap given the room `r`, out of line: rare in flow, and
@@ -195,16 +194,16 @@ mod tests {
         let (s, v, vl, dt) = (10.0, 10.0, 10.0, 0.1);
         let u = r.speed(s, v, vl);
         // below: untouched, bit for bit
-        assert_eq!(r.cap(0.3, s, v, vl, u - 1.0, dt), 0.3);
+        assert_eq!(r.cap((u - 1.0 - v) / dt, s, v, vl, dt), (u - 1.0 - v) / dt);
         // above: exactly the safe speed after the step
-        let a = r.cap(2.0, s, v, vl, u, dt);
-        assert!((u + a * dt - u).abs() < 1e-12 && a < 2.0);
+        let a = r.cap((u + 1.0 - v) / dt, s, v, vl, dt);
+        assert!((v + a * dt - u).abs() < 1e-12 && a < (u + 1.0 - v) / dt);
         // no room at all: brake to a stop
         assert_eq!(r.speed(0.5, 5.0, 0.0), 0.0);
-        assert_eq!(r.cap(1.0, 0.5, 5.0, 0.0, 5.0, dt), -50.0);
+        assert_eq!(r.cap(1.0, 0.5, 5.0, 0.0, dt), -50.0);
         // the rule "none" never binds
         let none = SafeSpeed::none();
         assert!(none.is_none());
-        assert_eq!(none.cap(3.0, 0.0, 30.0, 0.0, 30.0, dt), 3.0);
+        assert_eq!(none.cap(3.0, 0.0, 30.0, 0.0, dt), 3.0);
     }
 }

@@ -482,8 +482,10 @@ impl Pass<'_> {
             acc += self.xi[i];
         }
         if CAP {
-            let vl = vd + dvd;
-            acc = self.safety[i].cap(acc, hd - ll, vd, vl, self.v[i], self.dt);
+            // the rule judges the present, not the law's delayed view
+            // (docs/safety.md, "What the rule sees")
+            let v = self.v[i];
+            acc = self.safety[i].cap(acc, self.h[i] - ll, v, v + self.dv[i], self.dt);
         }
         bound(acc, self.a_lo[i], self.a_hi[i])
     }

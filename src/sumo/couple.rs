@@ -302,7 +302,8 @@ pub fn couple(
                     a = if a_lo.is_finite() { a_lo } else { -9.0 };
                 }
                 // the CAV's safety layer, as the engine caps it (cav.safety)
-                let a = sim.safety_of(i).cap(a, s, vi, vi + dvi, v[i], dt);
+                let s_now = h[i] - sim.leader_len(i);
+                let a = sim.safety_of(i).cap(a, s_now, v[i], v[i] + dv[i], dt);
                 let a = a.max(a_lo).min(a_hi);
                 let target = (v[i] + a * dt).max(0.0);
                 session.call("setting a CAV's speed", |l| l.set_speed(&ids[i], target))?;

@@ -6,7 +6,7 @@ use cavsim::scenario::Scenario;
 use cavsim::spectra::Band;
 use cavsim::stability::tf::hdv_t;
 use cavsim::stability::{CavGains, Hearing};
-use cavsim::verify::platoon::{replay, Settings};
+use cavsim::verify::platoon::{analyser, replay, Settings};
 use std::path::Path;
 
 const V: f64 = 8.0;
@@ -59,9 +59,9 @@ fn a_sine_record_gives_the_linear_theorys_ratios_with_and_without_the_cav() {
     // a 1,200 s "record" at NGSIM's 0.1 s frames
     let t: Vec<f64> = (0..12_000).map(|k| k as f64 * 0.1).collect();
     let v: Vec<f64> = t.iter().map(|t| V + AMP * (W * t).sin()).collect();
-    let r = replay(&sc, "sine", &t, &v, 1, &settings())
-        .unwrap()
-        .unwrap();
+    let s = settings();
+    let an = analyser(&s, 0.1).unwrap();
+    let r = replay(&sc, "sine", &t, &v, 1, &s, &an).unwrap().unwrap();
     // the linear theory: every human has the same gains at the head's speed
     let built = sc.build(1).unwrap();
     let sim = &built.sim;

@@ -91,8 +91,8 @@ fn bad_input_is_refused_with_a_clear_error() {
     );
     let s = "scenarios/verify_platoon_i80.toml";
     fails_with(
-        &["verify", "platoon", s, "--pairs", PAIRS, "--band", "1,0.5"],
-        "--band '1,0.5': expected 0 < lo < hi",
+        &["verify", "platoon", s, "--pairs", PAIRS, "--band", "1-0.5"],
+        "--band 1-0.5: expected one band LO-HI with 0 < LO < HI",
     );
     fails_with(
         &["verify", "platoon", s, "--pairs", PAIRS, "--draws", "0"],

@@ -45,8 +45,8 @@ pub struct PlatoonArgs {
     /// Human draws per recorded leader.
     #[arg(long, default_value_t = 2)]
     pub draws: usize,
-    /// Band of the speed std: lo,hi (rad/s).
-    #[arg(long, default_value = "0.05,1")]
+    /// Band of the speed std: LO-HI (rad/s).
+    #[arg(long, default_value = "0.05-1")]
     pub band: String,
     /// Welch segment of the band std (s).
     #[arg(long, default_value_t = 60.0)]
@@ -87,15 +87,11 @@ pub fn execute(a: &VerifyArgs) -> anyhow::Result<()> {
     }
 }
 
+/// One band in `cavsim spectra`'s syntax (`LO-HI`, rad/s).
 fn parse_band(s: &str) -> anyhow::Result<Band> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| anyhow::anyhow!("--band '{s}': expected lo,hi in rad/s"))?;
-    match v[..] {
-        [lo, hi] if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi => Ok(Band { lo, hi }),
-        _ => bail!("--band '{s}': expected 0 < lo < hi, two numbers in rad/s"),
+    match super::spectra::parse_bands(s).as_deref() {
+        Ok(&[b]) if b.lo.is_finite() && b.hi.is_finite() && 0.0 < b.lo && b.lo < b.hi => Ok(b),
+        _ => bail!("--band {s}: expected one band LO-HI with 0 < LO < HI (rad/s)"),
     }
 }
 
@@ -124,9 +120,7 @@ fn settings(p: &PlatoonArgs, seed: u64) -> anyhow::Result<platoon::Settings> {
 
 fn execute_platoon(p: &PlatoonArgs) -> anyhow::Result<()> {
     let sc = Scenario::load(&p.scenario)?;
-    platoon::check_scenario(&sc)?;
     let s = settings(p, sc.file.seed)?;
-    platoon::analyser(&s, 0.1)?;
     let opts = PairOptions {
         min_frames: p.min_frames,
         ..PairOptions::default()

@@ -98,6 +98,13 @@ impl SafeSpeed {
         self.speed_in(self.room(s, v, vl))
     }
 
+    /// The smallest gap at which cruising at `v` behind a leader at `v` is
+    /// safe: Eq. S1 with `u = v_l = v`, `s0 + v (tau + theta) + v^2 (1/(2b)
+    /// - 1/(2b_l))` (docs/safety.md, "Starting gaps").
+    pub fn cruise_gap(&self, v: f64) -> f64 {
+        self.min_gap + v * (self.k[2] + self.k[3]) + v * v * (self.k[0] - self.k[1])
+    }
+
     /// [`SafeSpeed::speed`] given the room `r`.
     #[inline(always)]
     fn speed_in(&self, r: f64) -> f64 {

@@ -136,18 +136,18 @@ impl Scenario {
 }
 
 /// The smallest gap (bumper to bumper, m) at which a driver cruising at `v`
-/// behind a leader at `v` satisfies Eq. S1 (docs/safety.md, "Starting
-/// gaps"), `s0 + v (tau + theta) + v^2 (1/(2 b) - 1/(2 b_l))`, with the
-/// table's most cautious values (largest `s0`, smallest `b`, largest `b_l`),
-/// so that no draw of the rule starts with its cap binding; 0 for `"none"`.
+/// behind a leader at `v` satisfies Eq. S1 ([`SafeSpeed::cruise_gap`]) with
+/// the table's most cautious values (largest `s0`, smallest `b`, largest
+/// `b_l`, and `b_l` no smaller than `b`), so that no draw of the rule starts
+/// with its cap binding; 0 for `"none"`.
 pub(super) fn start_gap(spec: &SafetySpec, v: f64, tau: f64, dt: f64) -> f64 {
     let SafetySpec::Gipps(t) = spec else {
         return 0.0;
     };
     let s0 = t.min_gap.as_ref().map_or(1.0, |p| bounds(p).1);
     let b = bounds(&t.decel).0;
-    let bl = t.leader_decel.as_ref().map_or(b, |p| bounds(p).1);
-    s0 + v * (tau + dt) + (v * v * (0.5 / b - 0.5 / bl)).max(0.0)
+    let bl = t.leader_decel.as_ref().map_or(b, |p| bounds(p).1).max(b);
+    SafeSpeed::new(b, bl, s0, tau, dt).cruise_gap(v)
 }
 
 /// Draw the rule of each vehicle of `idx` from `t`, reacting after its own

@@ -21,6 +21,17 @@ pub fn replay_all(
     progress: &(dyn Fn(f64) + Sync),
 ) -> anyhow::Result<(Vec<platoon::Replay>, usize)> {
     platoon::check_scenario(sc)?;
+    let Some(dt) = pairs.first().map(|p| p.dt) else {
+        anyhow::bail!("no pair to replay");
+    };
+    if let Some(p) = pairs.iter().find(|p| p.dt != dt) {
+        anyhow::bail!(
+            "pair {}: frames {} s apart, the others {dt} s: one frame interval per run",
+            p.pair_id,
+            p.dt
+        );
+    }
+    let an = platoon::analyser(s, dt)?;
     let jobs: Vec<(usize, usize)> = (0..pairs.len())
         .flat_map(|p| (0..s.draws).map(move |d| (p, d)))
         .collect();
@@ -30,7 +41,7 @@ pub fn replay_all(
         .map(|&(p, d)| {
             let pair = &pairs[p];
             let seed = s.seed + (p * s.draws + d) as u64;
-            let r = platoon::replay(sc, &pair.pair_id, &pair.t, &pair.v_leader, seed, s);
+            let r = platoon::replay(sc, &pair.pair_id, &pair.t, &pair.v_leader, seed, s, &an);
             progress(done.fetch_add(1, Ordering::Relaxed) as f64 / jobs.len() as f64);
             r
         })

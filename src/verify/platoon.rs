@@ -51,18 +51,22 @@ struct Run {
     collisions: usize,
 }
 
-/// The platoon `sc` behind the recorded speeds `v` (frames `dt` apart),
-/// the head holding its last speed for `tail` s; speeds sampled every frame.
-fn drive(sc: &Scenario, seed: u64, t: &[f64], v: &[f64], tail: f64) -> anyhow::Result<Run> {
+/// `sc` with its head driving the recorded speeds `v` at times `t`.
+fn behind_record(sc: &Scenario, t: &[f64], v: &[f64]) -> Scenario {
     let mut sc = sc.clone();
     sc.file.leader = Some(LeaderProfile::Trace {
         t: t.iter().map(|x| x - t[0]).collect(),
         v: v.to_vec(),
         file: String::new(),
     });
+    sc
+}
+
+/// The platoon `sc` (its head on a record of `frames` frames `dt_rec`
+/// apart) for `frames` frames; speeds sampled every frame.
+fn drive(sc: &Scenario, seed: u64, dt_rec: f64, frames: usize) -> anyhow::Result<Run> {
     let mut b = sc.build(seed)?;
     let sim = &mut b.sim;
-    let dt_rec = t[1] - t[0];
     let every = (dt_rec / sim.dt).round() as u64;
     if every == 0 || ((every as f64) * sim.dt - dt_rec).abs() > 1e-9 * dt_rec {
         bail!(
@@ -70,7 +74,6 @@ fn drive(sc: &Scenario, seed: u64, t: &[f64], v: &[f64], tail: f64) -> anyhow::R
             sim.dt
         );
     }
-    let frames = v.len() + (tail / dt_rec).ceil() as usize;
     let mut speeds = vec![Vec::with_capacity(frames); sim.n];
     for f in 0..frames {
         if f > 0 {
@@ -90,7 +93,7 @@ fn drive(sc: &Scenario, seed: u64, t: &[f64], v: &[f64], tail: f64) -> anyhow::R
 
 /// Band std of every vehicle behind the head over the head's, each vehicle
 /// measured over the record's length shifted by its lag behind the head
-/// (at most the tail), so that the back of the platoon is measured over
+/// (at most the frames after the record), so that the back of the platoon is measured over
 /// the disturbance and not the steady start.
 fn ratios(run: &Run, len: usize, an: &Analyser) -> Option<(f64, Vec<f64>)> {
     let head = &run.speeds[0];
@@ -107,7 +110,7 @@ fn ratios(run: &Run, len: usize, an: &Analyser) -> Option<(f64, Vec<f64>)> {
 
 /// One leader and one draw: the platoon with the scenario's CAV and the
 /// same drivers without it (the CAV's slot removed, so the `k`-th human is
-/// the same driver in both).
+/// the same driver in both), measured by `an` (see [`analyser`]).
 pub fn replay(
     sc: &Scenario,
     pair_id: &str,
@@ -115,17 +118,21 @@ pub fn replay(
     v: &[f64],
     seed: u64,
     s: &Settings,
+    an: &Analyser,
 ) -> anyhow::Result<Option<Replay>> {
-    let humans = sc.file.vehicles.count;
-    let tail = s.lag_per_vehicle * humans as f64;
-    let mut bare = sc.clone();
+    let followers = sc.file.vehicles.count;
+    let dt_rec = t[1] - t[0];
+    // the head holds its last speed until the record has reached the back
+    let frames = v.len() + (s.lag_per_vehicle * followers as f64 / dt_rec).ceil() as usize;
+    let with_cav = behind_record(sc, t, v);
+    let mut bare = with_cav.clone();
     bare.file.cav = None;
-    bare.file.vehicles.count = humans - 1;
-    let with = drive(sc, seed, t, v, tail).with_context(|| format!("pair {pair_id}"))?;
-    let without = drive(&bare, seed, t, v, tail).with_context(|| format!("pair {pair_id}"))?;
-    let an = analyser(s, t[1] - t[0])?;
+    bare.file.vehicles.count = followers - 1;
+    let ctx = || format!("pair {pair_id}");
+    let with = drive(&with_cav, seed, dt_rec, frames).with_context(ctx)?;
+    let without = drive(&bare, seed, dt_rec, frames).with_context(ctx)?;
     let (Some((head_std, w)), Some((_, wo))) =
-        (ratios(&with, v.len(), &an), ratios(&without, v.len(), &an))
+        (ratios(&with, v.len(), an), ratios(&without, v.len(), an))
     else {
         return Ok(None);
     };

@@ -402,3 +402,51 @@ fn the_paper_objective_still_gives_k1_zero_and_k2_near_eta_k3() {
         );
     }
 }
+
+#[test]
+fn a_gain_box_with_a_lower_end_and_the_constant_spacing_limit() {
+    // v* heard from the leader at once (F = 1): T_A = (k1 + (k2 + k3) s) /
+    // (s^2 + K s + k1), K = k2 + k3 + k1 lambda2, so |T_A(jw)| <= 1 at
+    // every w iff (k2 + k3 + k1 lambda2)^2 - (k2 + k3)^2 >= 2 k1: with
+    // lambda2 = 0 no k1 > 0 passes (constant spacing is never string
+    // stable), with a time headway it depends on the gains
+    let pool = pool();
+    let leader = Hearing::Leader {
+        delay: 0.0,
+        filter: 0.0,
+    };
+    let closed_form = |k: [f64; 3], l2: f64| {
+        let c = k[1] + k[2];
+        (c + k[0] * l2).powi(2) - c * c >= 2.0 * k[0]
+    };
+    let settings = |l2: f64| Settings {
+        grid: 6,
+        freqs: 100,
+        humans: 20,
+        k_min: [0.05, 0.0, 0.0],
+        lambda2: l2,
+        hearing: leader,
+        ..Settings::default()
+    };
+    let p0 = Problem::new(&pool, settings(0.0));
+    assert!(p0.grid_scores().iter().all(|s| !s.feasible));
+    let p1 = Problem::new(&pool, settings(1.0));
+    for k in [
+        [0.5, 1.0, 1.0],
+        [0.5, 0.1, 0.1],
+        [1.0, 0.2, 0.2],
+        [2.0, 4.0, 4.0],
+        [0.05, 0.0, 0.5],
+        [0.05, 0.01, 0.01],
+    ] {
+        assert_eq!(p1.cav_stable(k), closed_form(k, 1.0), "{k:?}");
+        assert!(!p0.cav_stable(k), "{k:?}");
+    }
+    // the axes start at k_min, and the search and its refinement stay in the box
+    assert_eq!(p1.axis(0)[0], 0.05);
+    let (o, _) = search(&p1);
+    for (d, lo) in [0.05, 0.0, 0.0].iter().enumerate() {
+        assert!(o.best[d] >= *lo && o.best_k1_zero[d] >= *lo, "{:?}", o.best);
+    }
+    assert_eq!(o.best_k1_zero[0], 0.05);
+}

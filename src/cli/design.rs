@@ -26,9 +26,13 @@ pub struct DesignArgs {
     /// Folder for the heatmaps and |T(jw)| curves.
     #[arg(long)]
     pub plots: Option<PathBuf>,
-    /// Upper ends of the k1, k2, k3 axes (each from 0).
+    /// Upper ends of the k1, k2, k3 axes.
     #[arg(long, value_delimiter = ',', default_values_t = vec![2.0, 4.0, 4.0])]
     pub k_max: Vec<f64>,
+    /// Lower ends of the k1, k2, k3 axes, e.g. `0.05,0,0` to keep a gap term
+    /// (a ring needs one to keep its flow; results/design.md).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.0, 0.0])]
+    pub k_min: Vec<f64>,
     /// Grid points per gain axis.
     #[arg(long, default_value_t = 50)]
     pub grid: usize,
@@ -112,6 +116,18 @@ impl DesignArgs {
                 self.k_max
             );
         }
+        if self.k_min.len() != 3 {
+            anyhow::bail!("--k-min: expected three values, found {}", self.k_min.len());
+        }
+        if let Some(d) = (0..3).find(|&d| !(self.k_min[d] >= 0.0 && self.k_min[d] < self.k_max[d]))
+        {
+            anyhow::bail!(
+                "--k-min: every lower end must be >= 0 and below its --k-max, found {} against {} for k{}",
+                self.k_min[d],
+                self.k_max[d],
+                d + 1
+            );
+        }
         if !(0.0..=100.0).contains(&self.percentile) {
             anyhow::bail!(
                 "--percentile: must be in [0, 100], found {}",
@@ -123,6 +139,7 @@ impl DesignArgs {
         }
         Ok(Settings {
             k_max: [self.k_max[0], self.k_max[1], self.k_max[2]],
+            k_min: [self.k_min[0], self.k_min[1], self.k_min[2]],
             grid: self.grid,
             freqs: self.freqs,
             band: self.band,
@@ -251,8 +268,14 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
     }
     let z = &rep.k1_zero;
     println!(
-        "best with k1 = 0: k2 {:.4}, k3 {:.4}, k2/k3 = {:.3} (eta {}), n*_stable {}, n*_s/e {}",
-        z.gains.k2, z.gains.k3, z.k2_over_k3, rep.eta, z.score.n_stable, z.score.n_se
+        "best with k1 = {}: k2 {:.4}, k3 {:.4}, k2/k3 = {:.3} (eta {}), n*_stable {}, n*_s/e {}",
+        rep.settings.k_min[0],
+        z.gains.k2,
+        z.gains.k3,
+        z.k2_over_k3,
+        rep.eta,
+        z.score.n_stable,
+        z.score.n_se
     );
     let d = &rep.distribution;
     println!(

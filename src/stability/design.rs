@@ -18,8 +18,12 @@ use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Settings {
-    /// Upper ends of the grid axes; each axis runs from 0.
+    /// Upper ends of the grid axes.
     pub k_max: [f64; 3],
+    /// Lower ends of the grid axes (0 unless a gain must stay on: a ring
+    /// needs `k1 > 0` to keep its flow, results/design.md).
+    #[serde(default)]
+    pub k_min: [f64; 3],
     /// Points per axis.
     pub grid: usize,
     /// Frequencies of the grid over the band.
@@ -53,6 +57,7 @@ impl Default for Settings {
     fn default() -> Settings {
         Settings {
             k_max: [2.0, 4.0, 4.0],
+            k_min: [0.0; 3],
             grid: 50,
             freqs: 400,
             band: Band::Union,
@@ -265,8 +270,9 @@ impl Problem {
 
     pub fn axis(&self, d: usize) -> Vec<f64> {
         let g = self.settings.grid;
+        let (lo, hi) = (self.settings.k_min[d], self.settings.k_max[d]);
         (0..g)
-            .map(|i| self.settings.k_max[d] * i as f64 / (g.max(2) - 1) as f64)
+            .map(|i| lo + (hi - lo) * i as f64 / (g.max(2) - 1) as f64)
             .collect()
     }
 
@@ -286,13 +292,13 @@ impl Problem {
 
     /// Compass search from `k0` with initial steps of one grid cell,
     /// halving until a thousandth of a cell; moves only on a strictly
-    /// better score, within `[0, k_max]`.
+    /// better score, within `[k_min, k_max]`.
     /// Only the axes marked in `free` move.
     pub fn refine(&self, k0: [f64; 3], free: [bool; 3]) -> ([f64; 3], Score, usize) {
         let g = (self.settings.grid.max(2) - 1) as f64;
         let mut step: [f64; 3] = std::array::from_fn(|d| {
             if free[d] {
-                self.settings.k_max[d] / g
+                (self.settings.k_max[d] - self.settings.k_min[d]) / g
             } else {
                 0.0
             }
@@ -307,7 +313,8 @@ impl Problem {
                 .flat_map(|d| {
                     [-1.0, 1.0].map(|sgn| {
                         let mut c = k;
-                        c[d] = (c[d] + sgn * step[d]).clamp(0.0, self.settings.k_max[d]);
+                        let (lo, hi) = (self.settings.k_min[d], self.settings.k_max[d]);
+                        c[d] = (c[d] + sgn * step[d]).clamp(lo, hi);
                         c
                     })
                 })
@@ -358,8 +365,8 @@ pub struct Outcome {
     pub best: [f64; 3],
     pub score: Score,
     pub refine_evaluations: usize,
-    /// Best triple with `k1 = 0` on the grid (the paper's reported optimum
-    /// lies on that plane), refined within it.
+    /// Best triple with `k1` at its lower end (0 by default: the paper's
+    /// reported optimum lies on that plane) on the grid, refined within it.
     pub best_k1_zero: [f64; 3],
     pub score_k1_zero: Score,
     pub feasible_triples: usize,

@@ -135,7 +135,7 @@ pub fn execute(a: &SpectraArgs) -> anyhow::Result<()> {
     let s = settings(a)?;
     let pairs = read_all(&a.input, &a.read, a.no_smooth)?;
     if let Some(inv) = &a.inventory {
-        return inventory(inv, &pairs, &s, &a.out);
+        return inventory(inv, &pairs, &s, &a.out, !a.no_plots);
     }
     let sv = survey(&pairs, &s)?;
     if sv.rows.is_empty() {
@@ -346,7 +346,13 @@ fn plot_chains(path: &Path, sv: &Survey) -> anyhow::Result<()> {
 }
 
 /// `--inventory`: every driver's replayed dynamics against its pair's.
-fn inventory(path: &Path, pairs: &[PairTrace], s: &Settings, out: &Path) -> anyhow::Result<()> {
+fn inventory(
+    path: &Path,
+    pairs: &[PairTrace],
+    s: &Settings,
+    out: &Path,
+    plots: bool,
+) -> anyhow::Result<()> {
     use crate::calibrate::dynamics::{compare, dynamics};
     let inv = crate::calibrate::inventory::Inventory::read(path)?;
     let rule: crate::sim::UpdateRule = inv
@@ -401,6 +407,30 @@ fn inventory(path: &Path, pairs: &[PairTrace], s: &Settings, out: &Path) -> anyh
     });
     let text = serde_json::to_string_pretty(&json).context("cannot encode the comparison")? + "\n";
     crate::report::write_atomic(&out.join("spectra_inventory.json"), text.as_bytes())?;
+    if plots {
+        plot_data_vs_model(&out.join("data_vs_model.svg"), &c)?;
+    }
     emit!("wrote {}", out.join("spectra_inventory.json").display());
     Ok(())
+}
+
+/// The data's band gains beside the replayed drivers' (results/dynamics.md).
+fn plot_data_vs_model(
+    path: &Path,
+    c: &crate::calibrate::dynamics::Comparison,
+) -> anyhow::Result<()> {
+    plot::lines(
+        path,
+        "Followers over leaders per band: data and calibrated drivers (95 % intervals)",
+        "band centre (rad/s)",
+        "coherent gain H1",
+        &[
+            with_band("data", &c.data, |p| p.gain),
+            with_band("calibrated drivers, replayed", &c.model, |p| p.gain),
+            Series::new(
+                "neutral",
+                c.data.iter().map(|p| (centre(&p.band), 1.0)).collect(),
+            ),
+        ],
+    )
 }

@@ -314,6 +314,9 @@ fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Res
             ("n_se", |s: &design::Score| s.n_se),
             // the maximised combination: both stabilised and within bounds
             ("n_min", |s: &design::Score| s.n_stable.min(s.n_se)),
+            // what the search maximises (the variance objective's count, or
+            // n_min with its fractional tie-break)
+            ("score", |s: &design::Score| s.score),
         ] {
             let z: Vec<Vec<f64>> = cells
                 .iter()

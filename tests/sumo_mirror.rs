@@ -114,7 +114,7 @@ recovery = 5.0
     assert!((head.distance_km - 1.2).abs() < 0.03, "{head:?}");
     assert!(r.per_vehicle.iter().all(|v| v.fuel_g > 0.0));
     // compare refuses a straight road and points to mirror
-    let err = cavsim::sumo::compare::precheck(&sc, None, "compare")
+    let err = cavsim::sumo::compat::precheck(&sc, None, "compare")
         .unwrap_err()
         .to_string();
     assert!(err.contains("mirror"), "{err}");

@@ -57,7 +57,7 @@ pub struct InventoryEntry {
     /// Length of the leader (m), for the gap of gap-based laws.
     #[serde(default = "default_len")]
     pub leader_length: f64,
-    /// Linearised gains at `mean_headway` (model-notes, "Linearisation").
+    /// Linearised gains at `mean_headway` (docs/model.md, "Linearisation").
     pub gains: Gains,
     /// Validation error on the held-out part of the pair, when run with `--validate`.
     #[serde(default, skip_serializing_if = "Option::is_none")]

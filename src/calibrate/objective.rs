@@ -1,7 +1,7 @@
 //! The calibration objective: simulate one follower behind its measured
 //! leader with the engine's own law (`Model::accel_with`, the path `Sim`
 //! takes), delay line and update rule, and score
-//! the simulated headways against the measured ones (model-notes, "Mixed
+//! the simulated headways against the measured ones (docs/model.md, "Mixed
 //! error"). Built once per pair; an evaluation allocates nothing.
 
 use crate::data::PairTrace;

@@ -37,7 +37,7 @@ impl ModelKind {
         }
     }
 
-    /// Default bounds. FVDM/OVM: the paper's (model-notes, "GA bounds"), with
+    /// Default bounds. FVDM/OVM: the paper's (docs/model.md, "GA bounds"), with
     /// `m` searched on a log scale because its range spans six decades.
     /// IDM: the ranges of Kesting and Treiber (2008).
     pub fn default_bound(self, name: &str) -> Option<Bound> {

@@ -2,7 +2,7 @@
 
 use crate::scenario::Scenario;
 use crate::sumo::traci::Client;
-use crate::sumo::{bench, compare, couple, locate, mirror};
+use crate::sumo::{bench, compare, compat, couple, locate, mirror};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -124,7 +124,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             sumo_compat,
         } => {
             let sc = Scenario::load(&common.scenario)?;
-            compare::precheck(&sc, common.seed, "compare")?;
+            compat::precheck(&sc, common.seed, "compare")?;
             let sumo = find_sumo(common)?;
             let out = out_dir(common, &sc, "compare");
             let r = compare::compare(&sc, common.seed, *sumo_compat, &sumo, &out)?;
@@ -174,7 +174,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             client,
         } => {
             let sc = Scenario::load(&common.scenario)?;
-            compare::precheck(&sc, common.seed, "couple")?;
+            compat::precheck(&sc, common.seed, "couple")?;
             let sumo = find_sumo(common)?;
             let out = out_dir(common, &sc, "couple");
             let opt = couple::CoupleOptions {
@@ -239,7 +239,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             client,
         } => {
             let sc = Scenario::load(&common.scenario)?;
-            compare::precheck(&sc, common.seed, "mirror")?;
+            compat::precheck(&sc, common.seed, "mirror")?;
             let sumo = find_sumo(common)?;
             let out = out_dir(common, &sc, "mirror");
             let opt = mirror::MirrorOptions {

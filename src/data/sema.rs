@@ -1,5 +1,5 @@
 //! Symmetric exponential moving average (sEMA) of Thiemann, Treiber and
-//! Kesting (2008), as in model-notes "Data preparation": kernel
+//! Kesting (2008), as in docs/model.md "Data preparation": kernel
 //! `exp(-|k - j| / Delta)`, half-width `D = min(3 Delta, k - 1, N - k)`
 //! (1-based `k`), normalised by the kernel sum. Positions are first
 //! differentiated to speeds and accelerations, then each series is smoothed

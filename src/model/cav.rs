@@ -66,7 +66,7 @@ impl VStarSource {
     }
 }
 
-/// The CAV's linear controller (Eq. 24, sign corrected in model-notes):
+/// The CAV's linear controller (Eq. 24, sign corrected in docs/model.md):
 /// `a = k1 (h - (lambda2 v + lambda3)) - k2 (v - v*) + k3 dv`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 /// `s` (bumper to bumper):
 /// `a = a_max (1 - (v/v0)^delta - (s*/s)^2)`,
 /// `s* = s0 + max(0, v T + v (v - v_l) / (2 sqrt(a b)))`.
-/// The `max(0, ..)` is SUMO's form (sumo-notes, section 2), so that SUMO's IDM
+/// The `max(0, ..)` is SUMO's form (docs/sumo.md, "SUMO's IDM step"), so that SUMO's IDM
 /// can be reproduced exactly.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

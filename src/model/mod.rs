@@ -133,7 +133,7 @@ impl Model {
 }
 
 /// Linearised gains at an equilibrium: `k1 = df/dh`, `k2 = -df/dv`,
-/// `k3 = df/d(dv)` (model-notes, "Linearisation"). For the FVDM these are
+/// `k3 = df/d(dv)` (docs/model.md, "Linearisation"). For the FVDM these are
 /// `alpha V'(h*)`, `alpha`, `beta`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Gains {

@@ -14,7 +14,7 @@ pub enum UpdateRule {
     Euler,
 }
 
-/// Ballistic step (model-notes, "Update rule"). Returns `(x', v')`.
+/// Ballistic step (docs/model.md, "Update rule"). Returns `(x', v')`.
 #[inline(always)]
 pub fn ballistic(x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
     let v1 = v + a * dt;
@@ -26,7 +26,7 @@ pub fn ballistic(x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
     }
 }
 
-/// SUMO's Euler step with the new speed (sumo-notes, section 2).
+/// SUMO's Euler step with the new speed (docs/sumo.md, "SUMO's IDM step").
 #[inline(always)]
 pub fn euler(x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
     let v1 = (v + a * dt).max(0.0);

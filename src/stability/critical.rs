@@ -1,4 +1,4 @@
-//! Critical frequencies of a delayed human (model-notes Eq. 28-30) and the
+//! Critical frequencies of a delayed human (docs/model.md Eq. 28-30) and the
 //! delay margin of its own (local) stability.
 
 use super::tf::hdv_excess;

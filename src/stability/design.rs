@@ -1,4 +1,4 @@
-//! The CAV gain search (model-notes "Controller design", Eq. 41-44):
+//! The CAV gain search (docs/model.md "Controller design", Eq. 41-44):
 //! maximise `n*_stable` and `n*_s/e` over `k1, k2, k3 >= 0` subject to
 //! Eq. 33, on a grid and then by a local compass search.
 //!

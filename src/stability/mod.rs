@@ -1,5 +1,5 @@
 //! String stability of a CAV followed by human drivers, and the design of
-//! the CAV's gains (model-notes, "Linearisation", "The CAV controller",
+//! the CAV's gains (docs/model.md, "Linearisation", "The CAV controller",
 //! "Platoon measures").
 //!
 //! - [`tf`]: the transfer functions `T_i(jw)` (delayed human) and `T_A(jw)`

@@ -1,4 +1,4 @@
-//! Platoon measures (model-notes "Platoon measures", Eq. 35-40).
+//! Platoon measures (docs/model.md "Platoon measures", Eq. 35-40).
 //!
 //! For a CAV followed by humans `1..N` in a fixed order, let
 //! `H_n(w) = sum_{i<=n} ln|T_i(jw)|` (`H_0 = 0`). At one frequency:

@@ -1,4 +1,4 @@
-//! Transfer functions of the linearised platoon (model-notes Eq. 23, 26, 27, 31).
+//! Transfer functions of the linearised platoon (docs/model.md Eq. 23, 26, 27, 31).
 
 use crate::model::Gains;
 use num_complex::Complex64;

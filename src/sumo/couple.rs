@@ -8,11 +8,12 @@
 //! lags the measured state by exactly one step, as in cavsim's own Euler
 //! update: no extra delay.
 
-use super::compare::{apply_sumo_compat, check_sumo_humans, lane_view};
+use super::compat::{apply_sumo_compat, check_sumo_humans, lane_view};
 use super::files::{self, Driver, Options, RingLayout};
+use super::link::{SimCounts, VehState};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
-use super::traci::{Client, Session, SimCounts, VehState};
+use super::traci::{Client, Session};
 use crate::model::Model;
 use crate::scenario::Scenario;
 use crate::sim::metrics::Summary;

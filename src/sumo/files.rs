@@ -2,9 +2,9 @@
 //! folder so that a user can open the `.sumocfg` in `sumo-gui`:
 //! `ring.nod.xml`, `ring.edg.xml` (-> `ring.net.xml` by netconvert),
 //! `ring.add.xml` (routes, and on a ring the rerouters), `ring.rou.xml`
-//! (types and vehicles) and `<name>.sumocfg`. Ring construction: sumo-notes,
-//! section 1. A straight road (mirror only) is a line of edges long enough
-//! for the whole run.
+//! (types and vehicles) and `<name>.sumocfg`. Ring construction: docs/sumo.md,
+//! "Ring construction". A straight road is a line of edges long enough for
+//! the whole run.
 
 use super::locate::SumoInstall;
 use crate::model::Model;
@@ -29,7 +29,7 @@ pub struct RingLayout {
 
 impl RingLayout {
     /// About 57 m per edge and at least 4 edges: SUMO's cost grows with the
-    /// number of vehicles per lane (sumo-notes, section 4).
+    /// number of vehicles per lane (docs/sumo.md, "SUMO's cost per vehicle per lane").
     pub fn new(length: f64) -> RingLayout {
         let edges = ((length / 57.5).round() as usize).max(4);
         RingLayout {

@@ -1,11 +1,14 @@
-//! A small TraCI client written against the wire format (sumo-notes, "TraCI
+//! A small TraCI client written against the wire format (docs/sumo.md, "TraCI
 //! wire protocol"), as a second [`TraciLink`]: it sends the queued
 //! `setSpeed`/`moveTo` commands and the `simulationStep` in ONE message per
 //! step (the server answers each command in order), where `traci-rs` and
 //! SUMO's Python client make one round trip per command. The socket has a
 //! native read timeout.
 
-use super::traci::{SimCounts, TraciLink, VehState};
+use super::link::{
+    SimCounts, TraciLink, VehState, CMD_SUB_SIM, CMD_SUB_VEHICLE, FOREVER, VAR_CO2, VAR_COLLIDING,
+    VAR_FUEL, VAR_LANEPOSITION, VAR_ROAD_ID, VAR_SPEED, VAR_TELEPORTING,
+};
 use anyhow::{anyhow, bail, Context};
 use std::collections::HashMap;
 use std::io::{Read, Write};
@@ -17,19 +20,10 @@ const CMD_SIMSTEP: u8 = 0x02;
 const CMD_CLOSE: u8 = 0x7f;
 const CMD_GET_VEHICLE: u8 = 0xa4;
 const CMD_SET_VEHICLE: u8 = 0xc4;
-const CMD_SUB_VEHICLE: u8 = 0xd4;
-const CMD_SUB_SIM: u8 = 0xdb;
 const RES_SUB_VEHICLE: u8 = 0xe4;
 const RES_SUB_SIM: u8 = 0xeb;
 
-const VAR_SPEED: u8 = 0x40;
-const VAR_ROAD_ID: u8 = 0x50;
-const VAR_LANEPOSITION: u8 = 0x56;
 const VAR_MOVE_TO: u8 = 0x5c;
-const VAR_CO2: u8 = 0x60;
-const VAR_FUEL: u8 = 0x65;
-const VAR_TELEPORTING: u8 = 0x75;
-const VAR_COLLIDING: u8 = 0x80;
 const VAR_SPEEDMODE: u8 = 0xb3;
 
 const T_UBYTE: u8 = 0x07;
@@ -290,7 +284,7 @@ impl TraciLink for RawTraci {
     fn subscribe_vehicle(&mut self, id: &str, emissions: bool) -> anyhow::Result<()> {
         let mut p = Vec::new();
         p.extend(0.0f64.to_be_bytes());
-        p.extend(1e12f64.to_be_bytes());
+        p.extend(FOREVER.to_be_bytes());
         put_str(&mut p, id);
         let mut vars = vec![VAR_ROAD_ID, VAR_LANEPOSITION, VAR_SPEED];
         if emissions {
@@ -309,7 +303,7 @@ impl TraciLink for RawTraci {
     fn subscribe_simulation(&mut self) -> anyhow::Result<()> {
         let mut p = Vec::new();
         p.extend(0.0f64.to_be_bytes());
-        p.extend(1e12f64.to_be_bytes());
+        p.extend(FOREVER.to_be_bytes());
         put_str(&mut p, "");
         p.extend([2, VAR_COLLIDING, VAR_TELEPORTING]);
         let at = self.run(Some((CMD_SUB_SIM, p)))?;

@@ -3,67 +3,16 @@
 //! process: every exchange has a deadline and every failure names SUMO's
 //! last messages.
 
+use super::link::{
+    SimCounts, TraciLink, VehState, CMD_SUB_SIM, CMD_SUB_VEHICLE, FOREVER, VAR_CO2, VAR_COLLIDING,
+    VAR_FUEL, VAR_LANEPOSITION, VAR_ROAD_ID, VAR_SPEED, VAR_TELEPORTING,
+};
 use super::locate::SumoInstall;
 use super::process::SumoProcess;
 use anyhow::Context;
 use std::path::Path;
 use std::time::{Duration, Instant};
 use traci_rs::{TraciClient, TraciValue};
-
-/// What a vehicle subscription returns each step.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct VehState {
-    pub road: String,
-    pub lane_pos: f64,
-    pub speed: f64,
-    /// Fuel (mg/s) and CO2 (mg/s) of the last step, when subscribed.
-    pub fuel: f64,
-    pub co2: f64,
-}
-
-/// Counters of the last step from the simulation subscription.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct SimCounts {
-    pub colliding: i32,
-    pub teleporting: i32,
-}
-
-// variable ids (TraCI constants)
-const VAR_SPEED: u8 = 0x40;
-const VAR_ROAD_ID: u8 = 0x50;
-const VAR_LANEPOSITION: u8 = 0x56;
-const VAR_CO2EMISSION: u8 = 0x60;
-const VAR_FUELCONSUMPTION: u8 = 0x65;
-const VAR_TELEPORT_STARTING_VEHICLES_NUMBER: u8 = 0x75;
-const VAR_COLLIDING_VEHICLES_NUMBER: u8 = 0x80;
-const CMD_SUBSCRIBE_VEHICLE_VARIABLE: u8 = 0xd4;
-const CMD_SUBSCRIBE_SIM_VARIABLE: u8 = 0xdb;
-/// Subscription end time meaning "the whole run".
-const FOREVER: f64 = 1e12;
-
-/// The TraCI operations of the three modes.
-pub trait TraciLink {
-    /// (API version, "SUMO x.y.z").
-    fn version(&mut self) -> anyhow::Result<(i32, String)>;
-    /// Road, lane position and speed every step (and fuel, CO2).
-    fn subscribe_vehicle(&mut self, id: &str, emissions: bool) -> anyhow::Result<()>;
-    /// Collision and teleport counters every step.
-    fn subscribe_simulation(&mut self) -> anyhow::Result<()>;
-    fn set_speed_mode(&mut self, id: &str, mode: i32) -> anyhow::Result<()>;
-    /// Speed after the next step (sticky until changed).
-    fn set_speed(&mut self, id: &str, v: f64) -> anyhow::Result<()>;
-    /// Place the front bumper at `pos` on `lane`, effective at once.
-    fn move_to(&mut self, id: &str, lane: &str, pos: f64) -> anyhow::Result<()>;
-    /// One simulation step; false when SUMO ended the run.
-    fn step(&mut self) -> anyhow::Result<bool>;
-    /// Subscription values of the last step.
-    fn vehicle(&self, id: &str) -> Option<VehState>;
-    /// Road, lane position and speed now, by direct queries (for the
-    /// state before the first subscription result arrives).
-    fn query_vehicle(&mut self, id: &str) -> anyhow::Result<VehState>;
-    fn counts(&self) -> SimCounts;
-    fn close(&mut self) -> anyhow::Result<()>;
-}
 
 /// [`TraciLink`] over the `traci-rs` crate.
 pub struct TraciRs {
@@ -101,24 +50,21 @@ impl TraciLink for TraciRs {
     fn subscribe_vehicle(&mut self, id: &str, emissions: bool) -> anyhow::Result<()> {
         let mut vars = vec![VAR_ROAD_ID, VAR_LANEPOSITION, VAR_SPEED];
         if emissions {
-            vars.extend([VAR_FUELCONSUMPTION, VAR_CO2EMISSION]);
+            vars.extend([VAR_FUEL, VAR_CO2]);
         }
         self.client
-            .subscribe_object_variable(CMD_SUBSCRIBE_VEHICLE_VARIABLE, id, 0.0, FOREVER, &vars)
+            .subscribe_object_variable(CMD_SUB_VEHICLE, id, 0.0, FOREVER, &vars)
             .map_err(e)
     }
 
     fn subscribe_simulation(&mut self) -> anyhow::Result<()> {
         self.client
             .subscribe_object_variable(
-                CMD_SUBSCRIBE_SIM_VARIABLE,
+                CMD_SUB_SIM,
                 "",
                 0.0,
                 FOREVER,
-                &[
-                    VAR_COLLIDING_VEHICLES_NUMBER,
-                    VAR_TELEPORT_STARTING_VEHICLES_NUMBER,
-                ],
+                &[VAR_COLLIDING, VAR_TELEPORTING],
             )
             .map_err(e)
     }
@@ -153,8 +99,8 @@ impl TraciLink for TraciRs {
             road,
             lane_pos: dbl(r.get(&VAR_LANEPOSITION))?,
             speed: dbl(r.get(&VAR_SPEED))?,
-            fuel: dbl(r.get(&VAR_FUELCONSUMPTION)).unwrap_or(0.0),
-            co2: dbl(r.get(&VAR_CO2EMISSION)).unwrap_or(0.0),
+            fuel: dbl(r.get(&VAR_FUEL)).unwrap_or(0.0),
+            co2: dbl(r.get(&VAR_CO2)).unwrap_or(0.0),
         })
     }
 
@@ -178,8 +124,8 @@ impl TraciLink for TraciRs {
             _ => 0,
         };
         SimCounts {
-            colliding: int(VAR_COLLIDING_VEHICLES_NUMBER),
-            teleporting: int(VAR_TELEPORT_STARTING_VEHICLES_NUMBER),
+            colliding: int(VAR_COLLIDING),
+            teleporting: int(VAR_TELEPORTING),
         }
     }
 

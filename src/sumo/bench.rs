@@ -8,6 +8,7 @@ use super::files::{self, Driver, Options};
 use super::locate::SumoInstall;
 use super::process;
 use super::traci::Client;
+use super::xml;
 use crate::model::Model;
 use crate::scenario::Scenario;
 use anyhow::{bail, Context};
@@ -113,7 +114,7 @@ pub fn bench(
         // SUMO alone, humans only
         let sc = Scenario::parse(&bench_scenario(n, steps, false), &d.join("alone.toml"))?;
         let b = sc.build(1)?;
-        let w = files::write_ring(
+        let w = xml::write_ring(
             &d.join("alone"),
             &sc.name,
             &b.sim,

@@ -5,6 +5,7 @@ use super::compat::{apply_sumo_compat, check_sumo_humans, lane_view};
 use super::files::{self, Driver, Options};
 use super::locate::SumoInstall;
 use super::records::{self, Agreement, Records};
+use super::xml;
 use super::{fcd, process};
 use crate::scenario::Scenario;
 use crate::sim::metrics::Summary;
@@ -89,7 +90,7 @@ pub fn compare(
         seed,
     };
     let dir = out.join("sumo");
-    let w = files::write_ring(&dir, &sc.name, &built.sim, &drivers, &emergency, sumo, &opt)?;
+    let w = xml::write_ring(&dir, &sc.name, &built.sim, &drivers, &emergency, sumo, &opt)?;
     let mut template = sc.build(seed)?.sim;
     if sumo_compat {
         built.sim.set_lane_view(Some(lane_view(&w.layout)));

@@ -14,6 +14,7 @@ use super::link::{SimCounts, VehState};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session};
+use super::xml;
 use crate::model::Model;
 use crate::scenario::Scenario;
 use crate::sim::metrics::Summary;
@@ -164,7 +165,7 @@ pub fn couple(
         .collect();
     let emergency = files::emergency_decels(&sc, sim);
     let dir = out.join("sumo");
-    let w = files::write_ring(
+    let w = xml::write_ring(
         &dir,
         &sc.name,
         sim,

@@ -13,6 +13,7 @@ use super::files::{self, Driver, Options};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session};
+use super::xml;
 use crate::scenario::Scenario;
 use anyhow::{bail, Context};
 use quick_xml::events::Event;
@@ -164,7 +165,7 @@ pub fn mirror(
     let drivers = vec![Driver::Traci; n];
     let emergency = files::emergency_decels(sc, &built.sim);
     let dir = out.join("sumo");
-    let w = files::write_ring(
+    let w = xml::write_ring(
         &dir,
         &sc.name,
         &built.sim,

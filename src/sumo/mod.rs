@@ -16,3 +16,4 @@ pub mod process;
 pub mod raw;
 pub mod records;
 pub mod traci;
+pub mod xml;

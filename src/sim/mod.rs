@@ -13,6 +13,7 @@ pub mod integrate;
 mod lanes;
 pub mod leader;
 pub mod metrics;
+mod pass;
 pub mod run;
 mod vstar;
 
@@ -23,7 +24,8 @@ pub use lanes::LaneView;
 pub use leader::LeaderProfile;
 pub use vstar::VStarFeed;
 
-use crate::model::{Model, SafeSpeed, VStarSource};
+use crate::model::{Model, VStarSource};
+use pass::{check_collision, Pass};
 use serde::{Deserialize, Serialize};
 
 /// Human-driven or automated.
@@ -410,178 +412,6 @@ impl Sim {
         self.extras.advance_noise();
         self.steps += 1;
         self.t = t_new;
-    }
-}
-
-/// The slices one step works on.
-struct Pass<'a> {
-    x: &'a mut [f64],
-    v: &'a mut [f64],
-    a: &'a mut [f64],
-    h: &'a mut [f64],
-    dv: &'a mut [f64],
-    leader_len: &'a [f64],
-    model: &'a [Model],
-    law_const: &'a [f64],
-    delay: &'a [Delay],
-    a_lo: &'a [f64],
-    a_hi: &'a [f64],
-    in_collision: &'a mut [bool],
-    collisions: &'a mut Vec<Collision>,
-    /// Each vehicle's safety rule and current noise term (`driver`).
-    safety: &'a [SafeSpeed],
-    xi: &'a [f64],
-    v_star: &'a [f64],
-    dt: f64,
-    t_new: f64,
-}
-
-impl Pass<'_> {
-    /// [`Pass::run`] with SUMO's look-ahead between laws and updates, out of
-    /// line so that the normal runs' code does not change.
-    #[inline(never)]
-    fn run_viewed(
-        mut self,
-        first: usize,
-        hist: Option<&mut History>,
-        rule: UpdateRule,
-        see: impl Fn(lanes::ViewIn<'_>),
-    ) -> Self {
-        // SUMO's drivers have no cavsim safety rule or noise: raw laws
-        match (hist, rule) {
-            (Some(hs), UpdateRule::Ballistic) => {
-                self.run::<true, true, false, false>(first, Some(hs), &see)
-            }
-            (Some(hs), UpdateRule::Euler) => {
-                self.run::<true, false, false, false>(first, Some(hs), &see)
-            }
-            (None, UpdateRule::Ballistic) => {
-                self.run::<false, true, false, false>(first, None, &see)
-            }
-            (None, UpdateRule::Euler) => self.run::<false, false, false, false>(first, None, &see),
-        }
-        self
-    }
-
-    /// The law of vehicle `i` from its (delayed) inputs; with `NOISE`, plus
-    /// its noise; with `CAP`, capped by its safety rule.
-    #[inline(always)]
-    fn law<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
-        &self,
-        i: usize,
-        hist: Option<&History>,
-    ) -> f64 {
-        let (hd, vd, dvd) = match hist {
-            Some(hs) if DELAYED => hs.delayed(i, self.delay[i]),
-            _ => (self.h[i], self.v[i], self.dv[i]),
-        };
-        let ll = self.leader_len[i];
-        let mut acc =
-            self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star[i], self.law_const[i]);
-        if NOISE {
-            acc += self.xi[i];
-        }
-        if CAP {
-            // the rule judges the present, not the law's delayed view
-            // (docs/safety.md, "What the rule sees")
-            let v = self.v[i];
-            acc = self.safety[i].cap(acc, self.h[i] - ll, v, v + self.dv[i], self.dt);
-        }
-        bound(acc, self.a_lo[i], self.a_hi[i])
-    }
-
-    /// Update of vehicle `i` with the acceleration already in `a[i]`.
-    #[inline(always)]
-    fn update<const BALLISTIC: bool>(&mut self, i: usize) {
-        let (xi, vi) = if BALLISTIC {
-            integrate::ballistic(self.x[i], self.v[i], self.a[i], self.dt)
-        } else {
-            integrate::euler(self.x[i], self.v[i], self.a[i], self.dt)
-        };
-        self.x[i] = xi;
-        self.v[i] = vi;
-    }
-
-    /// Two passes: every law first (independent iterations, so the
-    /// processor overlaps their exponentials), then every update, with
-    /// vehicle `i >= 1` getting its new headway right after its update (its
-    /// leader `i - 1` being already updated).
-    #[inline(always)]
-    fn run<const DELAYED: bool, const BALLISTIC: bool, const CAP: bool, const NOISE: bool>(
-        &mut self,
-        first: usize,
-        mut hist: Option<&mut History>,
-        between: impl FnOnce(lanes::ViewIn<'_>),
-    ) {
-        let n = self.x.len();
-        for i in first..n {
-            self.a[i] = self.law::<DELAYED, CAP, NOISE>(i, hist.as_deref());
-        }
-        // between the laws and the updates: SUMO's look-ahead, if any (slices
-        // only, so the pass itself does not escape the loops)
-        between(lanes::ViewIn {
-            x: self.x,
-            v: self.v,
-            h: self.h,
-            dv: self.dv,
-            model: self.model,
-            a_lo: self.a_lo,
-            a_hi: self.a_hi,
-            dt: self.dt,
-            a: self.a,
-        });
-        let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
-        if first == 0 {
-            self.update::<BALLISTIC>(0);
-        }
-        for i in 1..n {
-            self.update::<BALLISTIC>(i);
-            let (xi, vi) = (self.x[i], self.v[i]);
-            let hi = self.x[i - 1] - xi;
-            let dvi = self.v[i - 1] - vi;
-            self.h[i] = hi;
-            self.dv[i] = dvi;
-            check_collision(
-                self.leader_len,
-                self.in_collision,
-                self.collisions,
-                n,
-                i,
-                hi,
-                self.t_new,
-            );
-            if DELAYED {
-                if let Some(hs) = hist.as_deref_mut() {
-                    hs.write(slot, i, hi, vi, dvi);
-                }
-            }
-        }
-    }
-}
-
-/// Record a collision when vehicle `i`'s headway first falls below its
-/// leader's length (one event per overlap, not per step).
-#[inline(always)]
-fn check_collision(
-    leader_len: &[f64],
-    in_collision: &mut [bool],
-    collisions: &mut Vec<Collision>,
-    n: usize,
-    i: usize,
-    h: f64,
-    t: f64,
-) {
-    let hit = h < leader_len[i];
-    if hit != in_collision[i] {
-        if hit {
-            let leader = if i == 0 { n - 1 } else { i - 1 };
-            collisions.push(Collision {
-                t,
-                follower: i,
-                leader,
-            });
-        }
-        in_collision[i] = hit;
     }
 }
 

@@ -1,0 +1,183 @@
+//! One step's pass over the vehicles: every law, then every update (the
+//! engine's hot loop, monomorphised per delay, update rule, safety rule and
+//! noise; docs/safety.md).
+
+use super::{bound, integrate, lanes, Collision, Delay, History, UpdateRule};
+use crate::model::{Model, SafeSpeed};
+
+/// The slices one step works on.
+pub(super) struct Pass<'a> {
+    pub(super) x: &'a mut [f64],
+    pub(super) v: &'a mut [f64],
+    pub(super) a: &'a mut [f64],
+    pub(super) h: &'a mut [f64],
+    pub(super) dv: &'a mut [f64],
+    pub(super) leader_len: &'a [f64],
+    pub(super) model: &'a [Model],
+    pub(super) law_const: &'a [f64],
+    pub(super) delay: &'a [Delay],
+    pub(super) a_lo: &'a [f64],
+    pub(super) a_hi: &'a [f64],
+    pub(super) in_collision: &'a mut [bool],
+    pub(super) collisions: &'a mut Vec<Collision>,
+    /// Each vehicle's safety rule and current noise term (`driver`).
+    pub(super) safety: &'a [SafeSpeed],
+    pub(super) xi: &'a [f64],
+    pub(super) v_star: &'a [f64],
+    pub(super) dt: f64,
+    pub(super) t_new: f64,
+}
+
+impl Pass<'_> {
+    /// [`Pass::run`] with SUMO's look-ahead between laws and updates, out of
+    /// line so that the normal runs' code does not change.
+    #[inline(never)]
+    pub(super) fn run_viewed(
+        mut self,
+        first: usize,
+        hist: Option<&mut History>,
+        rule: UpdateRule,
+        see: impl Fn(lanes::ViewIn<'_>),
+    ) -> Self {
+        // SUMO's drivers have no cavsim safety rule or noise: raw laws
+        match (hist, rule) {
+            (Some(hs), UpdateRule::Ballistic) => {
+                self.run::<true, true, false, false>(first, Some(hs), &see)
+            }
+            (Some(hs), UpdateRule::Euler) => {
+                self.run::<true, false, false, false>(first, Some(hs), &see)
+            }
+            (None, UpdateRule::Ballistic) => {
+                self.run::<false, true, false, false>(first, None, &see)
+            }
+            (None, UpdateRule::Euler) => self.run::<false, false, false, false>(first, None, &see),
+        }
+        self
+    }
+
+    /// The law of vehicle `i` from its (delayed) inputs; with `NOISE`, plus
+    /// its noise; with `CAP`, capped by its safety rule.
+    #[inline(always)]
+    fn law<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+        &self,
+        i: usize,
+        hist: Option<&History>,
+    ) -> f64 {
+        let (hd, vd, dvd) = match hist {
+            Some(hs) if DELAYED => hs.delayed(i, self.delay[i]),
+            _ => (self.h[i], self.v[i], self.dv[i]),
+        };
+        let ll = self.leader_len[i];
+        let mut acc =
+            self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star[i], self.law_const[i]);
+        if NOISE {
+            acc += self.xi[i];
+        }
+        if CAP {
+            // the rule judges the present, not the law's delayed view
+            // (docs/safety.md, "What the rule sees")
+            let v = self.v[i];
+            acc = self.safety[i].cap(acc, self.h[i] - ll, v, v + self.dv[i], self.dt);
+        }
+        bound(acc, self.a_lo[i], self.a_hi[i])
+    }
+
+    /// Update of vehicle `i` with the acceleration already in `a[i]`.
+    #[inline(always)]
+    fn update<const BALLISTIC: bool>(&mut self, i: usize) {
+        let (xi, vi) = if BALLISTIC {
+            integrate::ballistic(self.x[i], self.v[i], self.a[i], self.dt)
+        } else {
+            integrate::euler(self.x[i], self.v[i], self.a[i], self.dt)
+        };
+        self.x[i] = xi;
+        self.v[i] = vi;
+    }
+
+    /// Two passes: every law first (independent iterations, so the
+    /// processor overlaps their exponentials), then every update, with
+    /// vehicle `i >= 1` getting its new headway right after its update (its
+    /// leader `i - 1` being already updated).
+    #[inline(always)]
+    pub(super) fn run<
+        const DELAYED: bool,
+        const BALLISTIC: bool,
+        const CAP: bool,
+        const NOISE: bool,
+    >(
+        &mut self,
+        first: usize,
+        mut hist: Option<&mut History>,
+        between: impl FnOnce(lanes::ViewIn<'_>),
+    ) {
+        let n = self.x.len();
+        for i in first..n {
+            self.a[i] = self.law::<DELAYED, CAP, NOISE>(i, hist.as_deref());
+        }
+        // between the laws and the updates: SUMO's look-ahead, if any (slices
+        // only, so the pass itself does not escape the loops)
+        between(lanes::ViewIn {
+            x: self.x,
+            v: self.v,
+            h: self.h,
+            dv: self.dv,
+            model: self.model,
+            a_lo: self.a_lo,
+            a_hi: self.a_hi,
+            dt: self.dt,
+            a: self.a,
+        });
+        let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
+        if first == 0 {
+            self.update::<BALLISTIC>(0);
+        }
+        for i in 1..n {
+            self.update::<BALLISTIC>(i);
+            let (xi, vi) = (self.x[i], self.v[i]);
+            let hi = self.x[i - 1] - xi;
+            let dvi = self.v[i - 1] - vi;
+            self.h[i] = hi;
+            self.dv[i] = dvi;
+            check_collision(
+                self.leader_len,
+                self.in_collision,
+                self.collisions,
+                n,
+                i,
+                hi,
+                self.t_new,
+            );
+            if DELAYED {
+                if let Some(hs) = hist.as_deref_mut() {
+                    hs.write(slot, i, hi, vi, dvi);
+                }
+            }
+        }
+    }
+}
+
+/// Record a collision when vehicle `i`'s headway first falls below its
+/// leader's length (one event per overlap, not per step).
+#[inline(always)]
+pub(super) fn check_collision(
+    leader_len: &[f64],
+    in_collision: &mut [bool],
+    collisions: &mut Vec<Collision>,
+    n: usize,
+    i: usize,
+    h: f64,
+    t: f64,
+) {
+    let hit = h < leader_len[i];
+    if hit != in_collision[i] {
+        if hit {
+            let leader = if i == 0 { n - 1 } else { i - 1 };
+            collisions.push(Collision {
+                t,
+                follower: i,
+                leader,
+            });
+        }
+        in_collision[i] = hit;
+    }
+}

@@ -159,7 +159,12 @@ fn safety_defaults_to_none_and_every_shipped_scenario_chooses() {
     // shipped scenarios set it explicitly: off only where SUMO's humans
     // are compared, on everywhere else
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let sumo = ["idm_ring.toml", "idm_ring_one_cav.toml", "krauss_ring.toml"];
+    let sumo = [
+        "idm_ring.toml",
+        "idm_ring_one_cav.toml",
+        "krauss_ring.toml",
+        "ring_i80_idm.toml",
+    ];
     let mut seen = 0;
     for e in std::fs::read_dir(&dir).unwrap() {
         let p = e.unwrap().path();

@@ -9,23 +9,19 @@
 //! update: no extra delay.
 
 use super::compat::{apply_sumo_compat, check_sumo_humans, lane_view};
+use super::drive::{drive, Plan, Progress, SPEED_MODE};
 use super::files::{self, Driver, Options, RingLayout};
-use super::link::{SimCounts, VehState};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session};
 use super::xml;
-use crate::model::Model;
 use crate::scenario::Scenario;
 use crate::sim::metrics::Summary;
-use crate::sim::{Delay, History, Kind, Topology, UpdateRule, VStarFeed};
-use anyhow::{bail, Context};
+use crate::sim::{Kind, Topology, UpdateRule};
+use anyhow::Context;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
-
-/// Speed mode 0: SUMO enforces none of its checks on a commanded speed.
-pub const SPEED_MODE: i32 = 0;
+use std::time::Duration;
 
 #[derive(Debug, Clone)]
 pub struct CoupleOptions {
@@ -102,37 +98,6 @@ pub struct CoupleOutput {
     pub layout: RingLayout,
 }
 
-/// Ring position and speed of every vehicle from the last subscription
-/// results (or `first` before any); returns how many were present.
-pub(crate) fn read_states(
-    s: &Session,
-    layout: &RingLayout,
-    ids: &[String],
-    first: Option<&[VehState]>,
-    x: &mut [f64],
-    v: &mut [f64],
-) -> usize {
-    let mut seen = 0;
-    for (i, id) in ids.iter().enumerate() {
-        let st = match first {
-            Some(f) => Some(f[i].clone()),
-            None => s.link.vehicle(id),
-        };
-        match st.and_then(|st| layout.edge_index(&st.road).map(|e| (e, st))) {
-            Some((e, st)) => {
-                x[i] = layout.ring_pos(e, st.lane_pos);
-                v[i] = st.speed;
-                seen += 1;
-            }
-            None => {
-                x[i] = f64::NAN;
-                v[i] = f64::NAN;
-            }
-        }
-    }
-    seen
-}
-
 /// Run the coupled simulation; partial trajectories are written even when
 /// SUMO fails mid-run.
 pub fn couple(
@@ -181,145 +146,30 @@ pub fn couple(
         },
     )?;
     let layout = w.layout.clone();
-    let ids: Vec<String> = (0..n).map(files::vid).collect();
-    let cavs: Vec<usize> = built.cav_indices.clone();
-    let dt = sim.dt;
-    // the CAV laws, bounds and delays as cavsim would apply them
-    let law: Vec<Option<Model>> = (0..n)
-        .map(|i| sim.model(i).is_cav().then(|| *sim.model(i)))
-        .collect();
-    let (a_lo, a_hi, tau) = match sc.file.cav.as_ref() {
-        Some(c) => (c.accel_min, c.accel_max, c.tau),
-        None => (f64::NEG_INFINITY, f64::INFINITY, 0.0),
+    let plan = Plan::new(
+        &sc,
+        sim,
+        &layout,
+        &built.cav_indices,
+        &drivers,
+        head.as_ref(),
+        duration,
+    );
+    let (dt, total, cavs) = (plan.dt, plan.total, built.cav_indices.clone());
+    let mut progress = Progress {
+        rec: Records::default(),
+        counts: (0, 0),
+        min_seen: n,
     };
-    let delay = Delay::new(tau, dt);
-    let v_star_src = sc.file.cav.as_ref().map(|c| c.v_star).unwrap_or_default();
-    let total = (duration / dt).round() as u64;
-
-    let mut rec = Records::default();
-    let mut counts = (0i64, 0i64);
-    let mut min_seen = n;
     let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout, opt.client)?;
     let version = session.version.clone();
     let api = session.api;
-    let res: anyhow::Result<f64> = (|| {
-        let first = session.insert_and_subscribe(&ids)?;
-        session.call("subscribing", |l| l.subscribe_simulation())?;
-        for i in (0..n).filter(|&i| drivers[i] == Driver::Traci) {
-            session.call("setting the speed mode", |l| {
-                l.set_speed_mode(&ids[i], SPEED_MODE)
-            })?;
-        }
-        let mut x = vec![0.0; n];
-        let mut v = vec![0.0; n];
-        let mut h = vec![0.0; n];
-        let mut dv = vec![0.0; n];
-        let mut hist: Option<History> = None;
-        let mut feed = VStarFeed::new(v_star_src, cavs.clone(), dt);
-        let mut v_star = vec![0.0; n];
-        // cavsim's position of a straight platoon's head
-        let mut head_x: Option<f64> = None;
-        let t0 = Instant::now();
-        for k in 0..=total {
-            let seen = read_states(
-                &session,
-                &layout,
-                &ids,
-                (k == 0).then_some(&first[..]),
-                &mut x,
-                &mut v,
-            );
-            min_seen = min_seen.min(seen);
-            // a straight platoon's head: cavsim moves it by the trapezoid rule
-            // (exact for its piecewise-linear speed), SUMO by v' dt; before
-            // the followers plan the step, the head is put where cavsim has
-            // it (moveTo on its lane), so that they see cavsim's state
-            let mut head_speed = None;
-            if let Some(profile) = &head {
-                let target = *head_x.get_or_insert(x[0]);
-                let err = layout.diff(target, x[0]);
-                if err.abs() > 1e-9 {
-                    let st = match session.link.vehicle(&ids[0]) {
-                        Some(st) => st,
-                        None => first[0].clone(),
-                    };
-                    let pos = st.lane_pos + err;
-                    if (0.0..layout.edge_len).contains(&pos) {
-                        let lane = format!("{}_0", st.road);
-                        session.call("moving the head", |l| l.move_to(&ids[0], &lane, pos))?;
-                        x[0] = target;
-                    }
-                }
-                let v1 = profile.speed((k + 1) as f64 * dt);
-                head_x = Some(target + 0.5 * (profile.speed(k as f64 * dt) + v1) * dt);
-                head_speed = Some(v1);
-            }
-            rec.t.push(k as f64 * dt);
-            rec.x.push(x.clone());
-            rec.v.push(v.clone());
-            if seen < n {
-                let lost: Vec<&str> = (0..n)
-                    .filter(|&i| x[i].is_nan())
-                    .map(|i| ids[i].as_str())
-                    .collect();
-                bail!(
-                    "at t = {:.2} s SUMO no longer reports {} on the road",
-                    k as f64 * dt,
-                    lost.join(", ")
-                );
-            }
-            if k == total {
-                break;
-            }
-            for i in 0..n {
-                if head.is_some() && i == 0 {
-                    h[0] = f64::INFINITY;
-                    dv[0] = 0.0;
-                    continue;
-                }
-                let l = if i == 0 { n - 1 } else { i - 1 };
-                h[i] = if n == 1 {
-                    layout.length
-                } else {
-                    layout.headway(x[l], x[i])
-                };
-                dv[i] = v[l] - v[i];
-            }
-            let hist = hist.get_or_insert_with(|| {
-                let mut hh = History::new(n, delay);
-                hh.fill(&h, &v, &dv);
-                hh
-            });
-            hist.push(&h, &v, &dv);
-            feed.update(&v, &h, &mut v_star);
-            if let Some(v1) = head_speed {
-                session.call("setting the head's speed", |l| l.set_speed(&ids[0], v1))?;
-            }
-            for &i in &cavs {
-                let (hi, vi, dvi) = hist.delayed(i, delay);
-                let m = law[i].as_ref().unwrap();
-                let s = hi - sim.leader_len(i);
-                let mut a = m.accel(hi, s, vi, dvi, v_star[i]);
-                if a.is_nan() {
-                    a = if a_lo.is_finite() { a_lo } else { -9.0 };
-                }
-                // the CAV's safety layer, as the engine caps it (cav.safety)
-                let s_now = h[i] - sim.leader_len(i);
-                let a = sim.safety_of(i).cap(a, s_now, v[i], v[i] + dv[i], dt);
-                let a = a.max(a_lo).min(a_hi);
-                let target = (v[i] + a * dt).max(0.0);
-                session.call("setting a CAV's speed", |l| l.set_speed(&ids[i], target))?;
-            }
-            session.call(
-                &format!("at step {} (t = {:.2} s)", k + 1, k as f64 * dt),
-                |l| l.step().map(|_| ()),
-            )?;
-            let c: SimCounts = session.link.counts();
-            counts.0 += c.colliding as i64;
-            counts.1 += c.teleporting as i64;
-        }
-        Ok(t0.elapsed().as_secs_f64())
-    })();
+    let res = drive(&plan, &mut session, &mut progress);
+    let Progress {
+        rec,
+        counts,
+        min_seen,
+    } = progress;
     // the rows recorded so far are written whatever happened
     std::fs::create_dir_all(out)?;
     crate::report::write_atomic(&out.join("coupled_trajectories.csv"), rec.csv().as_bytes())?;

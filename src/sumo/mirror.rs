@@ -8,7 +8,7 @@
 //! the vehicle's current lane first shifts it by the difference, so that
 //! after the step SUMO's position equals cavsim's.
 
-use super::couple::{read_states, SPEED_MODE};
+use super::drive::{read_states, SPEED_MODE};
 use super::files::{self, Driver, Options};
 use super::locate::SumoInstall;
 use super::records::{self, Records};

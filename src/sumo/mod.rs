@@ -7,6 +7,7 @@ pub mod bench;
 pub mod compare;
 pub mod compat;
 pub mod couple;
+pub mod drive;
 pub mod fcd;
 pub mod files;
 pub mod link;

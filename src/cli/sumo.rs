@@ -117,6 +117,16 @@ fn out_dir(c: &Common, sc: &Scenario, mode: &str) -> PathBuf {
     })
 }
 
+/// What every mode does first: the scenario, checked for what `mode` refuses
+/// before SUMO is looked for, then SUMO and the output folder.
+fn start(c: &Common, mode: &str) -> anyhow::Result<(Scenario, locate::SumoInstall, PathBuf)> {
+    let sc = Scenario::load(&c.scenario)?;
+    compat::precheck(&sc, c.seed, mode)?;
+    let sumo = find_sumo(c)?;
+    let out = out_dir(c, &sc, mode);
+    Ok((sc, sumo, out))
+}
+
 pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
     match &args.mode {
         Mode::Compare {
@@ -157,10 +167,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
 }
 
 fn run_compare(common: &Common, sumo_compat: bool) -> anyhow::Result<()> {
-    let sc = Scenario::load(&common.scenario)?;
-    compat::precheck(&sc, common.seed, "compare")?;
-    let sumo = find_sumo(common)?;
-    let out = out_dir(common, &sc, "compare");
+    let (sc, sumo, out) = start(common, "compare")?;
     let r = compare::compare(&sc, common.seed, sumo_compat, &sumo, &out)?;
     let c = &r.comparison;
     println!(
@@ -208,10 +215,7 @@ fn run_couple(
     timeout: f64,
     client: Client,
 ) -> anyhow::Result<()> {
-    let sc = Scenario::load(&common.scenario)?;
-    compat::precheck(&sc, common.seed, "couple")?;
-    let sumo = find_sumo(common)?;
-    let out = out_dir(common, &sc, "couple");
+    let (sc, sumo, out) = start(common, "couple")?;
     let opt = couple::CoupleOptions {
         seed: common.seed,
         sumo_compat,
@@ -269,10 +273,7 @@ fn run_couple(
 }
 
 fn run_mirror(common: &Common, gui: bool, timeout: f64, client: Client) -> anyhow::Result<()> {
-    let sc = Scenario::load(&common.scenario)?;
-    compat::precheck(&sc, common.seed, "mirror")?;
-    let sumo = find_sumo(common)?;
-    let out = out_dir(common, &sc, "mirror");
+    let (sc, sumo, out) = start(common, "mirror")?;
     let opt = mirror::MirrorOptions {
         seed: common.seed,
         gui,

@@ -72,20 +72,14 @@ impl<'a> Plan<'a> {
     /// Headways and speed differences of every vehicle from the positions
     /// and speeds SUMO reported (the head of a straight platoon has none).
     fn perceive(&self, x: &[f64], v: &[f64], h: &mut [f64], dv: &mut [f64]) {
-        let n = x.len();
-        for i in 0..n {
-            if self.head.is_some() && i == 0 {
-                h[0] = f64::INFINITY;
-                dv[0] = 0.0;
-                continue;
-            }
-            let l = if i == 0 { n - 1 } else { i - 1 };
-            h[i] = if n == 1 {
-                self.layout.length
-            } else {
-                self.layout.headway(x[l], x[i])
+        for i in 0..x.len() {
+            // who follows whom is the engine's rule (`Sim::leader_of`)
+            (h[i], dv[i]) = match self.sim.leader_of(i) {
+                None => (f64::INFINITY, 0.0),
+                // a lone car on a ring follows itself, a lap ahead
+                Some(l) if l == i => (self.layout.length, 0.0),
+                Some(l) => (self.layout.headway(x[l], x[i]), v[l] - v[i]),
             };
-            dv[i] = v[l] - v[i];
         }
     }
 

@@ -17,7 +17,13 @@ pub enum UpdateRule {
 /// Ballistic step (docs/model.md, "Update rule"). Returns `(x', v')`.
 #[inline(always)]
 pub fn ballistic(x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
-    let v1 = v + a * dt;
+    ballistic_to(x, v, a, v + a * dt, dt)
+}
+
+/// [`ballistic`] given the unclamped new speed `v1 = v + a dt` (computed
+/// once where a caller needs it too, as the safety test does).
+#[inline(always)]
+pub fn ballistic_to(x: f64, v: f64, a: f64, v1: f64, dt: f64) -> (f64, f64) {
     if v1 < 0.0 {
         // stops within the step after travelling v^2 / (2|a|); a < 0 here
         (x - v * v / (2.0 * a), 0.0)
@@ -29,7 +35,13 @@ pub fn ballistic(x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
 /// SUMO's Euler step with the new speed (docs/sumo.md, "SUMO's IDM step").
 #[inline(always)]
 pub fn euler(x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
-    let v1 = (v + a * dt).max(0.0);
+    euler_to(x, v + a * dt, dt)
+}
+
+/// [`euler`] given the unclamped new speed `v + a dt`.
+#[inline(always)]
+pub fn euler_to(x: f64, v1: f64, dt: f64) -> (f64, f64) {
+    let v1 = v1.max(0.0);
     (x + v1 * dt, v1)
 }
 

@@ -74,12 +74,47 @@ impl Pass<'_> {
             acc += self.xi[i];
         }
         if CAP {
-            // the rule judges the present, not the law's delayed view
-            // (docs/safety.md, "What the rule sees")
-            let v = self.v[i];
-            acc = self.safety[i].cap(acc, self.h[i] - ll, v, v + self.dv[i], self.dt);
+            // capped and bounded in the update pass (`capped_update`)
+            return acc;
         }
         bound(acc, self.a_lo[i], self.a_hi[i])
+    }
+
+    /// Update of vehicle `i` from its raw law in `a[i]`, capped by its
+    /// safety rule and then bounded. Run in the update pass, just before
+    /// `i`'s update: `h[i]`, `v[i]` and `dv[i]` are still the present ones,
+    /// which the rule judges rather than the law's delayed view
+    /// (docs/safety.md, "What the rule sees"). When neither the rule nor the
+    /// bounds bind (uniform flow), the law stands and the speed the test
+    /// computed is the update's: `cap` and `bound` would return `a` as it is.
+    #[inline(always)]
+    fn capped_update<const BALLISTIC: bool>(&mut self, i: usize) {
+        let (v, a, dt) = (self.v[i], self.a[i], self.dt);
+        let s = self.h[i] - self.leader_len[i];
+        let vl = v + self.dv[i];
+        let (lo, hi) = (self.a_lo[i], self.a_hi[i]);
+        let u = v + a * dt;
+        if !(self.safety[i].allows(u, s, v, vl) && a >= lo && a <= hi) {
+            self.a[i] = bound(self.safety[i].cap(a, s, v, vl, dt), lo, hi);
+            return self.update::<BALLISTIC>(i);
+        }
+        let (xi, vi) = if BALLISTIC {
+            integrate::ballistic_to(self.x[i], v, a, u, dt)
+        } else {
+            integrate::euler_to(self.x[i], u, dt)
+        };
+        self.x[i] = xi;
+        self.v[i] = vi;
+    }
+
+    /// Vehicle `i`'s update, capped or not.
+    #[inline(always)]
+    fn any_update<const BALLISTIC: bool, const CAP: bool>(&mut self, i: usize) {
+        if CAP {
+            self.capped_update::<BALLISTIC>(i)
+        } else {
+            self.update::<BALLISTIC>(i)
+        }
     }
 
     /// Update of vehicle `i` with the acceleration already in `a[i]`.
@@ -129,10 +164,10 @@ impl Pass<'_> {
         });
         let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
         if first == 0 {
-            self.update::<BALLISTIC>(0);
+            self.any_update::<BALLISTIC, CAP>(0);
         }
         for i in 1..n {
-            self.update::<BALLISTIC>(i);
+            self.any_update::<BALLISTIC, CAP>(i);
             let (xi, vi) = (self.x[i], self.v[i]);
             let hi = self.x[i - 1] - xi;
             let dvi = self.v[i - 1] - vi;

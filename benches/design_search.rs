@@ -2,7 +2,7 @@
 //! 100 humans (one drawn sequence from the test inventory), then the local
 //! refinement. Goal: under 10 s. Run: `cargo bench --bench design_search`.
 
-use cavsim::calibrate::inventory::Inventory;
+use cavsim::inventory::Inventory;
 use cavsim::stability::design::{search, Problem, Settings};
 use cavsim::stability::humans::humans_from_inventory;
 use cavsim::stability::GainSource;

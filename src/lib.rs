@@ -4,6 +4,7 @@
 pub mod calibrate;
 pub mod cli;
 pub mod data;
+pub mod inventory;
 pub mod model;
 pub mod report;
 pub mod scenario;

@@ -3,7 +3,7 @@
 
 mod common;
 
-use cavsim::calibrate::inventory::Inventory;
+use cavsim::inventory::Inventory;
 use std::path::Path;
 use std::process::Command;
 

@@ -18,7 +18,7 @@
 //! design's range, and the tolerance is the two discretisations (one CAV
 //! of the ring, one human of `n*`).
 
-use cavsim::calibrate::inventory::Inventory;
+use cavsim::inventory::Inventory;
 use cavsim::sweep::{read_rows, METRICS};
 use cavsim::verify::critical::predicted;
 use std::path::{Path, PathBuf};

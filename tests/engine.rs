@@ -1,5 +1,6 @@
 //! The engine against independent truth: the linear stability threshold of
 //! the FVDM on a ring, equilibria, and the scenario front end.
+mod common;
 
 use cavsim::model::{Fvdm, Model, VStarSource};
 use cavsim::sim::{Kind, Sim, Topology, UpdateRule, VehicleSpec};
@@ -371,7 +372,8 @@ fn humans_behind_a_cav_get_their_own_parameters() {
 
 #[test]
 fn humans_drawn_from_an_inventory() {
-    use cavsim::calibrate::inventory::{fvdm_entry, Inventory, INVENTORY_FORMAT};
+    use crate::common::fvdm_entry;
+    use cavsim::inventory::{Inventory, INVENTORY_FORMAT};
     use cavsim::scenario::Scenario;
     let tmp = tempfile::tempdir().unwrap();
     let laws: Vec<(Fvdm, f64)> = (0..4)
@@ -472,7 +474,8 @@ params = { v0 = 15.0, T = 1.2, a = 1.0, b = 1.5, s0 = 2.0 }
 
 #[test]
 fn stable_only_skips_drivers_beyond_their_delay_margin() {
-    use cavsim::calibrate::inventory::{fvdm_entry, Inventory, INVENTORY_FORMAT};
+    use crate::common::fvdm_entry;
+    use cavsim::inventory::{Inventory, INVENTORY_FORMAT};
     use cavsim::scenario::Scenario;
     let tmp = tempfile::tempdir().unwrap();
     let law = Fvdm {

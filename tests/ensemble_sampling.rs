@@ -1,9 +1,11 @@
 //! Scenarios drawing humans from calibration ensembles (`humans.sampling`).
+mod common;
 
-use cavsim::calibrate::ensemble::Member;
-use cavsim::calibrate::inventory::{fvdm_entry, Inventory, INVENTORY_FORMAT};
+use cavsim::inventory::Member;
+use cavsim::inventory::{Inventory, INVENTORY_FORMAT};
 use cavsim::model::{Fvdm, Model};
 use cavsim::scenario::Scenario;
+use common::fvdm_entry;
 
 fn law(alpha: f64) -> Fvdm {
     Fvdm {

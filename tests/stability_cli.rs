@@ -1,5 +1,6 @@
 //! The `stability` and `design` commands end to end: outputs, the
 //! design file read back by a scenario, and clear errors on bad input.
+mod common;
 
 use std::path::Path;
 use std::process::Command;
@@ -173,7 +174,8 @@ fn bad_input_fails_cleanly() {
 
 #[test]
 fn drivers_that_cannot_reach_the_common_speed_are_left_out_and_counted() {
-    use cavsim::calibrate::inventory::{fvdm_entry, Inventory, INVENTORY_FORMAT};
+    use crate::common::fvdm_entry;
+    use cavsim::inventory::{Inventory, INVENTORY_FORMAT};
     use cavsim::model::Fvdm;
     let law = |v0| Fvdm {
         alpha: 2.0,

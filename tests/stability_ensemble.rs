@@ -1,11 +1,13 @@
 //! `stability`/`design --ensemble`: humans drawn from calibration ensembles,
 //! every driver weighing the same whatever its ensemble's size.
+mod common;
 
-use cavsim::calibrate::ensemble::Member;
-use cavsim::calibrate::inventory::{fvdm_entry, Inventory, INVENTORY_FORMAT};
+use cavsim::inventory::Member;
+use cavsim::inventory::{Inventory, INVENTORY_FORMAT};
 use cavsim::model::{Fvdm, Model};
 use cavsim::stability::humans::{draw_many, humans_or_skipped};
 use cavsim::stability::GainSource;
+use common::fvdm_entry;
 
 fn law(alpha: f64) -> Fvdm {
     Fvdm {

@@ -2,7 +2,7 @@
 //! for identical humans, the direct O(N) definition, grid refinement, and
 //! the inventory's stored gains against its parameters.
 
-use cavsim::calibrate::inventory::{Inventory, InventoryEntry};
+use cavsim::inventory::{Inventory, InventoryEntry};
 use cavsim::model::Gains;
 use cavsim::model::{Fvdm, Model};
 use cavsim::stability::design::{percentile, search, Problem, Settings};

@@ -5,7 +5,7 @@
 //! the head's must equal `n_stable(w)`, and the headway of a CAV behind
 //! `n` humans must stay within `h* +- Delta` exactly when `n <= n_s/e(w)`.
 
-use cavsim::calibrate::inventory::Inventory;
+use cavsim::inventory::Inventory;
 use cavsim::model::{CavController, Model, VStarSource};
 use cavsim::sim::{Kind, LeaderProfile, Sim, Topology, UpdateRule, VehicleSpec};
 use cavsim::stability::design::{Problem, Settings};

@@ -5,43 +5,13 @@
 
 use super::objective::Objective;
 use crate::data::PairTrace;
+use crate::inventory::{Dynamics, OperatingPoint};
 use crate::model::Model;
 use crate::sim::UpdateRule;
 use crate::spectra::pool::Interval;
 use crate::spectra::survey::{pool_bands, Pooled};
 use crate::spectra::{self, RecordStats};
 use serde::{Deserialize, Serialize};
-
-/// A driver's dynamics, data against model.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Dynamics {
-    pub bands: Vec<spectra::Band>,
-    /// The measured follower against its leader.
-    pub data: RecordStats,
-    /// The replayed follower against the same leader; `None` when it
-    /// collided or the record holds no segment.
-    pub model: Option<RecordStats>,
-    /// The law's linearisation at the pair's mean headway amplifies long
-    /// waves (`Gains::long_wave_unstable`).
-    pub long_wave_unstable: bool,
-    /// `Gains::delay_margin` there (s), and whether the fitted delay is below it.
-    pub delay_margin: f64,
-    pub within_delay_margin: bool,
-    /// The law linearised at its own equilibrium for the 10th, 50th and
-    /// 90th percentiles of the follower's measured speed.
-    #[serde(default)]
-    pub operating_points: Vec<OperatingPoint>,
-}
-
-/// A driver's linear verdict at one speed of its own record.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct OperatingPoint {
-    pub speed: f64,
-    /// Equilibrium headway (m); `None` when the law never reaches the speed.
-    pub headway: Option<f64>,
-    pub long_wave_unstable: Option<bool>,
-    pub within_delay_margin: Option<bool>,
-}
 
 /// [`OperatingPoint`]s of `law` at the speed percentiles of `v`.
 pub fn operating_points(

@@ -2,10 +2,10 @@
 //! search, and the ensemble of the fits that score within a stated
 //! tolerance of the best (docs/calibrate.md, "Restarts and ensembles").
 
+use crate::inventory::Member;
 use crate::model::Model;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 /// The random stream of restart `r` of pair `index`: restart 0 is
 /// [`super::pair_rng`], so one restart reproduces a run without restarts;
@@ -17,20 +17,6 @@ pub fn restart_rng(seed: u64, index: usize, r: usize) -> ChaCha8Rng {
     );
     rng.set_stream(index as u64);
     rng
-}
-
-/// One fit of an ensemble.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Member {
-    pub restart: usize,
-    pub params: Model,
-    pub tau: f64,
-    /// The searched objective's value (`F_mix`, or `F_mix` plus the gain term).
-    pub objective: f64,
-    pub f_mix: f64,
-    /// At the pair's mean headway, as the entry's own fields.
-    pub long_wave_unstable: bool,
-    pub within_delay_margin: bool,
 }
 
 /// A finished restart: its law, delay, objective value and `F_mix`.

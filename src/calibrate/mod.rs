@@ -4,15 +4,15 @@
 
 pub mod dynamics;
 pub mod ensemble;
-pub mod inventory;
+
 pub mod objective;
 pub mod optim;
 pub mod space;
 
 use crate::data::PairTrace;
+use crate::inventory::{Inventory, InventoryEntry, INVENTORY_FORMAT};
 use crate::model::Model;
 use crate::sim::UpdateRule;
-use inventory::{Inventory, InventoryEntry, INVENTORY_FORMAT};
 use objective::{Errors, LaneWorkspace, Objective, Workspace, LANES};
 use optim::{GaSettings, OptResult, Optimizer};
 use rand::SeedableRng;

@@ -313,10 +313,7 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
 
 /// How much the restarts agree: ensemble sizes, and drivers whose members
 /// disagree on long-wave stability.
-pub fn ensemble_summary(
-    entries: &[crate::calibrate::inventory::InventoryEntry],
-    s: &Settings,
-) -> String {
+pub fn ensemble_summary(entries: &[crate::inventory::InventoryEntry], s: &Settings) -> String {
     let sizes: Vec<f64> = entries.iter().map(|e| e.ensemble.len() as f64).collect();
     let split = entries
         .iter()

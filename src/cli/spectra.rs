@@ -354,7 +354,7 @@ fn inventory(
     plots: bool,
 ) -> anyhow::Result<()> {
     use crate::calibrate::dynamics::{compare, dynamics};
-    let inv = crate::calibrate::inventory::Inventory::read(path)?;
+    let inv = crate::inventory::Inventory::read(path)?;
     let rule: crate::sim::UpdateRule = inv
         .settings
         .get("rule")

@@ -1,7 +1,7 @@
 //! `cavsim stability`: critical frequencies of the inventory's humans, the
 //! CAV condition (Eq. 33) and `n*_stable`, `n*_s/e` of one drawn sequence.
 
-use crate::calibrate::inventory::Inventory;
+use crate::inventory::Inventory;
 use crate::stability::humans::{draw_many, humans_or_skipped};
 use crate::stability::platoon::{Band, FreqGrid, PlatoonTable, PoolTable};
 use crate::stability::{delay_margin, w0_exact, w0_no_delay, CavGains, GainSource, Hearing, Human};

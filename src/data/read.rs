@@ -2,7 +2,7 @@
 //! their counts, and the error that names file, line and column.
 
 use std::fmt;
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
 /// Feet to metres (exact, international foot).
@@ -264,11 +264,6 @@ impl<R: BufRead> Lines<R> {
                 .map_err(|e| anyhow::anyhow!("{}: line {n}: not UTF-8 text ({e})", path.display())),
         }
     }
-}
-
-/// A reader over anything, for tests and benchmarks.
-pub fn buffered<R: Read>(r: R) -> BufReader<R> {
-    BufReader::with_capacity(1 << 20, r)
 }
 
 /// Parse a float field; `None` for non-numbers and non-finite values.

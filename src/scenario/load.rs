@@ -5,7 +5,7 @@
 
 use super::schema::ScenarioFile;
 use super::ScenarioError;
-use crate::calibrate::inventory::Inventory;
+use crate::inventory::Inventory;
 use crate::model::Gains;
 use std::path::Path;
 

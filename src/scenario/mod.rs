@@ -20,7 +20,7 @@ pub use schema::*;
 
 pub use crate::data::trace::read_trace;
 
-use crate::calibrate::inventory::Inventory;
+use crate::inventory::Inventory;
 use crate::sim::Sim;
 use std::fmt;
 use std::path::{Path, PathBuf};

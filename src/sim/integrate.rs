@@ -45,16 +45,6 @@ pub fn euler_to(x: f64, v1: f64, dt: f64) -> (f64, f64) {
     (x + v1 * dt, v1)
 }
 
-impl UpdateRule {
-    #[inline(always)]
-    pub fn apply(self, x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
-        match self {
-            UpdateRule::Ballistic => ballistic(x, v, a, dt),
-            UpdateRule::Euler => euler(x, v, a, dt),
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

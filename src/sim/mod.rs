@@ -309,19 +309,7 @@ impl Sim {
         let (length, kind) = (&length[..n], &kind[..n]);
         let rule = *rule;
         let v_star = &v_star[..n];
-        let first = match topology {
-            Topology::Ring { .. } => 0,
-            Topology::Straight { leader } => {
-                // the head follows its profile exactly in speed; position by the
-                // trapezoid rule, exact for piecewise-linear speed. Its old
-                // state is not read again: vehicle 1 reads h[1], dv[1].
-                let v1 = leader.speed(t_new);
-                a[0] = (v1 - v[0]) / dt;
-                x[0] += 0.5 * (v[0] + v1) * dt;
-                v[0] = v1;
-                1
-            }
-        };
+        let first = move_head(topology, x, v, a, dt, t_new);
         let mut pass = Pass {
             x,
             v,
@@ -392,17 +380,8 @@ impl Sim {
             collisions,
             ..
         } = pass;
-        match topology {
-            Topology::Ring { length } => {
-                h[0] = x[n - 1] + *length - x[0];
-                dv[0] = v[n - 1] - v[0];
-                check_collision(leader_len, in_collision, collisions, n, 0, h[0], t_new);
-            }
-            Topology::Straight { .. } => {
-                h[0] = f64::INFINITY;
-                dv[0] = 0.0;
-            }
-        }
+        let collide = (leader_len, in_collision, collisions);
+        close_ring(topology, x, v, h, dv, collide, t_new);
         if let Some(hist) = hist.as_mut() {
             let slot = hist.next_slot();
             hist.write(slot, 0, h[0], v[0], dv[0]);
@@ -412,6 +391,57 @@ impl Sim {
         self.extras.advance_noise();
         self.steps += 1;
         self.t = t_new;
+    }
+}
+
+/// Move a straight road's head along its profile (exactly in speed;
+/// position by the trapezoid rule, exact for piecewise-linear speed) and
+/// return the first vehicle the pass drives: 1 there, 0 on a ring. The
+/// head's old state is not read again: vehicle 1 reads h[1], dv[1].
+#[inline(always)]
+fn move_head(
+    topology: &Topology,
+    x: &mut [f64],
+    v: &mut [f64],
+    a: &mut [f64],
+    dt: f64,
+    t_new: f64,
+) -> usize {
+    match topology {
+        Topology::Ring { .. } => 0,
+        Topology::Straight { leader } => {
+            let v1 = leader.speed(t_new);
+            a[0] = (v1 - v[0]) / dt;
+            x[0] += 0.5 * (v[0] + v1) * dt;
+            v[0] = v1;
+            1
+        }
+    }
+}
+
+/// Vehicle 0's new headway: behind the last vehicle across the ring's seam,
+/// or none on a straight road.
+#[inline(always)]
+fn close_ring(
+    topology: &Topology,
+    x: &[f64],
+    v: &[f64],
+    h: &mut [f64],
+    dv: &mut [f64],
+    (leader_len, in_collision, collisions): (&[f64], &mut [bool], &mut Vec<Collision>),
+    t_new: f64,
+) {
+    let n = x.len();
+    match topology {
+        Topology::Ring { length } => {
+            h[0] = x[n - 1] + *length - x[0];
+            dv[0] = v[n - 1] - v[0];
+            check_collision(leader_len, in_collision, collisions, n, 0, h[0], t_new);
+        }
+        Topology::Straight { .. } => {
+            h[0] = f64::INFINITY;
+            dv[0] = 0.0;
+        }
     }
 }
 

@@ -1,6 +1,6 @@
 //! The human drivers of the analysis, taken from an inventory.
 
-use crate::calibrate::inventory::{Inventory, InventoryEntry};
+use crate::inventory::{Inventory, InventoryEntry};
 use crate::model::{Gains, Model};
 use rand::Rng;
 use rand::SeedableRng;

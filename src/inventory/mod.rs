@@ -1,9 +1,13 @@
 //! The model inventory file (`inventory.json`): per calibrated driver, the
-//! model, its parameters and fit. Written by `cavsim calibrate`, read by
-//! scenarios (`humans.inventory`) and by `cavsim stability` / `cavsim design`.
-//! The format is documented in the README ("Files").
+//! model, its parameters and fit, its dynamics against its pair and its
+//! ensemble of fits. Written by `cavsim calibrate`, read by scenarios
+//! (`humans.inventory`) and by `cavsim stability` / `cavsim design`; a
+//! module of its own so that its readers need not depend on the
+//! calibration. The format is documented in docs/calibrate.md ("The
+//! inventory file").
 
-use crate::model::{Fvdm, Gains, Model};
+use crate::model::{Gains, Model};
+use crate::spectra::{self, RecordStats};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -73,11 +77,11 @@ pub struct InventoryEntry {
     /// The fit's band dynamics against its pair's (docs/calibrate.md,
     /// "Dynamics"); absent in inventories written before it was measured.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dynamics: Option<super::dynamics::Dynamics>,
+    pub dynamics: Option<Dynamics>,
     /// With `--restarts K > 1`: every restart's fit within the tolerance of
     /// the best (the best among them), in restart order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub ensemble: Vec<super::ensemble::Member>,
+    pub ensemble: Vec<Member>,
     /// Share of the ensemble's members that amplify long waves.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ensemble_unstable_share: Option<f64>,
@@ -123,32 +127,47 @@ impl InventoryEntry {
     }
 }
 
-/// Convenience constructors used in tests and examples.
-pub fn fvdm_entry(id: &str, p: Fvdm, tau: f64, mean_headway: f64) -> InventoryEntry {
-    let model = Model::Fvdm(p);
-    InventoryEntry {
-        pair_id: id.to_string(),
-        follower_id: 0,
-        leader_id: 0,
-        first_frame: 0,
-        frames: 0,
-        params: model,
-        tau,
-        f_mix: 0.0,
-        f_rel: 0.0,
-        f_abs: 0.0,
-        generations: 0,
-        evaluations: 0,
-        mean_headway,
-        mean_speed: p.ov(mean_headway),
-        leader_length: 4.5,
-        gains: InventoryEntry::gains_for(&model, mean_headway, 4.5),
-        f_mix_validation: None,
-        f_rel_validation: None,
-        f_abs_validation: None,
-        calibration_frames: None,
-        dynamics: None,
-        ensemble: Vec::new(),
-        ensemble_unstable_share: None,
-    }
+/// A driver's dynamics, data against model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Dynamics {
+    pub bands: Vec<spectra::Band>,
+    /// The measured follower against its leader.
+    pub data: RecordStats,
+    /// The replayed follower against the same leader; `None` when it
+    /// collided or the record holds no segment.
+    pub model: Option<RecordStats>,
+    /// The law's linearisation at the pair's mean headway amplifies long
+    /// waves (`Gains::long_wave_unstable`).
+    pub long_wave_unstable: bool,
+    /// `Gains::delay_margin` there (s), and whether the fitted delay is below it.
+    pub delay_margin: f64,
+    pub within_delay_margin: bool,
+    /// The law linearised at its own equilibrium for the 10th, 50th and
+    /// 90th percentiles of the follower's measured speed.
+    #[serde(default)]
+    pub operating_points: Vec<OperatingPoint>,
+}
+
+/// A driver's linear verdict at one speed of its own record.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OperatingPoint {
+    pub speed: f64,
+    /// Equilibrium headway (m); `None` when the law never reaches the speed.
+    pub headway: Option<f64>,
+    pub long_wave_unstable: Option<bool>,
+    pub within_delay_margin: Option<bool>,
+}
+
+/// One fit of an ensemble.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Member {
+    pub restart: usize,
+    pub params: Model,
+    pub tau: f64,
+    /// The searched objective's value (`F_mix`, or `F_mix` plus the gain term).
+    pub objective: f64,
+    pub f_mix: f64,
+    /// At the pair's mean headway, as the entry's own fields.
+    pub long_wave_unstable: bool,
+    pub within_delay_margin: bool,
 }

@@ -114,7 +114,7 @@ pub fn bench(
         // SUMO alone, humans only
         let sc = Scenario::parse(&bench_scenario(n, steps, false), &d.join("alone.toml"))?;
         let b = sc.build(1)?;
-        let w = xml::write_ring(
+        let w = xml::write_inputs(
             &d.join("alone"),
             &sc.name,
             &b.sim,

@@ -90,7 +90,7 @@ pub fn compare(
         seed,
     };
     let dir = out.join("sumo");
-    let w = xml::write_ring(&dir, &sc.name, &built.sim, &drivers, &emergency, sumo, &opt)?;
+    let w = xml::write_inputs(&dir, &sc.name, &built.sim, &drivers, &emergency, sumo, &opt)?;
     let mut template = sc.build(seed)?.sim;
     if sumo_compat {
         built.sim.set_lane_view(Some(lane_view(&w.layout)));

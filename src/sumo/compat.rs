@@ -27,7 +27,7 @@ pub fn apply_sumo_compat(sc: &mut Scenario) {
 /// SUMO's lanes as the engine's look-ahead (`--sumo-compat`): SUMO's drivers
 /// react to the rear-most vehicle of every lane in view, not to their leader
 /// alone (`sim::LaneView`, results/sumo.md).
-pub fn lane_view(layout: &files::RingLayout) -> crate::sim::LaneView {
+pub fn lane_view(layout: &files::RoadLayout) -> crate::sim::LaneView {
     crate::sim::LaneView {
         ring: layout.ring,
         length: layout.length,

@@ -10,7 +10,7 @@
 
 use super::compat::{apply_sumo_compat, check_sumo_humans, lane_view};
 use super::drive::{drive, Plan, Progress, SPEED_MODE};
-use super::files::{self, Driver, Options, RingLayout};
+use super::files::{self, Driver, Options, RoadLayout};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session};
@@ -95,7 +95,7 @@ pub struct CoupleOutput {
     pub records: Records,
     pub cavsim_records: Option<Records>,
     pub cfg: PathBuf,
-    pub layout: RingLayout,
+    pub layout: RoadLayout,
 }
 
 /// Run the coupled simulation; partial trajectories are written even when
@@ -130,7 +130,7 @@ pub fn couple(
         .collect();
     let emergency = files::emergency_decels(&sc, sim);
     let dir = out.join("sumo");
-    let w = xml::write_ring(
+    let w = xml::write_inputs(
         &dir,
         &sc.name,
         sim,

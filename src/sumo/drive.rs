@@ -2,7 +2,7 @@
 //! read the states SUMO reports, command the CAVs (and a straight platoon's
 //! head) over TraCI, and step SUMO; `mirror` reads the states the same way.
 
-use super::files::{self, Driver, RingLayout};
+use super::files::{self, Driver, RoadLayout};
 use super::link::{SimCounts, VehState};
 use super::records::Records;
 use super::traci::Session;
@@ -20,7 +20,7 @@ pub const SPEED_MODE: i32 = 0;
 /// as cavsim would apply them.
 pub(super) struct Plan<'a> {
     sim: &'a crate::sim::Sim,
-    layout: &'a RingLayout,
+    layout: &'a RoadLayout,
     ids: Vec<String>,
     cavs: &'a [usize],
     drivers: &'a [Driver],
@@ -39,7 +39,7 @@ impl<'a> Plan<'a> {
     pub(super) fn new(
         sc: &Scenario,
         sim: &'a crate::sim::Sim,
-        layout: &'a RingLayout,
+        layout: &'a RoadLayout,
         cavs: &'a [usize],
         drivers: &'a [Driver],
         head: Option<&'a crate::sim::LeaderProfile>,
@@ -236,7 +236,7 @@ fn place_head(
 /// results (or `first` before any); returns how many were present.
 pub(crate) fn read_states(
     s: &Session,
-    layout: &RingLayout,
+    layout: &RoadLayout,
     ids: &[String],
     first: Option<&[VehState]>,
     x: &mut [f64],

@@ -1,7 +1,7 @@
 //! Reading SUMO's FCD output (`<timestep time=..><vehicle id= lane= pos=
 //! speed=/>`) into ring positions per vehicle and step.
 
-use super::files::RingLayout;
+use super::files::RoadLayout;
 use anyhow::{bail, Context};
 use quick_xml::events::Event;
 use quick_xml::Reader;
@@ -19,7 +19,7 @@ pub struct Fcd {
 }
 
 /// Parse an FCD file for `n` vehicles named `v0..v{n-1}` on `layout`.
-pub fn read(path: &Path, n: usize, layout: &RingLayout) -> anyhow::Result<Fcd> {
+pub fn read(path: &Path, n: usize, layout: &RoadLayout) -> anyhow::Result<Fcd> {
     let mut rd =
         Reader::from_file(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut buf = Vec::new();

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 /// How the road is cut into edges and where cavsim's coordinate 0 lies on
 /// it.
 #[derive(Debug, Clone)]
-pub struct RingLayout {
+pub struct RoadLayout {
     /// A closed ring (positions wrap), else a straight road.
     pub ring: bool,
     pub length: f64,
@@ -23,12 +23,12 @@ pub struct RingLayout {
     pub phi: f64,
 }
 
-impl RingLayout {
+impl RoadLayout {
     /// About 57 m per edge and at least 4 edges: SUMO's cost grows with the
     /// number of vehicles per lane (docs/sumo.md, "SUMO's cost per vehicle per lane").
-    pub fn new(length: f64) -> RingLayout {
+    pub fn new(length: f64) -> RoadLayout {
         let edges = ((length / 57.5).round() as usize).max(4);
-        RingLayout {
+        RoadLayout {
             ring: true,
             length,
             edges,
@@ -39,9 +39,9 @@ impl RingLayout {
 
     /// A straight road of `length` m in edges of about 500 m; cavsim
     /// position `x` is at `x + phi` along it.
-    pub fn straight(length: f64, phi: f64) -> RingLayout {
+    pub fn straight(length: f64, phi: f64) -> RoadLayout {
         let edges = ((length / 500.0).ceil() as usize).max(1);
-        RingLayout {
+        RoadLayout {
             ring: false,
             length,
             edges,
@@ -137,7 +137,7 @@ pub struct Options {
 pub struct Written {
     pub dir: PathBuf,
     pub cfg: PathBuf,
-    pub layout: RingLayout,
+    pub layout: RoadLayout,
     pub fcd: Option<PathBuf>,
     pub emissions: Option<PathBuf>,
     /// The emergency deceleration given to each vehicle type (m/s^2).
@@ -155,10 +155,10 @@ pub fn vid(i: usize) -> String {
 /// Where the scenario's road lies in SUMO: a ring of about 57 m edges with
 /// every front bumper clear of an edge start, or a straight road long enough
 /// for the head's whole run.
-pub fn layout_for(sim: &Sim, drivers: &[Driver], opt: &Options) -> anyhow::Result<RingLayout> {
+pub fn layout_for(sim: &Sim, drivers: &[Driver], opt: &Options) -> anyhow::Result<RoadLayout> {
     Ok(match &sim.topology {
         Topology::Ring { length } => {
-            let mut layout = RingLayout::new(*length);
+            let mut layout = RoadLayout::new(*length);
             // keep every front bumper clear of an edge start, where SUMO
             // would put the rear of a just-inserted car on the previous edge
             layout.phi = choose_phi(sim, &layout);
@@ -178,7 +178,7 @@ pub fn layout_for(sim: &Sim, drivers: &[Driver], opt: &Options) -> anyhow::Resul
                 .map(|k| leader.speed(k as f64 * sim.dt) * sim.dt)
                 .sum();
             let xmax = sim.x.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            RingLayout::straight(phi + xmax + travel + 200.0, phi)
+            RoadLayout::straight(phi + xmax + travel + 200.0, phi)
         }
     })
 }
@@ -208,13 +208,13 @@ pub fn emergency_decels(sc: &crate::scenario::Scenario, sim: &Sim) -> Vec<f64> {
 
 /// An offset that keeps every vehicle's front at least one car length past
 /// the start of its edge, when there is one (else the best found).
-fn choose_phi(sim: &Sim, layout: &RingLayout) -> f64 {
+fn choose_phi(sim: &Sim, layout: &RoadLayout) -> f64 {
     let lmax = sim.length.iter().cloned().fold(0.0f64, f64::max);
     let mut best = (f64::NEG_INFINITY, 0.0);
     let tries = 400;
     for j in 0..tries {
         let phi = layout.edge_len * j as f64 / tries as f64;
-        let l = RingLayout {
+        let l = RoadLayout {
             phi,
             ..layout.clone()
         };
@@ -237,7 +237,7 @@ mod tests {
 
     #[test]
     fn layout_places_and_recovers_positions() {
-        let mut l = RingLayout::new(2090.909090909091);
+        let mut l = RoadLayout::new(2090.909090909091);
         assert_eq!(l.edges, 36);
         l.phi = 3.25;
         for k in 0..2000 {
@@ -258,7 +258,7 @@ mod tests {
 
     #[test]
     fn small_rings_keep_four_edges() {
-        let l = RingLayout::new(100.0);
+        let l = RoadLayout::new(100.0);
         assert_eq!(l.edges, 4);
         assert_eq!(l.edge_len, 25.0);
     }

@@ -165,7 +165,7 @@ pub fn mirror(
     let drivers = vec![Driver::Traci; n];
     let emergency = files::emergency_decels(sc, &built.sim);
     let dir = out.join("sumo");
-    let w = xml::write_ring(
+    let w = xml::write_inputs(
         &dir,
         &sc.name,
         &built.sim,

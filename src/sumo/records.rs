@@ -1,7 +1,7 @@
 //! Per-step states of a ring run (cavsim's or SUMO's) and what is computed
 //! from them: the `summary.json` metrics, RMSEs, CSV and overlay plots.
 
-use super::files::RingLayout;
+use super::files::RoadLayout;
 use crate::report::plot::{self, Series};
 use crate::sim::metrics::{Observer, Summary};
 use crate::sim::{Collision, Sim};
@@ -83,7 +83,7 @@ pub fn run_cavsim(
 pub fn summarize(
     template: &mut Sim,
     rec: &Records,
-    layout: &RingLayout,
+    layout: &RoadLayout,
     warmup: f64,
     interval: f64,
     seed: u64,
@@ -152,7 +152,7 @@ pub struct VehicleAgreement {
 
 /// Compare `a` and `b` at the times both recorded (matched to 1e-6 s).
 /// Positions are compared along the ring (a lap apart is no difference).
-pub fn agreement(a: &Records, b: &Records, layout: &RingLayout) -> Agreement {
+pub fn agreement(a: &Records, b: &Records, layout: &RoadLayout) -> Agreement {
     let n = a.x.first().map_or(0, |x| x.len());
     let mut sv = vec![0.0; n];
     let mut sx = vec![0.0; n];

@@ -2,7 +2,7 @@
 //! construction"), one function per file, written with quick-xml; the
 //! network goes through netconvert.
 
-use super::files::{layout_for, vid, Driver, Options, RingLayout, Written};
+use super::files::{layout_for, vid, Driver, Options, RoadLayout, Written};
 use super::locate::SumoInstall;
 use crate::model::Model;
 use crate::sim::{Kind, Sim};
@@ -11,10 +11,10 @@ use quick_xml::Writer;
 use std::io;
 use std::path::{Path, PathBuf};
 
-/// Write every SUMO file of a ring scenario into `dir`. `drivers[i]` says
-/// who moves vehicle `i`; vehicles that SUMO drives must have IDM or Krauss
-/// laws.
-pub fn write_ring(
+/// Write every SUMO input file of a scenario, ring or straight, into
+/// `dir`. `drivers[i]` says who moves vehicle `i`; vehicles that SUMO drives
+/// must have IDM or Krauss laws.
+pub fn write_inputs(
     dir: &Path,
     name: &str,
     sim: &Sim,
@@ -87,7 +87,7 @@ pub(super) fn lane_speed(sim: &Sim) -> f64 {
 /// exact lengths; straight: nodes on a line), then `ring.net.xml` by netconvert.
 pub(super) fn write_network(
     dir: &Path,
-    layout: &RingLayout,
+    layout: &RoadLayout,
     lane_speed: f64,
     sumo: &SumoInstall,
 ) -> anyhow::Result<()> {
@@ -186,7 +186,7 @@ pub(super) fn write_network(
 
 /// `ring.add.xml`: one lap from every edge, and on a ring a rerouter per
 /// edge that gives a vehicle entering edge k the route `loop_k`.
-pub(super) fn write_additional(dir: &Path, layout: &RingLayout) -> anyhow::Result<()> {
+pub(super) fn write_additional(dir: &Path, layout: &RoadLayout) -> anyhow::Result<()> {
     let (ring, e) = (layout.ring, layout.edges);
     let mut w = Writer::new_with_indent(Vec::new(), b' ', 4);
     w.create_element("additional")
@@ -286,7 +286,7 @@ pub(super) fn vehicle_types(
 pub(super) fn write_routes(
     dir: &Path,
     sim: &Sim,
-    layout: &RingLayout,
+    layout: &RoadLayout,
     types: &[VType],
     type_of: &[usize],
     lane_speed: f64,

@@ -10,14 +10,14 @@
 
 use super::compat::{apply_sumo_compat, check_sumo_humans, lane_view};
 use super::drive::{drive, Plan, Progress, SPEED_MODE};
-use super::files::{self, Driver, Options, RoadLayout};
+use super::files::{self, Driver, Options, RoadLayout, Written};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session};
 use super::xml;
-use crate::scenario::Scenario;
+use crate::scenario::{Built, Scenario};
 use crate::sim::metrics::Summary;
-use crate::sim::{Kind, Topology, UpdateRule};
+use crate::sim::{Kind, Sim, Topology, UpdateRule};
 use anyhow::Context;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -98,6 +98,35 @@ pub struct CoupleOutput {
     pub layout: RoadLayout,
 }
 
+/// The scenario as the coupled run uses it, fixed before SUMO starts.
+struct Setup {
+    sc: Scenario,
+    built: Built,
+    seed: u64,
+    duration: f64,
+}
+
+/// What the coupled loop leaves: SUMO's states every step, its counts and
+/// the loop's wall time.
+struct Stepped {
+    rec: Records,
+    counts: (i64, i64),
+    min_seen: usize,
+    loop_seconds: f64,
+    version: String,
+    api: i32,
+}
+
+/// cavsim's own runs of the scenario, which the coupled run is judged by.
+#[derive(Default)]
+struct References {
+    cavsim_only: Option<Summary>,
+    humans_only: Option<Summary>,
+    /// Coupled vs cavsim-only: speed and position RMSE.
+    rmse: Option<(f64, f64)>,
+    records: Option<Records>,
+}
+
 /// Run the coupled simulation; partial trajectories are written even when
 /// SUMO fails mid-run.
 pub fn couple(
@@ -106,48 +135,20 @@ pub fn couple(
     sumo: &SumoInstall,
     out: &Path,
 ) -> anyhow::Result<CoupleOutput> {
-    let mut sc = sc.clone();
-    if opt.sumo_compat {
-        apply_sumo_compat(&mut sc);
-    }
-    let seed = opt.seed.unwrap_or(sc.file.seed);
-    let built = sc.build(seed)?;
-    check_sumo_humans(&sc, &built.sim, "couple")?;
+    let s = prepare(sc, opt)?;
+    let (sc, built, seed, duration) = (&s.sc, &s.built, s.seed, s.duration);
     let sim = &built.sim;
     let n = sim.n;
-    let duration = opt.duration.unwrap_or(built.duration);
     // on a straight road the platoon's head drives its profile over TraCI
     let head = match &sim.topology {
         Topology::Straight { leader } => Some(leader.clone()),
         Topology::Ring { .. } => None,
     };
-    let drivers: Vec<Driver> = (0..n)
-        .map(|i| match sim.kind[i] {
-            _ if i == 0 && head.is_some() => Driver::Traci,
-            Kind::Cav => Driver::Traci,
-            Kind::Hdv => Driver::Sumo,
-        })
-        .collect();
-    let emergency = files::emergency_decels(&sc, sim);
-    let dir = out.join("sumo");
-    let w = xml::write_inputs(
-        &dir,
-        &sc.name,
-        sim,
-        &drivers,
-        &emergency,
-        sumo,
-        &Options {
-            end: duration + sim.dt,
-            fcd: opt.fcd,
-            emissions: false,
-            precision: 8,
-            seed,
-        },
-    )?;
+    let drivers = who_drives(sim, head.is_some());
+    let w = write_inputs(&s, &drivers, opt, sumo, out)?;
     let layout = w.layout.clone();
     let plan = Plan::new(
-        &sc,
+        sc,
         sim,
         &layout,
         &built.cav_indices,
@@ -156,15 +157,138 @@ pub fn couple(
         duration,
     );
     let (dt, total, cavs) = (plan.dt, plan.total, built.cav_indices.clone());
+    let stepped = run_loop(&plan, n, &w.cfg, opt, sumo, out)?;
+    let rec = stepped.rec;
+    let mut template = sc.build(seed)?.sim;
+    let coupled = records::summarize(
+        &mut template,
+        &rec,
+        &layout,
+        built.warmup,
+        built.interval,
+        seed,
+        duration,
+    );
+    let refs = if opt.references {
+        references(&s, &rec, &layout, opt.sumo_compat, out)?
+    } else {
+        References::default()
+    };
+    let t_loop = stepped.loop_seconds;
+    let run = CoupledRun {
+        scenario: sc.name.clone(),
+        sumo_version: stepped.version,
+        traci_api: stepped.api,
+        sumo_compat: opt.sumo_compat,
+        update: sc.file.time.update,
+        seed,
+        dt,
+        duration,
+        steps: total,
+        vehicles: n,
+        cav_indices: cavs,
+        speed_mode: SPEED_MODE,
+        min_vehicles_seen: stepped.min_seen,
+        sumo_collisions: stepped.counts.0,
+        sumo_teleports: stepped.counts.1,
+        loop_seconds: t_loop,
+        steps_per_second: total as f64 / t_loop.max(1e-9),
+        coupled,
+        cavsim_only: refs.cavsim_only,
+        humans_only: refs.humans_only,
+        speed_rmse_vs_cavsim: refs.rmse.map(|r| r.0),
+        position_rmse_vs_cavsim: refs.rmse.map(|r| r.1),
+    };
+    crate::report::write_json(&out.join("couple.json"), &run)?;
+    Ok(CoupleOutput {
+        run,
+        out: out.to_path_buf(),
+        records: rec,
+        cavsim_records: refs.records,
+        cfg: w.cfg.clone(),
+        layout,
+    })
+}
+
+/// The scenario with SUMO's update rule if asked, built for the run's seed
+/// and checked for humans that SUMO can drive.
+fn prepare(sc: &Scenario, opt: &CoupleOptions) -> anyhow::Result<Setup> {
+    let mut sc = sc.clone();
+    if opt.sumo_compat {
+        apply_sumo_compat(&mut sc);
+    }
+    let seed = opt.seed.unwrap_or(sc.file.seed);
+    let built = sc.build(seed)?;
+    check_sumo_humans(&sc, &built.sim, "couple")?;
+    let duration = opt.duration.unwrap_or(built.duration);
+    Ok(Setup {
+        sc,
+        built,
+        seed,
+        duration,
+    })
+}
+
+/// Who moves each vehicle: cavsim the CAVs and a straight platoon's head
+/// (`head`), SUMO the humans.
+fn who_drives(sim: &Sim, head: bool) -> Vec<Driver> {
+    (0..sim.n)
+        .map(|i| match sim.kind[i] {
+            _ if i == 0 && head => Driver::Traci,
+            Kind::Cav => Driver::Traci,
+            Kind::Hdv => Driver::Sumo,
+        })
+        .collect()
+}
+
+/// SUMO's input files in `out/sumo`, one step past the end so that SUMO
+/// records the state at the run's end.
+fn write_inputs(
+    s: &Setup,
+    drivers: &[Driver],
+    opt: &CoupleOptions,
+    sumo: &SumoInstall,
+    out: &Path,
+) -> anyhow::Result<Written> {
+    let sim = &s.built.sim;
+    let emergency = files::emergency_decels(&s.sc, sim);
+    let dir = out.join("sumo");
+    xml::write_inputs(
+        &dir,
+        &s.sc.name,
+        sim,
+        drivers,
+        &emergency,
+        sumo,
+        &Options {
+            end: s.duration + sim.dt,
+            fcd: opt.fcd,
+            emissions: false,
+            precision: 8,
+            seed: s.seed,
+        },
+    )
+}
+
+/// Start SUMO on `cfg`, drive the coupled loop and write the rows recorded
+/// to `coupled_trajectories.csv`, whether or not SUMO failed on the way.
+fn run_loop(
+    plan: &Plan,
+    n: usize,
+    cfg: &Path,
+    opt: &CoupleOptions,
+    sumo: &SumoInstall,
+    out: &Path,
+) -> anyhow::Result<Stepped> {
     let mut progress = Progress {
         rec: Records::default(),
         counts: (0, 0),
         min_seen: n,
     };
-    let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout, opt.client)?;
+    let mut session = Session::start(sumo, cfg, opt.gui, opt.timeout, opt.client)?;
     let version = session.version.clone();
     let api = session.api;
-    let res = drive(&plan, &mut session, &mut progress);
+    let res = drive(plan, &mut session, &mut progress);
     let Progress {
         rec,
         counts,
@@ -173,7 +297,7 @@ pub fn couple(
     // the rows recorded so far are written whatever happened
     std::fs::create_dir_all(out)?;
     crate::report::write_atomic(&out.join("coupled_trajectories.csv"), rec.csv().as_bytes())?;
-    let t_loop = match res {
+    let loop_seconds = match res {
         Ok(t) => t,
         Err(err) => {
             drop(session);
@@ -186,75 +310,51 @@ pub fn couple(
         }
     };
     session.finish().context("ending the SUMO run")?;
+    Ok(Stepped {
+        rec,
+        counts,
+        min_seen,
+        loop_seconds,
+        version,
+        api,
+    })
+}
 
-    let mut template = sc.build(seed)?.sim;
-    let coupled = records::summarize(
-        &mut template,
-        &rec,
-        &layout,
-        built.warmup,
-        built.interval,
-        seed,
-        duration,
-    );
-    let (mut cavsim_only, mut humans_only, mut rmse) = (None, None, None);
-    let mut cavsim_records = None;
-    if opt.references {
-        let mut b = sc.build(seed)?;
-        let view = opt.sumo_compat.then(|| lane_view(&layout));
-        b.sim.set_lane_view(view.clone());
-        let (s, r) = records::run_cavsim(&mut b.sim, duration, built.warmup, built.interval, seed);
-        let ag = records::agreement(&rec, &r, &layout);
-        rmse = Some((ag.speed_rmse, ag.position_rmse));
-        crate::report::write_atomic(&out.join("cavsim_trajectories.csv"), r.csv().as_bytes())?;
-        if built.plots {
-            records::overlay_plot(
-                &out.join("speeds_overlay.svg"),
-                "Speeds: coupled (SUMO humans + cavsim CAV) and cavsim only",
-                ("coupled", &rec),
-                ("cavsim", &r),
-            )?;
-        }
-        cavsim_only = Some(s);
-        cavsim_records = Some(r);
-        let mut hs = sc.clone();
-        hs.file.cav = None;
-        let mut hb = hs.build(seed)?;
-        hb.sim.set_lane_view(view);
-        humans_only =
-            Some(records::run_cavsim(&mut hb.sim, duration, built.warmup, built.interval, seed).0);
+/// cavsim alone on the same mixed scenario, and with the CAVs replaced by
+/// humans (both on SUMO's lanes under `sumo_compat`); writes cavsim's
+/// trajectories and, if the scenario plots, the overlay of both runs.
+fn references(
+    s: &Setup,
+    coupled: &Records,
+    layout: &RoadLayout,
+    sumo_compat: bool,
+    out: &Path,
+) -> anyhow::Result<References> {
+    let (sc, built, seed, duration) = (&s.sc, &s.built, s.seed, s.duration);
+    let mut b = sc.build(seed)?;
+    let view = sumo_compat.then(|| lane_view(layout));
+    b.sim.set_lane_view(view.clone());
+    let (summary, r) =
+        records::run_cavsim(&mut b.sim, duration, built.warmup, built.interval, seed);
+    let ag = records::agreement(coupled, &r, layout);
+    crate::report::write_atomic(&out.join("cavsim_trajectories.csv"), r.csv().as_bytes())?;
+    if built.plots {
+        records::overlay_plot(
+            &out.join("speeds_overlay.svg"),
+            "Speeds: coupled (SUMO humans + cavsim CAV) and cavsim only",
+            ("coupled", coupled),
+            ("cavsim", &r),
+        )?;
     }
-    let run = CoupledRun {
-        scenario: sc.name.clone(),
-        sumo_version: version,
-        traci_api: api,
-        sumo_compat: opt.sumo_compat,
-        update: sc.file.time.update,
-        seed,
-        dt,
-        duration,
-        steps: total,
-        vehicles: n,
-        cav_indices: cavs,
-        speed_mode: SPEED_MODE,
-        min_vehicles_seen: min_seen,
-        sumo_collisions: counts.0,
-        sumo_teleports: counts.1,
-        loop_seconds: t_loop,
-        steps_per_second: total as f64 / t_loop.max(1e-9),
-        coupled,
-        cavsim_only,
-        humans_only,
-        speed_rmse_vs_cavsim: rmse.map(|r| r.0),
-        position_rmse_vs_cavsim: rmse.map(|r| r.1),
-    };
-    crate::report::write_json(&out.join("couple.json"), &run)?;
-    Ok(CoupleOutput {
-        run,
-        out: out.to_path_buf(),
-        records: rec,
-        cavsim_records,
-        cfg: w.cfg.clone(),
-        layout,
+    let mut hs = sc.clone();
+    hs.file.cav = None;
+    let mut hb = hs.build(seed)?;
+    hb.sim.set_lane_view(view);
+    let humans = records::run_cavsim(&mut hb.sim, duration, built.warmup, built.interval, seed).0;
+    Ok(References {
+        cavsim_only: Some(summary),
+        humans_only: Some(humans),
+        rmse: Some((ag.speed_rmse, ag.position_rmse)),
+        records: Some(r),
     })
 }

@@ -9,12 +9,15 @@
 //! after the step SUMO's position equals cavsim's.
 
 use super::drive::{read_states, SPEED_MODE};
-use super::files::{self, Driver, Options};
+use super::files::{self, Driver, Options, RoadLayout, Written};
+use super::link::VehState;
 use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session};
 use super::xml;
-use crate::scenario::Scenario;
+use crate::scenario::{Built, Scenario};
+use crate::sim::metrics::Observer;
+use crate::sim::Sim;
 use anyhow::{bail, Context};
 use quick_xml::events::Event;
 use quick_xml::Reader;
@@ -150,6 +153,23 @@ pub fn read_emissions(path: &Path, n: usize, dt: f64) -> anyhow::Result<Vec<Vehi
     Ok(v)
 }
 
+/// What the mirrored loop records, kept when SUMO fails mid-run: cavsim's
+/// states and SUMO's every step, and the moveTo corrections sent.
+#[derive(Default)]
+struct Mirrored {
+    cav: Records,
+    sumo: Records,
+    moves: u64,
+}
+
+/// The fleet's totals over the run, from the per-vehicle emissions.
+struct Fleet {
+    vehicle_km: f64,
+    fuel_g: f64,
+    co2_g: f64,
+    classes: Vec<String>,
+}
+
 pub fn mirror(
     sc: &Scenario,
     opt: &MirrorOptions,
@@ -161,129 +181,31 @@ pub fn mirror(
     let n = built.sim.n;
     let dt = built.sim.dt;
     let duration = built.duration;
-    let total = (duration / dt).round() as u64;
-    let drivers = vec![Driver::Traci; n];
-    let emergency = files::emergency_decels(sc, &built.sim);
-    let dir = out.join("sumo");
-    let w = xml::write_inputs(
-        &dir,
-        &sc.name,
-        &built.sim,
-        &drivers,
-        &emergency,
-        sumo,
-        &Options {
-            end: duration + dt,
-            fcd: true,
-            emissions: true,
-            precision: 8,
-            seed,
-        },
-    )?;
+    let w = write_inputs(sc, &built.sim, seed, duration, sumo, out)?;
     let layout = w.layout.clone();
-    let ids: Vec<String> = (0..n).map(files::vid).collect();
-    let mut obs = crate::sim::metrics::Observer::new(&built.sim, built.warmup);
-    let every = ((built.interval / dt).round() as u64).max(1);
-    let mut cav_rec = Records::default();
-    let mut sumo_rec = Records::default();
-    let mut moves = 0u64;
+    let mut obs = Observer::new(&built.sim, built.warmup);
+    let mut rec = Mirrored::default();
     let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout, opt.client)?;
-    let res: anyhow::Result<f64> = (|| {
-        let first = session.insert_and_subscribe(&ids)?;
-        for id in &ids {
-            session.call("setting the speed mode", |l| {
-                l.set_speed_mode(id, SPEED_MODE)
-            })?;
-        }
-        let (mut x, mut v) = (vec![0.0; n], vec![0.0; n]);
-        let sim = &mut built.sim;
-        obs.every_step(sim);
-        obs.sample(sim);
-        let t0 = Instant::now();
-        for k in 0..=total {
-            let seen = read_states(
-                &session,
-                &layout,
-                &ids,
-                (k == 0).then_some(&first[..]),
-                &mut x,
-                &mut v,
-            );
-            sumo_rec.t.push(k as f64 * dt);
-            sumo_rec.x.push(x.clone());
-            sumo_rec.v.push(v.clone());
-            cav_rec.push_sim(sim);
-            if seen < n {
-                bail!(
-                    "at t = {:.2} s SUMO no longer reports every vehicle",
-                    k as f64 * dt
-                );
-            }
-            if k == total {
-                break;
-            }
-            sim.step();
-            obs.every_step(sim);
-            if (k + 1).is_multiple_of(every) {
-                obs.sample(sim);
-            }
-            for i in 0..n {
-                let target = sim.position(i);
-                let v1 = sim.v[i];
-                // where SUMO would put the car after setSpeed(v1) alone
-                let err = layout.diff(target, x[i] + v1 * dt);
-                if err.abs() > MOVE_EPS {
-                    let st = session
-                        .link
-                        .vehicle(&ids[i])
-                        .unwrap_or_else(|| first[i].clone());
-                    let pos = st.lane_pos + err;
-                    if (0.0..layout.edge_len).contains(&pos) {
-                        let lane = format!("{}_0", st.road);
-                        session.call("moving a vehicle", |l| l.move_to(&ids[i], &lane, pos))?;
-                        moves += 1;
-                    }
-                }
-                session.call("setting a speed", |l| l.set_speed(&ids[i], v1))?;
-            }
-            session.call(
-                &format!("at step {} (t = {:.2} s)", k + 1, k as f64 * dt),
-                |l| l.step().map(|_| ()),
-            )?;
-        }
-        Ok(t0.elapsed().as_secs_f64())
-    })();
-    std::fs::create_dir_all(out)?;
-    crate::report::write_atomic(
-        &out.join("mirror_trajectories.csv"),
-        sumo_rec.csv().as_bytes(),
-    )?;
-    crate::report::write_atomic(
-        &out.join("cavsim_trajectories.csv"),
-        cav_rec.csv().as_bytes(),
-    )?;
+    let res = mirror_loop(&mut session, &mut built, &layout, &mut obs, &mut rec);
+    write_trajectories(out, &rec)?;
     let t_loop = match res {
         Ok(t) => t,
         Err(err) => {
             drop(session);
             return Err(err.context(format!(
                 "mirrored run stopped; the {} records so far are in {}",
-                sumo_rec.len(),
+                rec.sumo.len(),
                 out.join("mirror_trajectories.csv").display()
             )));
         }
     };
     let version = sumo.version.clone();
     session.finish().context("ending the SUMO run")?;
-    let ag = records::agreement(&sumo_rec, &cav_rec, &layout);
+    let ag = records::agreement(&rec.sumo, &rec.cav, &layout);
     let cavsim = obs.finish(&built.sim, seed, duration);
     let em = read_emissions(w.emissions.as_ref().unwrap(), n, dt)?;
-    let vkm: f64 = em.iter().map(|e| e.distance_km).sum();
-    let fuel: f64 = em.iter().map(|e| e.fuel_g).sum();
-    let co2: f64 = em.iter().map(|e| e.co2_g).sum();
-    let mut classes: Vec<String> = em.iter().map(|e| e.emission_class.clone()).collect();
-    classes.sort();
-    classes.dedup();
+    let fleet = fleet(&em);
+    let vkm = fleet.vehicle_km;
     let per = |x: f64| if vkm > 0.0 { x / vkm } else { f64::NAN };
     let run = MirrorRun {
         scenario: sc.name.clone(),
@@ -295,13 +217,13 @@ pub fn mirror(
         speed_rmse: ag.speed_rmse,
         position_rmse: ag.position_rmse,
         position_max_abs: ag.position_max_abs,
-        moves,
+        moves: rec.moves,
         loop_seconds: t_loop,
-        emission_classes: classes,
+        emission_classes: fleet.classes,
         vehicle_km: vkm,
-        fuel_g_per_vkm: per(fuel),
-        co2_g_per_vkm: per(co2),
-        fuel_l_per_100vkm: per(fuel) / 745.0 * 100.0,
+        fuel_g_per_vkm: per(fleet.fuel_g),
+        co2_g_per_vkm: per(fleet.co2_g),
+        fuel_l_per_100vkm: per(fleet.fuel_g) / 745.0 * 100.0,
         per_vehicle: em,
         cavsim,
     };
@@ -310,12 +232,163 @@ pub fn mirror(
         records::overlay_plot(
             &out.join("speeds_overlay.svg"),
             "Speeds: cavsim and its mirror in SUMO",
-            ("cavsim", &cav_rec),
-            ("SUMO", &sumo_rec),
+            ("cavsim", &rec.cav),
+            ("SUMO", &rec.sumo),
         )?;
     }
     Ok(MirrorOutput {
         run,
         out: out.to_path_buf(),
     })
+}
+
+/// SUMO's input files in `out/sumo`, every vehicle driven over TraCI, with
+/// FCD and emission output up to one step past the end.
+fn write_inputs(
+    sc: &Scenario,
+    sim: &Sim,
+    seed: u64,
+    duration: f64,
+    sumo: &SumoInstall,
+    out: &Path,
+) -> anyhow::Result<Written> {
+    let drivers = vec![Driver::Traci; sim.n];
+    let emergency = files::emergency_decels(sc, sim);
+    let dir = out.join("sumo");
+    xml::write_inputs(
+        &dir,
+        &sc.name,
+        sim,
+        &drivers,
+        &emergency,
+        sumo,
+        &Options {
+            end: duration + sim.dt,
+            fcd: true,
+            emissions: true,
+            precision: 8,
+            seed,
+        },
+    )
+}
+
+/// Step cavsim and push every new state into SUMO, recording both sides
+/// each step; returns the loop's wall time.
+fn mirror_loop(
+    session: &mut Session,
+    built: &mut Built,
+    layout: &RoadLayout,
+    obs: &mut Observer,
+    rec: &mut Mirrored,
+) -> anyhow::Result<f64> {
+    let sim = &mut built.sim;
+    let (n, dt) = (sim.n, sim.dt);
+    let total = (built.duration / dt).round() as u64;
+    let every = ((built.interval / dt).round() as u64).max(1);
+    let ids: Vec<String> = (0..n).map(files::vid).collect();
+    let first = session.insert_and_subscribe(&ids)?;
+    for id in &ids {
+        session.call("setting the speed mode", |l| {
+            l.set_speed_mode(id, SPEED_MODE)
+        })?;
+    }
+    let (mut x, mut v) = (vec![0.0; n], vec![0.0; n]);
+    obs.every_step(sim);
+    obs.sample(sim);
+    let t0 = Instant::now();
+    for k in 0..=total {
+        let seen = read_states(
+            session,
+            layout,
+            &ids,
+            (k == 0).then_some(&first[..]),
+            &mut x,
+            &mut v,
+        );
+        rec.sumo.t.push(k as f64 * dt);
+        rec.sumo.x.push(x.clone());
+        rec.sumo.v.push(v.clone());
+        rec.cav.push_sim(sim);
+        if seen < n {
+            bail!(
+                "at t = {:.2} s SUMO no longer reports every vehicle",
+                k as f64 * dt
+            );
+        }
+        if k == total {
+            break;
+        }
+        sim.step();
+        obs.every_step(sim);
+        if (k + 1).is_multiple_of(every) {
+            obs.sample(sim);
+        }
+        rec.moves += push_states(session, sim, layout, &ids, &first, &x)?;
+        session.call(
+            &format!("at step {} (t = {:.2} s)", k + 1, k as f64 * dt),
+            |l| l.step().map(|_| ()),
+        )?;
+    }
+    Ok(t0.elapsed().as_secs_f64())
+}
+
+/// Command every vehicle to cavsim's new state: a moveTo on its lane where
+/// `setSpeed` alone would leave it off cavsim's position (unless that
+/// crosses an edge end), then the speed. Returns the moveTo count.
+fn push_states(
+    session: &mut Session,
+    sim: &Sim,
+    layout: &RoadLayout,
+    ids: &[String],
+    first: &[VehState],
+    x: &[f64],
+) -> anyhow::Result<u64> {
+    let dt = sim.dt;
+    let mut moves = 0;
+    for i in 0..sim.n {
+        let target = sim.position(i);
+        let v1 = sim.v[i];
+        // where SUMO would put the car after setSpeed(v1) alone
+        let err = layout.diff(target, x[i] + v1 * dt);
+        if err.abs() > MOVE_EPS {
+            let st = session
+                .link
+                .vehicle(&ids[i])
+                .unwrap_or_else(|| first[i].clone());
+            let pos = st.lane_pos + err;
+            if (0.0..layout.edge_len).contains(&pos) {
+                let lane = format!("{}_0", st.road);
+                session.call("moving a vehicle", |l| l.move_to(&ids[i], &lane, pos))?;
+                moves += 1;
+            }
+        }
+        session.call("setting a speed", |l| l.set_speed(&ids[i], v1))?;
+    }
+    Ok(moves)
+}
+
+/// Both sides' trajectories, written whether or not the loop finished.
+fn write_trajectories(out: &Path, rec: &Mirrored) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out)?;
+    crate::report::write_atomic(
+        &out.join("mirror_trajectories.csv"),
+        rec.sumo.csv().as_bytes(),
+    )?;
+    crate::report::write_atomic(
+        &out.join("cavsim_trajectories.csv"),
+        rec.cav.csv().as_bytes(),
+    )
+}
+
+/// Distance, fuel and CO2 summed over the fleet, and its emission classes.
+fn fleet(em: &[VehicleEmissions]) -> Fleet {
+    let mut classes: Vec<String> = em.iter().map(|e| e.emission_class.clone()).collect();
+    classes.sort();
+    classes.dedup();
+    Fleet {
+        vehicle_km: em.iter().map(|e| e.distance_km).sum(),
+        fuel_g: em.iter().map(|e| e.fuel_g).sum(),
+        co2_g: em.iter().map(|e| e.co2_g).sum(),
+        classes,
+    }
 }

@@ -3,7 +3,7 @@
 //! only, no output) and beside SUMO's Python TraCI client running the same
 //! loop (sumo/bench_traci.py).
 
-use super::couple::{couple, CoupleOptions};
+use super::couple::{couple, CoupleOptions, CoupleOutput};
 use super::files::{self, Driver, Options};
 use super::locate::SumoInstall;
 use super::process;
@@ -98,6 +98,14 @@ pub fn default_python() -> PathBuf {
     }
 }
 
+/// One ring size of the benchmark: its vehicles, steps, repeats and folder.
+struct Case {
+    n: usize,
+    steps: u64,
+    repeats: usize,
+    dir: PathBuf,
+}
+
 pub fn bench(
     sumo: &SumoInstall,
     sizes: &[usize],
@@ -109,104 +117,23 @@ pub fn bench(
     let script = super::locate::project_sumo_dir().join("bench_traci.py");
     let mut rows = Vec::new();
     for &n in sizes {
-        let d = dir.join(format!("bench_{n}"));
-        std::fs::create_dir_all(&d)?;
-        // SUMO alone, humans only
-        let sc = Scenario::parse(&bench_scenario(n, steps, false), &d.join("alone.toml"))?;
-        let b = sc.build(1)?;
-        let w = xml::write_inputs(
-            &d.join("alone"),
-            &sc.name,
-            &b.sim,
-            &vec![Driver::Sumo; n],
-            &files::emergency_decels(&sc, &b.sim),
-            sumo,
-            &Options {
-                end: steps as f64 * 0.1,
-                fcd: false,
-                emissions: false,
-                precision: 8,
-                seed: 1,
-            },
-        )?;
-        let (mut alone, mut alone_wall) = (Vec::new(), Vec::new());
-        for _ in 0..repeats {
-            let t0 = Instant::now();
-            process::run_plain(sumo, &w.cfg, Duration::from_secs(3600))?;
-            alone_wall.push(t0.elapsed().as_secs_f64());
-            let secs =
-                sumo_duration(&w.dir.join("sumo.log")).context("no `Duration:` in SUMO's log")?;
-            alone.push(steps as f64 / secs.max(1e-3));
-        }
-        // cavsim coupling
-        let sc = Scenario::parse(&bench_scenario(n, steps, true), &d.join("coupled.toml"))?;
-        let opt = CoupleOptions {
-            sumo_compat: true,
-            fcd: false,
-            references: false,
-            ..Default::default()
+        let case = Case {
+            n,
+            steps,
+            repeats,
+            dir: dir.join(format!("bench_{n}")),
         };
-        let mut ours = Vec::new();
-        let mut raw = Vec::new();
-        let mut last = None;
-        for _ in 0..repeats {
-            let r = couple(&sc, &opt, sumo, &d.join("coupled"))?;
-            ours.push(r.run.steps_per_second);
-            last = Some(r);
-            let opt_raw = CoupleOptions {
-                client: Client::Raw,
-                ..opt.clone()
-            };
-            raw.push(
-                couple(&sc, &opt_raw, sumo, &d.join("coupled_raw"))?
-                    .run
-                    .steps_per_second,
-            );
-        }
-        let last = last.unwrap();
-        // Python TraCI on the same files
-        let mut py = Vec::new();
-        if let Some(python) = python {
-            let b = sc.build(1)?;
-            let cavs = b.cav_indices.clone();
-            let Model::Cav(c) = *b.sim.model(cavs[0]) else {
-                bail!("bench scenario without a CAV")
-            };
-            let cfg = std::fs::canonicalize(&last.cfg)?;
-            let spec = serde_json::json!({
-                "sumo": sumo.sumo, "cfg": cfg,
-                "sumo_home": sumo.home.clone().unwrap_or_default(),
-                "n": n, "dt": 0.1, "length": last.layout.length, "edge_len": last.layout.edge_len,
-                "phi": last.layout.phi, "k1": c.k1, "k2": c.k2, "k3": c.k3,
-                "lambda2": c.lambda2, "lambda3": c.lambda3, "cavs": cavs, "steps": steps,
-            });
-            let spec_path = d.join("python_spec.json");
-            crate::report::write_json(&spec_path, &spec)?;
-            let spec_path = std::fs::canonicalize(&spec_path)?;
-            for _ in 0..repeats {
-                let mut cmd = Command::new(python);
-                cmd.arg(&script).arg(&spec_path).current_dir(&d);
-                if let Some(h) = &sumo.home {
-                    cmd.env("SUMO_HOME", h);
-                }
-                let out = cmd
-                    .output()
-                    .with_context(|| format!("cannot run {}", python.display()))?;
-                if !out.status.success() {
-                    bail!(
-                        "{} {} failed: {}",
-                        python.display(),
-                        script.display(),
-                        String::from_utf8_lossy(&out.stderr).trim()
-                    );
-                }
-                let line = String::from_utf8_lossy(&out.stdout);
-                let j: serde_json::Value = serde_json::from_str(line.lines().last().unwrap_or(""))
-                    .with_context(|| format!("unexpected output of bench_traci.py: {line}"))?;
-                let secs = j["loop_seconds"].as_f64().unwrap_or(f64::NAN);
-                py.push(steps as f64 / secs);
-            }
-        }
+        std::fs::create_dir_all(&case.dir)?;
+        let (alone, alone_wall) = sumo_alone(sumo, &case)?;
+        let sc = Scenario::parse(
+            &bench_scenario(n, steps, true),
+            &case.dir.join("coupled.toml"),
+        )?;
+        let (ours, raw, last) = coupled(sumo, &sc, &case)?;
+        let py = match python {
+            Some(python) => python_traci(sumo, &sc, &last, python, &script, &case)?,
+            None => Vec::new(),
+        };
         let alone_sps = median(alone);
         let ours_sps = median(ours);
         let raw_sps = median(raw);
@@ -229,4 +156,125 @@ pub fn bench(
         });
     }
     Ok(rows)
+}
+
+/// SUMO alone on the ring of humans, without output: steps per second by
+/// its own `Duration` (load excluded), and the wall time, per repeat.
+fn sumo_alone(sumo: &SumoInstall, case: &Case) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
+    let (n, steps, d) = (case.n, case.steps, &case.dir);
+    let sc = Scenario::parse(&bench_scenario(n, steps, false), &d.join("alone.toml"))?;
+    let b = sc.build(1)?;
+    let w = xml::write_inputs(
+        &d.join("alone"),
+        &sc.name,
+        &b.sim,
+        &vec![Driver::Sumo; n],
+        &files::emergency_decels(&sc, &b.sim),
+        sumo,
+        &Options {
+            end: steps as f64 * 0.1,
+            fcd: false,
+            emissions: false,
+            precision: 8,
+            seed: 1,
+        },
+    )?;
+    let (mut alone, mut alone_wall) = (Vec::new(), Vec::new());
+    for _ in 0..case.repeats {
+        let t0 = Instant::now();
+        process::run_plain(sumo, &w.cfg, Duration::from_secs(3600))?;
+        alone_wall.push(t0.elapsed().as_secs_f64());
+        let secs =
+            sumo_duration(&w.dir.join("sumo.log")).context("no `Duration:` in SUMO's log")?;
+        alone.push(steps as f64 / secs.max(1e-3));
+    }
+    Ok((alone, alone_wall))
+}
+
+/// The coupled loop of `cavsim sumo couple` with each TraCI client: steps
+/// per second per repeat, and the last run (its files feed the Python run).
+fn coupled(
+    sumo: &SumoInstall,
+    sc: &Scenario,
+    case: &Case,
+) -> anyhow::Result<(Vec<f64>, Vec<f64>, CoupleOutput)> {
+    let d = &case.dir;
+    let opt = CoupleOptions {
+        sumo_compat: true,
+        fcd: false,
+        references: false,
+        ..Default::default()
+    };
+    let mut ours = Vec::new();
+    let mut raw = Vec::new();
+    let mut last = None;
+    for _ in 0..case.repeats {
+        let r = couple(sc, &opt, sumo, &d.join("coupled"))?;
+        ours.push(r.run.steps_per_second);
+        last = Some(r);
+        let opt_raw = CoupleOptions {
+            client: Client::Raw,
+            ..opt.clone()
+        };
+        raw.push(
+            couple(sc, &opt_raw, sumo, &d.join("coupled_raw"))?
+                .run
+                .steps_per_second,
+        );
+    }
+    Ok((ours, raw, last.unwrap()))
+}
+
+/// SUMO's Python TraCI client running the same loop on the coupled run's
+/// files (sumo/bench_traci.py): steps per second per repeat.
+fn python_traci(
+    sumo: &SumoInstall,
+    sc: &Scenario,
+    last: &CoupleOutput,
+    python: &Path,
+    script: &Path,
+    case: &Case,
+) -> anyhow::Result<Vec<f64>> {
+    let (n, steps, d) = (case.n, case.steps, &case.dir);
+    let b = sc.build(1)?;
+    let cavs = b.cav_indices.clone();
+    let Model::Cav(c) = *b.sim.model(cavs[0]) else {
+        bail!("bench scenario without a CAV")
+    };
+    let cfg = std::fs::canonicalize(&last.cfg)?;
+    let spec = serde_json::json!({
+        "sumo": sumo.sumo, "cfg": cfg,
+        "sumo_home": sumo.home.clone().unwrap_or_default(),
+        "n": n, "dt": 0.1, "length": last.layout.length, "edge_len": last.layout.edge_len,
+        "phi": last.layout.phi, "k1": c.k1, "k2": c.k2, "k3": c.k3,
+        "lambda2": c.lambda2, "lambda3": c.lambda3, "cavs": cavs, "steps": steps,
+    });
+    let spec_path = d.join("python_spec.json");
+    crate::report::write_json(&spec_path, &spec)?;
+    let spec_path = std::fs::canonicalize(&spec_path)?;
+    let mut py = Vec::new();
+    for _ in 0..case.repeats {
+        let mut cmd = Command::new(python);
+        cmd.arg(script).arg(&spec_path).current_dir(d);
+        if let Some(h) = &sumo.home {
+            cmd.env("SUMO_HOME", h);
+        }
+        let out = cmd
+            .output()
+            .with_context(|| format!("cannot run {}", python.display()))?;
+        if !out.status.success() {
+            bail!(
+                "{} {} failed: {}",
+                python.display(),
+                script.display(),
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+        let line = String::from_utf8_lossy(&out.stdout);
+        let j: serde_json::Value = serde_json::from_str(line.lines().last().unwrap_or(""))
+            .with_context(|| format!("unexpected output of bench_traci.py: {line}"))?;
+        let secs = j["loop_seconds"].as_f64().unwrap_or(f64::NAN);
+        py.push(steps as f64 / secs);
+    }
+    Ok(py)
 }

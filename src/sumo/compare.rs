@@ -2,12 +2,12 @@
 //! in cavsim from the same initial state; the two runs are compared.
 
 use super::compat::{apply_sumo_compat, check_sumo_humans, lane_view};
-use super::files::{self, Driver, Options};
+use super::files::{self, Driver, Options, Written};
 use super::locate::SumoInstall;
 use super::records::{self, Agreement, Records};
 use super::xml;
 use super::{fcd, process};
-use crate::scenario::Scenario;
+use crate::scenario::{Built, Scenario};
 use crate::sim::metrics::Summary;
 use crate::sim::UpdateRule;
 use anyhow::{bail, Context};
@@ -79,38 +79,12 @@ pub fn compare(
         return compare_straight(&sc, seed, sumo_compat, sumo, out);
     }
     let n = built.sim.n;
-    let drivers = vec![Driver::Sumo; n];
-    let emergency = files::emergency_decels(&sc, &built.sim);
-    let opt = Options {
-        // one step past the end so that SUMO records the state at `duration`
-        end: built.duration + built.sim.dt,
-        fcd: true,
-        emissions: false,
-        precision: FCD_PRECISION,
-        seed,
-    };
-    let dir = out.join("sumo");
-    let w = xml::write_inputs(&dir, &sc.name, &built.sim, &drivers, &emergency, sumo, &opt)?;
+    let w = write_inputs(&sc, &built, seed, sumo, out)?;
     let mut template = sc.build(seed)?.sim;
     if sumo_compat {
         built.sim.set_lane_view(Some(lane_view(&w.layout)));
     }
-
-    process::run_plain(sumo, &w.cfg, Duration::from_secs(3600))
-        .with_context(|| format!("running SUMO on {}", w.cfg.display()))?;
-    let f = fcd::read(w.fcd.as_ref().unwrap(), n, &w.layout)?;
-    let sumo_rec = Records {
-        t: f.t.clone(),
-        x: f.x.clone(),
-        v: f.v.clone(),
-    };
-    if sumo_rec.is_empty() {
-        bail!(
-            "SUMO wrote no records to {}",
-            w.fcd.as_ref().unwrap().display()
-        );
-    }
-
+    let (sumo_rec, (sumo_min, sumo_max)) = run_sumo(sumo, &w, n)?;
     let (cav_summary, cav_rec) = records::run_cavsim(
         &mut built.sim,
         built.duration,
@@ -139,8 +113,8 @@ pub fn compare(
         dt: built.sim.dt,
         duration: built.duration,
         vehicles: n,
-        sumo_vehicles_min: f.count.iter().copied().min().unwrap_or(0),
-        sumo_vehicles_max: f.count.iter().copied().max().unwrap_or(0),
+        sumo_vehicles_min: sumo_min,
+        sumo_vehicles_max: sumo_max,
         fcd_precision: FCD_PRECISION,
         speed_rmse: ag.speed_rmse,
         position_rmse: ag.position_rmse,
@@ -151,7 +125,73 @@ pub fn compare(
         cavsim: cav_summary,
         sumo: sumo_summary,
     };
-    crate::report::write_json(&out.join("comparison.json"), &comparison)?;
+    write_outputs(out, &comparison, &cav_rec, &sumo_rec, built.plots)?;
+    Ok(CompareOutput {
+        comparison,
+        out: out.to_path_buf(),
+    })
+}
+
+/// SUMO's input files in `out/sumo`: every vehicle SUMO's, FCD output up to
+/// one step past the end so that SUMO records the state at `duration`.
+fn write_inputs(
+    sc: &Scenario,
+    built: &Built,
+    seed: u64,
+    sumo: &SumoInstall,
+    out: &Path,
+) -> anyhow::Result<Written> {
+    let drivers = vec![Driver::Sumo; built.sim.n];
+    let emergency = files::emergency_decels(sc, &built.sim);
+    let opt = Options {
+        end: built.duration + built.sim.dt,
+        fcd: true,
+        emissions: false,
+        precision: FCD_PRECISION,
+        seed,
+    };
+    let dir = out.join("sumo");
+    xml::write_inputs(&dir, &sc.name, &built.sim, &drivers, &emergency, sumo, &opt)
+}
+
+/// Run SUMO alone on its files and read its FCD back as records of the `n`
+/// vehicles; also the fewest and most vehicles in a record.
+fn run_sumo(
+    sumo: &SumoInstall,
+    w: &Written,
+    n: usize,
+) -> anyhow::Result<(Records, (usize, usize))> {
+    process::run_plain(sumo, &w.cfg, Duration::from_secs(3600))
+        .with_context(|| format!("running SUMO on {}", w.cfg.display()))?;
+    let f = fcd::read(w.fcd.as_ref().unwrap(), n, &w.layout)?;
+    let rec = Records {
+        t: f.t.clone(),
+        x: f.x.clone(),
+        v: f.v.clone(),
+    };
+    if rec.is_empty() {
+        bail!(
+            "SUMO wrote no records to {}",
+            w.fcd.as_ref().unwrap().display()
+        );
+    }
+    let counts = (
+        f.count.iter().copied().min().unwrap_or(0),
+        f.count.iter().copied().max().unwrap_or(0),
+    );
+    Ok((rec, counts))
+}
+
+/// `comparison.json`, both runs' trajectories and, if the scenario plots,
+/// their speeds overlaid.
+fn write_outputs(
+    out: &Path,
+    comparison: &Comparison,
+    cav_rec: &Records,
+    sumo_rec: &Records,
+    plots: bool,
+) -> anyhow::Result<()> {
+    crate::report::write_json(&out.join("comparison.json"), comparison)?;
     crate::report::write_atomic(
         &out.join("cavsim_trajectories.csv"),
         cav_rec.csv().as_bytes(),
@@ -160,18 +200,15 @@ pub fn compare(
         &out.join("sumo_trajectories.csv"),
         sumo_rec.csv().as_bytes(),
     )?;
-    if built.plots {
+    if plots {
         records::overlay_plot(
             &out.join("speeds_overlay.svg"),
             "Speeds: cavsim and SUMO",
-            ("cavsim", &cav_rec),
-            ("SUMO", &sumo_rec),
+            ("cavsim", cav_rec),
+            ("SUMO", sumo_rec),
         )?;
     }
-    Ok(CompareOutput {
-        comparison,
-        out: out.to_path_buf(),
-    })
+    Ok(())
 }
 
 /// A straight platoon: SUMO cannot drive the head's profile by itself, so

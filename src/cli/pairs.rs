@@ -12,10 +12,10 @@ use super::smooth::{pick_vehicle, ReadArgs};
 use crate::data::ngsim::read_trajectories;
 use crate::data::pairs::smooth_trajectory;
 use crate::data::read::NGSIM_DT;
-use crate::data::{load_pairs, PairOptions, PairTrace};
+use crate::data::{load_pairs, Format, PairOptions, PairTrace, Sema};
 use crate::report::plot::{self, Series};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub struct PairsArgs {
@@ -86,31 +86,7 @@ pub fn execute(args: &PairsArgs) -> anyhow::Result<()> {
     };
     let (pairs, report) = load_pairs(&args.input, &opts)?;
     emit!("{report}");
-    emit!(
-        "{:>8} {:>8} {:>5} {:>8} {:>8} {:>6} {:>10} {:>9}",
-        "follower",
-        "leader",
-        "lane",
-        "first",
-        "last",
-        "frames",
-        "headway_m",
-        "speed_m/s"
-    );
-    for p in &pairs {
-        let (h, v) = summary_row(p);
-        emit!(
-            "{:>8} {:>8} {:>5} {:>8} {:>8} {:>6} {:>10.2} {:>9.2}",
-            p.follower_id,
-            p.leader_id,
-            p.lane,
-            p.first_frame,
-            p.first_frame + p.len() as i64 - 1,
-            p.len(),
-            h,
-            v
-        );
-    }
+    print_list(&pairs)?;
     if let Some(out) = &args.out {
         crate::report::write_atomic(out, list_csv(&pairs).as_bytes())?;
         emit!("wrote {}", out.display());
@@ -127,72 +103,121 @@ pub fn execute(args: &PairsArgs) -> anyhow::Result<()> {
                 args.input.display()
             );
         }
-        let pair = match args.vehicle {
-            Some(id) => pairs
-                .iter()
-                .filter(|p| p.follower_id == id)
-                .max_by_key(|p| p.len())
-                .ok_or_else(|| {
-                    anyhow::anyhow!("no kept pair has follower {id} (try a smaller --min-frames)")
-                })?,
-            None => pairs
-                .iter()
-                .max_by_key(|p| p.len())
-                .ok_or_else(|| anyhow::anyhow!("no pairs to plot (try a smaller --min-frames)"))?,
-        };
-        let (f, l) = (pair.follower_id, pair.leader_id);
-        let rr = read_trajectories(&args.input, report.format, args.read.skip_bad, &|r| {
-            r.vehicle == f || r.vehicle == l
-        })?;
-        let range = (pair.first_frame, pair.first_frame + pair.len() as i64 - 1);
-        let mut speed = Vec::new();
-        let mut accel = Vec::new();
-        for (role, id) in [("follower", f), ("leader", l)] {
-            let i = pick_vehicle(&rr.trajectories, Some(id), &args.input)?;
-            let raw = &rr.trajectories[i];
-            let sm = smooth_trajectory(raw, &sema, NGSIM_DT);
-            let pts = |t: &crate::data::ngsim::Trajectory, a: bool| -> Vec<(f64, f64)> {
-                t.rows
-                    .iter()
-                    .filter(|r| r.frame >= range.0 && r.frame <= range.1)
-                    .map(|r| (r.frame as f64 * NGSIM_DT, if a { r.a } else { r.v }))
-                    .collect()
-            };
-            speed.push(Series::new(
-                format!("{role} {id} raw (v_Vel)"),
-                pts(raw, false),
-            ));
-            speed.push(Series::new(
-                format!("{role} {id} smoothed"),
-                pts(&sm, false),
-            ));
-            accel.push(Series::new(
-                format!("{role} {id} raw (v_Acc)"),
-                pts(raw, true),
-            ));
-            accel.push(Series::new(format!("{role} {id} smoothed"), pts(&sm, true)));
-        }
-        let stem = format!("pair_f{f}_l{l}");
-        plot::lines(
-            &dir.join(format!("{stem}_speed.svg")),
-            &format!("Pair {f} behind {l}: speed, raw against smoothed"),
-            "time (s)",
-            "speed (m/s)",
-            &speed,
-        )?;
-        plot::lines(
-            &dir.join(format!("{stem}_accel.svg")),
-            &format!("Pair {f} behind {l}: acceleration, raw against smoothed"),
-            "time (s)",
-            "acceleration (m/s^2)",
-            &accel,
-        )?;
+        let pair = example_pair(&pairs, args.vehicle)?;
+        plot_pair(args, report.format, &sema, pair, dir)?;
+    }
+    Ok(())
+}
+
+/// The list on stdout, one line per pair.
+fn print_list(pairs: &[PairTrace]) -> anyhow::Result<()> {
+    emit!(
+        "{:>8} {:>8} {:>5} {:>8} {:>8} {:>6} {:>10} {:>9}",
+        "follower",
+        "leader",
+        "lane",
+        "first",
+        "last",
+        "frames",
+        "headway_m",
+        "speed_m/s"
+    );
+    for p in pairs {
+        let (h, v) = summary_row(p);
         emit!(
-            "plots of pair follower {f} / leader {l} (frames {}-{}) in {}",
-            range.0,
-            range.1,
-            dir.display()
+            "{:>8} {:>8} {:>5} {:>8} {:>8} {:>6} {:>10.2} {:>9.2}",
+            p.follower_id,
+            p.leader_id,
+            p.lane,
+            p.first_frame,
+            p.first_frame + p.len() as i64 - 1,
+            p.len(),
+            h,
+            v
         );
     }
+    Ok(())
+}
+
+/// The pair drawn by --plots: the longest kept pair with follower
+/// `vehicle`, or else the longest of all.
+fn example_pair(pairs: &[PairTrace], vehicle: Option<i64>) -> anyhow::Result<&PairTrace> {
+    match vehicle {
+        Some(id) => pairs
+            .iter()
+            .filter(|p| p.follower_id == id)
+            .max_by_key(|p| p.len())
+            .ok_or_else(|| {
+                anyhow::anyhow!("no kept pair has follower {id} (try a smaller --min-frames)")
+            }),
+        None => pairs
+            .iter()
+            .max_by_key(|p| p.len())
+            .ok_or_else(|| anyhow::anyhow!("no pairs to plot (try a smaller --min-frames)")),
+    }
+}
+
+/// Speed and acceleration of both vehicles of `pair` over its frames, the
+/// raw NGSIM columns against the smoothed trajectories, drawn into `dir`.
+fn plot_pair(
+    args: &PairsArgs,
+    format: Format,
+    sema: &Sema,
+    pair: &PairTrace,
+    dir: &Path,
+) -> anyhow::Result<()> {
+    let (f, l) = (pair.follower_id, pair.leader_id);
+    let rr = read_trajectories(&args.input, format, args.read.skip_bad, &|r| {
+        r.vehicle == f || r.vehicle == l
+    })?;
+    let range = (pair.first_frame, pair.first_frame + pair.len() as i64 - 1);
+    let mut speed = Vec::new();
+    let mut accel = Vec::new();
+    for (role, id) in [("follower", f), ("leader", l)] {
+        let i = pick_vehicle(&rr.trajectories, Some(id), &args.input)?;
+        let raw = &rr.trajectories[i];
+        let sm = smooth_trajectory(raw, sema, NGSIM_DT);
+        let pts = |t: &crate::data::ngsim::Trajectory, a: bool| -> Vec<(f64, f64)> {
+            t.rows
+                .iter()
+                .filter(|r| r.frame >= range.0 && r.frame <= range.1)
+                .map(|r| (r.frame as f64 * NGSIM_DT, if a { r.a } else { r.v }))
+                .collect()
+        };
+        speed.push(Series::new(
+            format!("{role} {id} raw (v_Vel)"),
+            pts(raw, false),
+        ));
+        speed.push(Series::new(
+            format!("{role} {id} smoothed"),
+            pts(&sm, false),
+        ));
+        accel.push(Series::new(
+            format!("{role} {id} raw (v_Acc)"),
+            pts(raw, true),
+        ));
+        accel.push(Series::new(format!("{role} {id} smoothed"), pts(&sm, true)));
+    }
+    let stem = format!("pair_f{f}_l{l}");
+    plot::lines(
+        &dir.join(format!("{stem}_speed.svg")),
+        &format!("Pair {f} behind {l}: speed, raw against smoothed"),
+        "time (s)",
+        "speed (m/s)",
+        &speed,
+    )?;
+    plot::lines(
+        &dir.join(format!("{stem}_accel.svg")),
+        &format!("Pair {f} behind {l}: acceleration, raw against smoothed"),
+        "time (s)",
+        "acceleration (m/s^2)",
+        &accel,
+    )?;
+    emit!(
+        "plots of pair follower {f} / leader {l} (frames {}-{}) in {}",
+        range.0,
+        range.1,
+        dir.display()
+    );
     Ok(())
 }

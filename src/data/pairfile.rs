@@ -64,20 +64,105 @@ struct Acc {
     period: String,
 }
 
+/// The header: every column's name, and where the needed ones and
+/// `period` are.
+struct Header {
+    names: Vec<String>,
+    /// The column of each of [`REQUIRED`].
+    idx: [usize; 12],
+    period: Option<usize>,
+}
+
+/// Where a row is, to name it in its errors.
+struct RowAt<'a> {
+    path: &'a Path,
+    line: usize,
+    header: &'a [String],
+}
+
+impl RowAt<'_> {
+    /// An error in 1-based `column` of this row.
+    fn error(&self, column: usize, kind: BadKind, message: String) -> RowError {
+        RowError {
+            path: self.path.to_path_buf(),
+            line: self.line,
+            column,
+            column_name: self
+                .header
+                .get(column - 1)
+                .cloned()
+                .unwrap_or_else(|| "extra".into()),
+            kind,
+            message,
+        }
+    }
+}
+
+/// One row's values, as in the file (feet).
+struct Row<'a> {
+    id: &'a str,
+    period: Option<&'a str>,
+    follower: i64,
+    leader: i64,
+    lane: i64,
+    t: f64,
+    /// Follower's x, v, a; leader's x, v, a; the leader's length.
+    vals: [f64; 7],
+}
+
+/// The pairs read so far, in the order they first appear.
+#[derive(Default)]
+struct Pairs {
+    index: HashMap<String, usize>,
+    acc: Vec<Acc>,
+}
+
 pub fn read_pairs_from<R: BufRead>(
     input: R,
     path: &Path,
     skip_bad: bool,
 ) -> anyhow::Result<PairFile> {
     let mut lines = Lines::new(input, path);
-    let (header_line, header): (usize, Vec<String>) = loop {
+    let header = read_header(&mut lines, path)?;
+    let mut bad = BadRows::default();
+    let mut acc = Pairs::default();
+    let mut rows = 0;
+    while let Some((line_no, line)) = lines.next_line()? {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let at = RowAt {
+            path,
+            line: line_no,
+            header: &header.names,
+        };
+        let res = parse_row(&header, &fields, &at).and_then(|row| acc.add(&row, &header, &at));
+        match res {
+            Ok(()) => rows += 1,
+            Err(e) if skip_bad => bad.add(&e),
+            Err(e) => return Err(e.into()),
+        }
+    }
+    let (pairs, periods) = acc.finish();
+    Ok(PairFile {
+        pairs,
+        periods,
+        rows,
+        bad,
+    })
+}
+
+/// The first non-empty line, with every column of [`REQUIRED`] in it.
+fn read_header<R: BufRead>(lines: &mut Lines<R>, path: &Path) -> anyhow::Result<Header> {
+    let (header_line, names): (usize, Vec<String>) = loop {
         match lines.next_line()? {
             None => anyhow::bail!("{}: the file is empty", path.display()),
             Some((_, l)) if l.trim().is_empty() => continue,
             Some((n, l)) => break (n, l.split(',').map(|s| s.trim().to_string()).collect()),
         }
     };
-    let col = |name: &str| header.iter().position(|h| h.eq_ignore_ascii_case(name));
+    let col = |name: &str| names.iter().position(|h| h.eq_ignore_ascii_case(name));
     let mut idx = [0usize; 12];
     for (i, name) in REQUIRED.iter().enumerate() {
         idx[i] = col(name).ok_or_else(|| {
@@ -88,149 +173,135 @@ pub fn read_pairs_from<R: BufRead>(
             )
         })?;
     }
-    let period_col = col("period");
-    let ncols = header.len();
-    let mut bad = BadRows::default();
-    let mut index: HashMap<String, usize> = HashMap::new();
-    let mut acc: Vec<Acc> = Vec::new();
-    let mut rows = 0;
-    while let Some((line_no, line)) = lines.next_line()? {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        let err = |column: usize, kind: BadKind, message: String| RowError {
-            path: path.to_path_buf(),
-            line: line_no,
-            column,
-            column_name: header
-                .get(column - 1)
-                .cloned()
-                .unwrap_or_else(|| "extra".into()),
-            kind,
-            message,
-        };
-        let res: Result<(), RowError> = (|| {
-            if fields.len() != ncols {
-                return Err(err(
-                    fields.len().min(ncols) + 1,
-                    BadKind::WrongColumnCount,
-                    format!("expected {ncols} columns, found {}", fields.len()),
+    let period = col("period");
+    Ok(Header { names, idx, period })
+}
+
+/// The values of one row, checked for the header's column count and for
+/// numbers where numbers belong (the first bad column is reported).
+fn parse_row<'a>(h: &Header, fields: &[&'a str], at: &RowAt) -> Result<Row<'a>, RowError> {
+    let ncols = h.names.len();
+    if fields.len() != ncols {
+        return Err(at.error(
+            fields.len().min(ncols) + 1,
+            BadKind::WrongColumnCount,
+            format!("expected {ncols} columns, found {}", fields.len()),
+        ));
+    }
+    let num = |i: usize| -> Result<f64, RowError> {
+        let c = h.idx[i];
+        super::read::parse_f64(fields[c]).ok_or_else(|| {
+            at.error(
+                c + 1,
+                BadKind::NotANumber,
+                format!("'{}' is not a number", fields[c]),
+            )
+        })
+    };
+    let int = |i: usize| -> Result<i64, RowError> {
+        let c = h.idx[i];
+        super::read::parse_i64(fields[c]).ok_or_else(|| {
+            at.error(
+                c + 1,
+                BadKind::NotANumber,
+                format!("'{}' is not an integer", fields[c]),
+            )
+        })
+    };
+    Ok(Row {
+        follower: int(1)?,
+        leader: int(2)?,
+        lane: int(3)?,
+        t: num(4)?,
+        vals: [
+            num(5)?,
+            num(6)?,
+            num(7)?,
+            num(8)?,
+            num(9)?,
+            num(10)?,
+            num(11)?,
+        ],
+        id: fields[h.idx[0]],
+        period: h.period.map(|c| fields[c]),
+    })
+}
+
+impl Pairs {
+    /// Append `row` to its pair (a new one at its first row); a time not
+    /// after the pair's last is an error.
+    fn add(&mut self, row: &Row, h: &Header, at: &RowAt) -> Result<(), RowError> {
+        let (id, t) = (row.id, row.t);
+        if let Some(&i) = self.index.get(id) {
+            let last = *self.acc[i].trace.t.last().expect("a pair has rows");
+            let tcol = h.idx[4] + 1;
+            if (t - last).abs() < 1e-6 {
+                return Err(at.error(
+                    tcol,
+                    BadKind::Duplicate,
+                    format!("pair {id} has time {t} twice"),
                 ));
             }
-            let num = |i: usize| -> Result<f64, RowError> {
-                let c = idx[i];
-                super::read::parse_f64(fields[c]).ok_or_else(|| {
-                    err(
-                        c + 1,
-                        BadKind::NotANumber,
-                        format!("'{}' is not a number", fields[c]),
-                    )
-                })
-            };
-            let int = |i: usize| -> Result<i64, RowError> {
-                let c = idx[i];
-                super::read::parse_i64(fields[c]).ok_or_else(|| {
-                    err(
-                        c + 1,
-                        BadKind::NotANumber,
-                        format!("'{}' is not an integer", fields[c]),
-                    )
-                })
-            };
-            let follower = int(1)?;
-            let leader = int(2)?;
-            let lane = int(3)?;
-            let t = num(4)?;
-            let vals = [
-                num(5)?,
-                num(6)?,
-                num(7)?,
-                num(8)?,
-                num(9)?,
-                num(10)?,
-                num(11)?,
-            ];
-            let id = fields[idx[0]];
-            if let Some(&i) = index.get(id) {
-                let last = *acc[i].trace.t.last().expect("a pair has rows");
-                let tcol = idx[4] + 1;
-                if (t - last).abs() < 1e-6 {
-                    return Err(err(
-                        tcol,
-                        BadKind::Duplicate,
-                        format!("pair {id} has time {t} twice"),
-                    ));
-                }
-                if t < last {
-                    return Err(err(
-                        tcol,
-                        BadKind::OutOfOrder,
-                        format!("time {t} of pair {id} comes after its time {last} (times must increase)"),
-                    ));
-                }
+            if t < last {
+                return Err(at.error(
+                    tcol,
+                    BadKind::OutOfOrder,
+                    format!(
+                        "time {t} of pair {id} comes after its time {last} (times must increase)"
+                    ),
+                ));
             }
-            let i = match index.get(id) {
-                Some(&i) => i,
-                None => {
-                    index.insert(id.to_string(), acc.len());
-                    acc.push(Acc {
-                        trace: PairTrace {
-                            pair_id: id.to_string(),
-                            follower_id: follower,
-                            leader_id: leader,
-                            lane,
-                            period: period_col
-                                .map(|c| fields[c].to_string())
-                                .unwrap_or_default(),
-                            first_frame: (t / NGSIM_DT).round() as i64,
-                            dt: NGSIM_DT,
-                            t: Vec::new(),
-                            x_follower: Vec::new(),
-                            v_follower: Vec::new(),
-                            a_follower: Vec::new(),
-                            x_leader: Vec::new(),
-                            v_leader: Vec::new(),
-                            a_leader: Vec::new(),
-                            leader_length: vals[6] * FT,
-                        },
-                        period: period_col
-                            .map(|c| fields[c].to_string())
-                            .unwrap_or_default(),
-                    });
-                    acc.len() - 1
-                }
-            };
-            let p = &mut acc[i].trace;
-            p.t.push(t);
-            p.x_follower.push(vals[0] * FT);
-            p.v_follower.push(vals[1] * FT);
-            p.a_follower.push(vals[2] * FT);
-            p.x_leader.push(vals[3] * FT);
-            p.v_leader.push(vals[4] * FT);
-            p.a_leader.push(vals[5] * FT);
-            Ok(())
-        })();
-        match res {
-            Ok(()) => rows += 1,
-            Err(e) if skip_bad => bad.add(&e),
-            Err(e) => return Err(e.into()),
         }
+        let i = match self.index.get(id) {
+            Some(&i) => i,
+            None => {
+                self.index.insert(id.to_string(), self.acc.len());
+                self.acc.push(Acc {
+                    trace: PairTrace {
+                        pair_id: id.to_string(),
+                        follower_id: row.follower,
+                        leader_id: row.leader,
+                        lane: row.lane,
+                        period: row.period.map(str::to_string).unwrap_or_default(),
+                        first_frame: (t / NGSIM_DT).round() as i64,
+                        dt: NGSIM_DT,
+                        t: Vec::new(),
+                        x_follower: Vec::new(),
+                        v_follower: Vec::new(),
+                        a_follower: Vec::new(),
+                        x_leader: Vec::new(),
+                        v_leader: Vec::new(),
+                        a_leader: Vec::new(),
+                        leader_length: row.vals[6] * FT,
+                    },
+                    period: row.period.map(str::to_string).unwrap_or_default(),
+                });
+                self.acc.len() - 1
+            }
+        };
+        let (p, v) = (&mut self.acc[i].trace, &row.vals);
+        p.t.push(t);
+        p.x_follower.push(v[0] * FT);
+        p.v_follower.push(v[1] * FT);
+        p.a_follower.push(v[2] * FT);
+        p.x_leader.push(v[3] * FT);
+        p.v_leader.push(v[4] * FT);
+        p.a_leader.push(v[5] * FT);
+        Ok(())
     }
-    let mut pairs = Vec::new();
-    let mut periods = Vec::new();
-    for a in acc {
-        for p in split_at_gaps(a.trace) {
-            pairs.push(p);
-            periods.push(a.period.clone());
+
+    /// Every pair cut at its time gaps, each part with its pair's period.
+    fn finish(self) -> (Vec<PairTrace>, Vec<String>) {
+        let mut pairs = Vec::new();
+        let mut periods = Vec::new();
+        for a in self.acc {
+            for p in split_at_gaps(a.trace) {
+                pairs.push(p);
+                periods.push(a.period.clone());
+            }
         }
+        (pairs, periods)
     }
-    Ok(PairFile {
-        pairs,
-        periods,
-        rows,
-        bad,
-    })
 }
 
 /// Split a pair where consecutive times are more than 1.5 frames apart.

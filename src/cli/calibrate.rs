@@ -214,23 +214,7 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
         },
         skip_bad: args.skip_bad,
     };
-    let mut pairs = Vec::new();
-    let mut reports = Vec::new();
-    for path in &args.input {
-        let (p, report) = load_pairs(path, &opts)?;
-        if p.is_empty() {
-            bail!(
-                "{}: no leader-follower pair with at least {} frames ({report})",
-                path.display(),
-                args.min_frames
-            );
-        }
-        pairs.extend(p);
-        reports.push(report);
-    }
-    if let Some(n) = args.limit {
-        pairs.truncate(n.max(1));
-    }
+    let (pairs, reports) = load_inputs(args, &opts)?;
     let inputs = args
         .input
         .iter()
@@ -245,28 +229,7 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
         None => 0,
     };
     let start = Instant::now();
-    let run = || {
-        let progress = Mutex::new(Progress::new(pairs.len() as u64, "calibrating"));
-        let indexed: Vec<(usize, &crate::data::PairTrace)> = pairs.iter().enumerate().collect();
-        let out = calibrate::calibrate_all(&indexed, &settings, &|| {
-            if let Ok(mut p) = progress.lock() {
-                p.inc(1);
-            }
-        });
-        if let Ok(p) = progress.into_inner() {
-            p.finish();
-        }
-        out
-    };
-    let results = match args.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .context("cannot start worker threads")?
-            .install(run),
-        None => run(),
-    };
-    let outcomes: Vec<PairOutcome> = results.into_iter().collect::<anyhow::Result<_>>()?;
+    let outcomes = calibrate_pairs(&pairs, &settings, args.threads)?;
     let elapsed = start.elapsed().as_secs_f64();
     let smoothed = reports.iter().any(|r| r.smoothed);
     let extra = serde_json::json!({
@@ -309,6 +272,53 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// The pairs of every input in order (the first `--limit`); each input needs one.
+fn load_inputs(
+    args: &CalibrateArgs,
+    opts: &PairOptions,
+) -> anyhow::Result<(Vec<crate::data::PairTrace>, Vec<crate::data::LoadReport>)> {
+    let mut pairs = Vec::new();
+    let mut reports = Vec::new();
+    for path in &args.input {
+        let (p, report) = load_pairs(path, opts)?;
+        if p.is_empty() {
+            bail!(
+                "{}: no leader-follower pair with at least {} frames ({report})",
+                path.display(),
+                args.min_frames
+            );
+        }
+        pairs.extend(p);
+        reports.push(report);
+    }
+    if let Some(n) = args.limit {
+        pairs.truncate(n.max(1));
+    }
+    Ok((pairs, reports))
+}
+
+/// Every pair's fit, with a progress bar; the thread count does not change it.
+fn calibrate_pairs(
+    pairs: &[crate::data::PairTrace],
+    settings: &Settings,
+    threads: Option<usize>,
+) -> anyhow::Result<Vec<PairOutcome>> {
+    let results = super::on_threads(threads, || {
+        let progress = Mutex::new(Progress::new(pairs.len() as u64, "calibrating"));
+        let indexed: Vec<(usize, &crate::data::PairTrace)> = pairs.iter().enumerate().collect();
+        let out = calibrate::calibrate_all(&indexed, settings, &|| {
+            if let Ok(mut p) = progress.lock() {
+                p.inc(1);
+            }
+        });
+        if let Ok(p) = progress.into_inner() {
+            p.finish();
+        }
+        out
+    })?;
+    results.into_iter().collect()
 }
 
 /// How much the restarts agree: ensemble sizes, and drivers whose members

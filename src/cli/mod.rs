@@ -15,6 +15,23 @@ pub mod verify;
 
 use crate::model::VStarSource;
 use crate::stability::Hearing;
+use anyhow::Context;
+
+/// `f` on a pool of `threads` workers, or as called (rayon's global pool,
+/// all cores) without a thread count.
+pub fn on_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> anyhow::Result<T> {
+    Ok(match threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .context("cannot start worker threads")?
+            .install(f),
+        None => f(),
+    })
+}
 
 /// A `v*` source from the keys of an inline table, as in a scenario's
 /// `cav.v_star` (`source = "ahead", count = 10, range = 200`; docs/vstar.md);

@@ -162,19 +162,7 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
         anyhow::bail!("--freqs: must be at least 1");
     }
     let (pool, excluded) = args.humans_from.pool()?;
-    let gains = match (&args.gains, &args.design) {
-        (Some(g), _) if g.len() != 3 => {
-            anyhow::bail!("--gains: expected three values k1,k2,k3, found {}", g.len())
-        }
-        (Some(g), _) => Some([g[0], g[1], g[2]]),
-        (None, Some(p)) => Some(read_design_gains(p)?),
-        (None, None) => None,
-    };
-    if let Some(g) = gains {
-        if g.iter().any(|x| !x.is_finite()) {
-            anyhow::bail!("--gains: every gain must be a finite number, found {g:?}");
-        }
-    }
+    let gains = cav_gains(args)?;
     let seq = draw_many(&pool, args.humans, 1, args.seed).remove(0);
     println!(
         "inventory {}: {} drivers; gains: {}",
@@ -189,11 +177,47 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
     if !excluded.is_empty() {
         println!("left out as locally unstable: {}", excluded.join(" "));
     }
+    let used = print_drivers(&pool, &seq);
+    let seq_humans: Vec<Human> = used.iter().map(|&e| pool[e].clone()).collect();
+    let eq30 = FreqGrid::band_top(&seq_humans, Band::Eq30);
+    let union = FreqGrid::band_top(&seq_humans, Band::Union);
+    println!(
+        "w0_H (Eq. 30, min over the sequence) = {eq30:.4} rad/s; union band top = {union:.4} rad/s"
+    );
+    let Some(g) = gains else {
+        println!("(no --gains or --design: CAV measures skipped)");
+        return Ok(());
+    };
+    print_cav_measures(args, &pool, &seq, g)
+}
+
+/// The CAV's gains from --gains or --design, if either is given.
+fn cav_gains(args: &StabilityArgs) -> anyhow::Result<Option<[f64; 3]>> {
+    let gains = match (&args.gains, &args.design) {
+        (Some(g), _) if g.len() != 3 => {
+            anyhow::bail!("--gains: expected three values k1,k2,k3, found {}", g.len())
+        }
+        (Some(g), _) => Some([g[0], g[1], g[2]]),
+        (None, Some(p)) => Some(read_design_gains(p)?),
+        (None, None) => None,
+    };
+    if let Some(g) = gains {
+        if g.iter().any(|x| !x.is_finite()) {
+            anyhow::bail!("--gains: every gain must be a finite number, found {g:?}");
+        }
+    }
+    Ok(gains)
+}
+
+/// One line per driver of the drawn sequence `seq` (indices into `pool`):
+/// its gains, critical frequencies, delay margin and count in the
+/// sequence. Returns the drivers used, in pool order.
+fn print_drivers(pool: &[Human], seq: &[usize]) -> Vec<usize> {
     println!(
         "{:>12} {:>6} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9} {:>7}",
         "driver", "tau", "headway", "k1", "k2", "k3", "w0 Eq.29", "w0 exact", "tau max", "in seq"
     );
-    let mut used: Vec<usize> = seq.clone();
+    let mut used: Vec<usize> = seq.to_vec();
     used.sort_unstable();
     used.dedup();
     for &e in &used {
@@ -218,16 +242,17 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
             }
         );
     }
-    let seq_humans: Vec<Human> = used.iter().map(|&e| pool[e].clone()).collect();
-    let eq30 = FreqGrid::band_top(&seq_humans, Band::Eq30);
-    let union = FreqGrid::band_top(&seq_humans, Band::Union);
-    println!(
-        "w0_H (Eq. 30, min over the sequence) = {eq30:.4} rad/s; union band top = {union:.4} rad/s"
-    );
-    let Some(g) = gains else {
-        println!("(no --gains or --design: CAV measures skipped)");
-        return Ok(());
-    };
+    used
+}
+
+/// The CAV condition (Eq. 33) of gains `g`, then `n*_stable` and `n*_s/e`
+/// of the sequence `seq` behind that CAV.
+fn print_cav_measures(
+    args: &StabilityArgs,
+    pool: &[Human],
+    seq: &[usize],
+    g: [f64; 3],
+) -> anyhow::Result<()> {
     let cav = CavGains::new(g[0], g[1], g[2], args.lambda2);
     let e33 = cav.condition();
     if e33 >= 0.0 {
@@ -242,8 +267,8 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
             (-e33).sqrt()
         );
     }
-    let grid = FreqGrid::for_pool(&pool, args.band, args.freqs);
-    let table = PlatoonTable::new(&PoolTable::new(&pool, grid), &seq);
+    let grid = FreqGrid::for_pool(pool, args.band, args.freqs);
+    let table = PlatoonTable::new(&PoolTable::new(pool, grid), seq);
     let hearing = super::hearing(args.objective, args.v_star.as_deref())?;
     let m = table.measures_heard(&cav, args.eta, &hearing);
     if hearing != Hearing::Constant {

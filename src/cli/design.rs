@@ -9,7 +9,7 @@ use crate::stability::design::{self, Problem, Settings};
 use crate::stability::platoon::{counts_at, Band};
 use crate::stability::tf::hdv_t;
 use crate::stability::variance::VarianceSettings;
-use crate::stability::{Hearing, Human};
+use crate::stability::{CavGains, Hearing, Human};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -289,6 +289,15 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
 /// Figure 8 (heatmaps over each pair of gains, the third at its optimum)
 /// and the |T(jw)| curves.
 fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Result<()> {
+    heatmaps(dir, p, best)?;
+    let cav = p.cav(best);
+    transfer_plot(dir, pool, p, &cav)?;
+    counts_plot(dir, pool, p, &cav)
+}
+
+/// For each pair of gains, the third at its optimum: heatmaps of the
+/// counts and of the search's score over the pair's grid.
+fn heatmaps(dir: &Path, p: &Problem, best: [f64; 3]) -> anyhow::Result<()> {
     let names = ["k1", "k2", "k3"];
     for (a, b) in [(0usize, 1usize), (0, 2), (1, 2)] {
         let (xs, ys) = (p.axis(a), p.axis(b));
@@ -340,9 +349,12 @@ fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Res
             )?;
         }
     }
-    // |T(jw)| of the CAV, the first few distinct humans of the first draw
-    // and the platoon product up to n*_stable and one more
-    let cav = p.cav(best);
+    Ok(())
+}
+
+/// |T(jw)| of the CAV, the first few distinct humans of the first draw
+/// and the platoon product up to n*_stable and one more.
+fn transfer_plot(dir: &Path, pool: &[Human], p: &Problem, cav: &CavGains) -> anyhow::Result<()> {
     let hear = &p.settings.hearing;
     let top = p.grid.top.max(0.1);
     let ws: Vec<f64> = (1..=600).map(|i| 1.5 * top * i as f64 / 600.0).collect();
@@ -374,7 +386,7 @@ fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Res
             ));
         }
     }
-    let m = p.tables[0].measures_heard(&cav, p.settings.eta, hear);
+    let m = p.tables[0].measures_heard(cav, p.settings.eta, hear);
     for n in [m.n_stable, (m.n_stable + 1).min(seq.len())] {
         series.push(Series::new(
             format!("|T_A prod T_i|, {n} humans"),
@@ -395,14 +407,19 @@ fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Res
         "|T(jw)|",
         &series,
         true,
-    )?;
-    // n_stable(w), n_s/e(w) of the first draw
+    )
+}
+
+/// n_stable(w) and n_s/e(w) of the first draw behind the CAV.
+fn counts_plot(dir: &Path, pool: &[Human], p: &Problem, cav: &CavGains) -> anyhow::Result<()> {
+    let hear = &p.settings.hearing;
+    let seq = &p.sequences[0];
     let humans: Vec<&Human> = seq.iter().map(|&e| &pool[e]).collect();
     let pts: Vec<(f64, (usize, usize))> = p
         .grid
         .points
         .iter()
-        .map(|&w| (w, counts_at(&humans, &cav, p.settings.eta, w, hear)))
+        .map(|&w| (w, counts_at(&humans, cav, p.settings.eta, w, hear)))
         .collect();
     lines(
         &dir.join("counts.svg"),
@@ -419,6 +436,5 @@ fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Res
                 pts.iter().map(|(w, c)| (*w, c.1 as f64)).collect(),
             ),
         ],
-    )?;
-    Ok(())
+    )
 }

@@ -10,25 +10,15 @@ const MAX_FN_LINES: usize = 100;
 const MAX_FILE_LINES: usize = 500;
 
 /// Functions allowed over `MAX_FN_LINES`, by file and name, with the reason.
-const LONG_FN_EXEMPT: &[(&str, &str, &str)] = &[
-    ("cli/calibrate.rs", "execute", "not split yet"),
-    ("cli/pairs.rs", "execute", "not split yet"),
-    ("cli/stability.rs", "execute", "not split yet"),
-    ("data/pairfile.rs", "read_pairs_from", "not split yet"),
-    ("sumo/bench.rs", "bench", "not split yet"),
-    ("sumo/compare.rs", "compare", "not split yet"),
-    ("sumo/couple.rs", "couple", "not split yet"),
-    ("sumo/mirror.rs", "mirror", "not split yet"),
-    (
-        "sim/mod.rs",
-        "step",
-        "the stepping loop: its slices are split from the state and handed to \
+const LONG_FN_EXEMPT: &[(&str, &str, &str)] = &[(
+    "sim/mod.rs",
+    "step",
+    "the stepping loop: its slices are split from the state and handed to \
      the monomorphised pass in one function; with the dispatch in a function \
      of its own the loop's code changed and the benchmark ran 3 % more \
      instructions (callgrind, bench --sizes 1000 --steps 600: 119.7 M \
      against 116.0 M)",
-    ),
-];
+)];
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -308,6 +298,23 @@ fn no_files_import_each_other_in_a_circle() {
     assert!(circles.is_empty(), "{}", circles.join("\n"));
 }
 
+/// Where a function's body opens in `sig` (from `fn` on): the first `{`
+/// outside parentheses and brackets, unless a `;` there ends a declaration
+/// first (`[f64; 3]` in a signature is not an end).
+fn body_start(sig: &str) -> Option<usize> {
+    let mut depth = 0i32;
+    for (j, c) in sig.char_indices() {
+        match c {
+            '(' | '[' => depth += 1,
+            ')' | ']' => depth -= 1,
+            '{' if depth == 0 => return Some(j),
+            ';' if depth == 0 => return None,
+            _ => {}
+        }
+    }
+    None
+}
+
 /// `(name, lines)` of every function in `code`, by matching its braces.
 fn functions(code: &str) -> Vec<(String, usize)> {
     let mut out = Vec::new();
@@ -323,11 +330,10 @@ fn functions(code: &str) -> Vec<(String, usize)> {
             .chars()
             .take_while(|c| c.is_alphanumeric() || *c == '_')
             .collect();
-        // the body opens at the first `{` before any `;` (no body: a declaration)
-        let Some(open) = code[k..].find(['{', ';']).map(|o| k + o) else {
+        let Some(open) = body_start(&code[k..]).map(|o| k + o) else {
             continue;
         };
-        if name.is_empty() || code.as_bytes()[open] == b';' {
+        if name.is_empty() {
             continue;
         }
         let mut depth = 0;
@@ -388,8 +394,9 @@ fn the_checks_see_through_comments_and_strings() {
         code_only("let s = \"{ crate::cli }\"; // crate::sumo {\nlet c = '{'; fn f<'a>() {}\n");
     assert!(names_after(&code, "crate::").is_empty(), "{code}");
     assert_eq!(functions(&code), vec![("f".to_string(), 0)]);
-    let long = format!("fn g() {{\n{}}}\n", "    x();\n".repeat(120));
+    let long = format!("fn g(a: [f64; 3]) {{\n{}}}\n", "    x();\n".repeat(120));
     assert_eq!(functions(&code_only(&long)), vec![("g".to_string(), 121)]);
+    assert!(functions("trait T { fn d(&self); }").is_empty());
     let raw = code_only("let r = r#\"crate::cli \"{\"#; crate::sim::step();");
     assert_eq!(names_after(&raw, "crate::"), vec!["sim"]);
 }

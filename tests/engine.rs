@@ -329,7 +329,7 @@ duration = 20.0
 count = 22
 [humans]
 model = "fvdm"
-params = { alpha = 1.5, beta = 0.2, v0 = { dist = "normal", mean = 10.0, std = 0.5 }, m = 0.15, bf = 10.0, bc = 7.0 }
+params = { alpha = 1.5, beta = 0.2, v0 = { dist = "normal", mean = 10.0, std = 0.5, min = 5.0 }, m = 0.15, bf = 10.0, bc = 7.0 }
 [humans.behind_cav]
 count = 2
 params = { bc = 9.0 }
@@ -408,7 +408,7 @@ fn humans_drawn_from_an_inventory() {
     .unwrap();
     let text = BASE
         .replace(
-            "model = \"fvdm\"\nparams = { alpha = 1.5, beta = 0.2, v0 = { dist = \"normal\", mean = 10.0, std = 0.5 }, m = 0.15, bf = 10.0, bc = 7.0 }",
+            "model = \"fvdm\"\nparams = { alpha = 1.5, beta = 0.2, v0 = { dist = \"normal\", mean = 10.0, std = 0.5, min = 5.0 }, m = 0.15, bf = 10.0, bc = 7.0 }",
             "inventory = \"inv.json\"",
         )
         .replace("[humans.behind_cav]\ncount = 2\nparams = { bc = 9.0 }\ntau = 0.8\n", "");

@@ -225,3 +225,62 @@ fn drivers_that_cannot_reach_the_common_speed_are_left_out_and_counted() {
     assert!(!r.status.success());
     assert!(err.contains("no driver has an equilibrium"), "{err}");
 }
+
+/// An inventory's drivers are checked as a scenario's laws are: each bad
+/// entry is refused with its index, pair and key.
+#[test]
+fn inventory_entries_out_of_range_are_refused_with_their_key() {
+    use crate::common::fvdm_entry;
+    use cavsim::inventory::{Inventory, INVENTORY_FORMAT};
+    use cavsim::model::{CavController, Fvdm, Model};
+    let good = Fvdm {
+        alpha: 2.0,
+        beta: 0.5,
+        v0: 10.0,
+        m: 0.15,
+        bf: 10.0,
+        bc: 7.0,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let run = |bad: cavsim::inventory::InventoryEntry| {
+        let path = dir.path().join("inv.json");
+        let inv = Inventory {
+            format: INVENTORY_FORMAT.into(),
+            seed: 0,
+            settings: serde_json::Value::Null,
+            entries: vec![fvdm_entry("ok", good, 0.2, 12.0), bad],
+        };
+        std::fs::write(&path, serde_json::to_string(&inv).unwrap()).unwrap();
+        let r = cavsim(&["stability", "--inventory", path.to_str().unwrap()]);
+        assert!(!r.status.success());
+        String::from_utf8_lossy(&r.stderr).into_owned()
+    };
+    let mut e = fvdm_entry("bad", good, 0.2, 12.0);
+    e.params = Model::Fvdm(Fvdm {
+        alpha: -5.0,
+        ..good
+    });
+    let err = run(e);
+    assert!(
+        err.contains("key `entries[1].params.alpha` (pair bad): must be finite and > 0, found -5"),
+        "{err}"
+    );
+    let err = run(fvdm_entry("late", good, -1.0, 12.0));
+    assert!(
+        err.contains("`entries[1].tau` (pair late): must be in [0, 10] s"),
+        "{err}"
+    );
+    let mut e = fvdm_entry("cav", good, 0.2, 12.0);
+    e.params = Model::Cav(CavController {
+        k1: 0.0,
+        k2: 0.5,
+        k3: 0.5,
+        lambda2: 0.0,
+        lambda3: 8.0,
+    });
+    let err = run(e);
+    assert!(
+        err.contains("`entries[1].params.model`") && err.contains("not a human's law"),
+        "{err}"
+    );
+}

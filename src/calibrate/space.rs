@@ -2,7 +2,7 @@
 //! reaction delay (free within bounds, or fixed). Optimisers search the unit
 //! cube; `ParamSpace::decode` maps a point of it to a law and a delay.
 
-use crate::model::{Fvdm, Idm, Model};
+use crate::model::{Fvdm, Idm, Model, Param, MAX_REACTION_DELAY};
 use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -35,6 +35,12 @@ impl ModelKind {
             ModelKind::Ovm => &["alpha", "bc", "bf", "v0", "m"],
             ModelKind::Idm => &["v0", "T", "a", "b", "s0"],
         }
+    }
+
+    /// The values `name` may take (model/params.rs).
+    pub fn range(self, name: &str) -> Option<Param> {
+        let ps = crate::model::params_of(self.name())?;
+        ps.iter().find(|p| p.name == name).copied()
     }
 
     /// Default bounds. FVDM/OVM: the paper's (docs/model.md, "GA bounds"), with
@@ -179,16 +185,29 @@ impl ParamSpace {
             if b.log {
                 bail!("{what}: key `tau`: tau cannot be searched on a log scale");
             }
-            if b.lo < 0.0 {
-                bail!("{what}: key `tau`: must be >= 0, found {}", b.lo);
+            if b.lo < 0.0 || b.hi > MAX_REACTION_DELAY {
+                bail!(
+                    "{what}: key `tau`: must lie in [0, {MAX_REACTION_DELAY}] s, found [{}, {}]",
+                    b.lo,
+                    b.hi
+                );
             }
             if let Tau::Free { .. } = self.tau {
                 self.tau = Tau::Free { lo: b.lo, hi: b.hi };
             }
             return Ok(());
         }
+        let range = self.model.range(name);
         match self.bounds.iter_mut().find(|(n, _)| n == name) {
             Some((_, slot)) => {
+                if let Some(p) = range.filter(|p| !p.admits_range(b.lo, b.hi)) {
+                    bail!(
+                        "{what}: key `{name}`: every value searched must be {}, found [{}, {}]",
+                        p.allowed(),
+                        b.lo,
+                        b.hi
+                    );
+                }
                 *slot = b;
                 Ok(())
             }
@@ -316,6 +335,31 @@ impl ParamSpace {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn default_boxes_lie_in_the_laws_ranges() {
+        for kind in [ModelKind::Fvdm, ModelKind::Ovm, ModelKind::Idm] {
+            for name in kind.params() {
+                let b = kind.default_bound(name).unwrap();
+                let p = kind
+                    .range(name)
+                    .unwrap_or_else(|| panic!("{kind:?} {name}"));
+                assert!(p.admits_range(b.lo, b.hi), "{kind:?} {name}: {b:?}");
+            }
+            let t = kind.default_bound("tau").unwrap();
+            assert!(t.lo >= 0.0 && t.hi <= MAX_REACTION_DELAY);
+        }
+        let mut sp = ParamSpace::new(ModelKind::Idm, None);
+        let b = |lo, hi| Bound { lo, hi, log: false };
+        let e = sp.set_bound("b", b(0.0, 3.0), "--bound").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("key `b`: every value searched must be finite and > 0"),
+            "{e}"
+        );
+        assert!(sp.set_bound("b", b(0.5, 3.0), "--bound").is_ok());
+        assert!(sp.set_bound("tau", b(0.0, 30.0), "--bound").is_err());
+    }
 
     #[test]
     fn decode_encode_roundtrip_and_bounds() {

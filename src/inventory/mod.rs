@@ -6,7 +6,7 @@
 //! calibration. The format is documented in docs/calibrate.md ("The
 //! inventory file").
 
-use crate::model::{Gains, Model};
+use crate::model::{check_law, Gains, Model, MAX_REACTION_DELAY};
 use crate::spectra::{self, RecordStats};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -116,7 +116,49 @@ impl Inventory {
                 path.display()
             );
         }
+        for (k, e) in inv.entries.iter().enumerate() {
+            e.check().map_err(|(key, m)| {
+                anyhow::anyhow!(
+                    "{}: key `entries[{k}].{key}` (pair {}): {m}",
+                    path.display(),
+                    e.pair_id
+                )
+            })?;
+        }
         Ok(inv)
+    }
+}
+
+/// A driver's law and delay as a scenario will run them: a human's law
+/// with its parameters in range (model/params.rs) and a delay in
+/// `[0, MAX_REACTION_DELAY]`.
+fn check_driver(law: &Model, tau: f64) -> Result<(), (String, String)> {
+    check_law(law).map_err(|(k, m)| (format!("params.{k}"), m))?;
+    if !(0.0..=MAX_REACTION_DELAY).contains(&tau) {
+        let m = format!("must be in [0, {MAX_REACTION_DELAY}] s, found {tau}");
+        return Err(("tau".into(), m));
+    }
+    Ok(())
+}
+
+impl InventoryEntry {
+    /// The entry's drivers (its fit and its ensemble's) and the geometry a
+    /// scenario reads, as `(key, what is wrong)`.
+    fn check(&self) -> Result<(), (String, String)> {
+        check_driver(&self.params, self.tau)?;
+        for (j, m) in self.ensemble.iter().enumerate() {
+            check_driver(&m.params, m.tau)
+                .map_err(|(k, msg)| (format!("ensemble[{j}].{k}"), msg))?;
+        }
+        for (k, x) in [
+            ("mean_headway", self.mean_headway),
+            ("leader_length", self.leader_length),
+        ] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err((k.into(), format!("must be finite and > 0, found {x}")));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -8,12 +8,14 @@ mod fvdm;
 mod idm;
 mod krauss;
 mod linear;
+mod params;
 mod safety;
 
 pub use cav::{CavController, VStarSource};
 pub use fvdm::Fvdm;
 pub use idm::Idm;
 pub use krauss::{brake_gap_euler, Krauss};
+pub use params::{check_law, params_of, Param, MAX_REACTION_DELAY};
 pub use safety::SafeSpeed;
 
 use serde::{Deserialize, Serialize};

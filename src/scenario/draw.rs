@@ -1,21 +1,14 @@
 //! Seeded draws: CAV placement and per-vehicle parameters.
 
 use super::schema::{Dist, ParamSpec, Placement};
-use crate::model::{Fvdm, Idm, Krauss, Model};
+use crate::model::{Fvdm, Idm, Krauss, Model, Param, MAX_REACTION_DELAY};
 use rand::Rng;
 use rand_distr::{Distribution, LogNormal, Normal};
 use std::collections::BTreeMap;
 
 /// Parameter names of each human model, in the order they are drawn.
-pub fn param_names(model: &str) -> Option<&'static [&'static str]> {
-    match model {
-        "fvdm" => Some(&["alpha", "beta", "v0", "m", "bf", "bc"]),
-        "ovm" => Some(&["alpha", "v0", "m", "bf", "bc"]),
-        "idm" => Some(&["v0", "T", "a", "b", "s0", "delta"]),
-        // SUMO's vType attributes
-        "krauss" => Some(&["accel", "decel", "tau", "minGap", "maxSpeed", "sigma"]),
-        _ => None,
-    }
+pub fn param_names(model: &str) -> Option<Vec<&'static str>> {
+    crate::model::params_of(model).map(|ps| ps.iter().map(|p| p.name).collect())
 }
 
 /// Parameters that may be left out (they have defaults).
@@ -29,45 +22,45 @@ fn range(spec: &ParamSpec) -> (f64, f64) {
         ParamSpec::Fixed(x) => (*x, *x),
         ParamSpec::Dist(Dist::Normal { min, max, .. }) => (*min, *max),
         ParamSpec::Dist(Dist::Uniform { low, high }) => (*low, *high),
-        ParamSpec::Dist(Dist::Lognormal { .. }) => (f64::MIN_POSITIVE, f64::INFINITY),
+        ParamSpec::Dist(Dist::Lognormal { .. }) => (f64::MIN_POSITIVE, f64::MAX),
     }
 }
 
-/// The Krauss law's own constraints: positive `accel`, `decel`, `maxSpeed`
-/// and non-negative `tau`, `minGap` for every draw, and `sigma = 0`
-/// (cavsim's Krauss is SUMO's without dawdling).
-fn check_krauss(params: &BTreeMap<String, ParamSpec>) -> Result<(), (String, String)> {
-    if let Some(spec) = params.get("sigma") {
-        if *spec != ParamSpec::Fixed(0.0) {
-            return Err((
-                "sigma".into(),
-                "only sigma = 0 is supported: cavsim's Krauss is SUMO's without random dawdling"
-                    .into(),
-            ));
-        }
+/// Every value `spec` can draw lies in the parameter's range (model/params.rs).
+fn check_support(p: &Param, spec: &ParamSpec) -> Result<(), String> {
+    let (lo, hi) = range(spec);
+    if !(lo > p.min || (!p.open && lo == p.min)) {
+        let op = if p.open { ">" } else { ">=" };
+        let hint = if lo.is_infinite() {
+            " (give the distribution a min)"
+        } else {
+            ""
+        };
+        return Err(format!(
+            "must be {op} {} for every draw, found a lowest value of {lo}{hint}",
+            p.min
+        ));
     }
-    for (k, positive) in [
-        ("accel", true),
-        ("decel", true),
-        ("maxSpeed", true),
-        ("tau", false),
-        ("minGap", false),
-    ] {
-        if let Some(spec) = params.get(k) {
-            let lo = range(spec).0;
-            if lo < 0.0 || (positive && lo == 0.0) || lo.is_nan() {
-                let need = if positive { "> 0" } else { ">= 0" };
-                return Err((
-                    k.into(),
-                    format!("must be {need} for every draw, found a lowest value of {lo}"),
-                ));
-            }
-        }
+    if !(hi <= p.max || p.max == f64::MAX) {
+        return Err(format!(
+            "must be <= {} for every draw, found a highest value of {hi}",
+            p.max
+        ));
     }
     Ok(())
 }
 
-/// The largest value a parameter of the table can be drawn with.
+/// Krauss's `sigma`: cavsim's Krauss is SUMO's without random dawdling.
+fn check_krauss(params: &BTreeMap<String, ParamSpec>) -> Result<(), (String, String)> {
+    match params.get("sigma") {
+        Some(spec) if *spec != ParamSpec::Fixed(0.0) => Err((
+            "sigma".into(),
+            "only sigma = 0 is supported: cavsim's Krauss is SUMO's without random dawdling".into(),
+        )),
+        _ => Ok(()),
+    }
+}
+
 pub fn largest(params: &BTreeMap<String, ParamSpec>, name: &str) -> Option<f64> {
     params.get(name).map(|p| range(p).1)
 }
@@ -85,6 +78,10 @@ pub fn check_params(
             format!("unknown model `{model}`: expected fvdm, ovm, idm or krauss"),
         )
     })?;
+    if model == "krauss" {
+        check_krauss(params)?;
+    }
+    let ranges = crate::model::params_of(model).expect("a known model");
     for (k, spec) in params {
         if !names.contains(&k.as_str()) {
             return Err((
@@ -96,16 +93,27 @@ pub fn check_params(
             ));
         }
         check_spec(spec, f64::NEG_INFINITY).map_err(|m| (k.clone(), m))?;
-    }
-    if model == "krauss" {
-        check_krauss(params)?;
+        let p = ranges.iter().find(|p| p.name == k).expect("a known name");
+        check_support(p, spec).map_err(|m| (k.clone(), m))?;
     }
     if complete {
         for n in names {
-            if !(params.contains_key(*n) || optional(model, n)) {
+            if !(params.contains_key(n) || optional(model, n)) {
                 return Err((n.to_string(), format!("missing parameter `{n}` of {model}")));
             }
         }
+    }
+    Ok(())
+}
+
+/// A reaction delay: a valid draw between 0 and `MAX_REACTION_DELAY`.
+pub fn check_delay(spec: &ParamSpec) -> Result<(), String> {
+    check_spec(spec, 0.0)?;
+    let (lo, hi) = range(spec);
+    if lo < 0.0 || hi > MAX_REACTION_DELAY {
+        return Err(format!(
+            "every draw must lie in [0, {MAX_REACTION_DELAY}] s (a longer delay is not a driver's), found draws in [{lo}, {hi}]"
+        ));
     }
     Ok(())
 }

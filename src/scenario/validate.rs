@@ -10,7 +10,7 @@ use super::draw;
 use super::load;
 use super::schema::*;
 use super::{Scenario, ScenarioError};
-use crate::model::VStarSource;
+use crate::model::{VStarSource, MAX_REACTION_DELAY};
 use crate::sim::LeaderProfile;
 
 impl Scenario {
@@ -119,7 +119,13 @@ impl Scenario {
                 }
                 let lmax = v.length.max(v.cav_length.unwrap_or(v.length));
                 let need = v.count as f64 * lmax;
-                if *length <= need || length.is_nan() {
+                if !length.is_finite() {
+                    return Err(self.err(
+                        "road.length",
+                        format!("must be a finite length, found {length}"),
+                    ));
+                }
+                if *length <= need {
                     return Err(self.err(
                         "road.length",
                         format!(
@@ -200,7 +206,10 @@ impl Scenario {
                 return Err(self.err("leader.period", format!("must be positive, found {period}")));
             }
         }
-        Ok(())
+        match &self.file.leader {
+            Some(p) => check_profile(p).map_err(|(k, m)| self.err(&format!("leader.{k}"), m)),
+            None => Ok(()),
+        }
     }
 
     /// The humans' law (an inventory, or a model with its parameters), their
@@ -213,8 +222,9 @@ impl Scenario {
         }
         let h = &self.file.humans;
         if let Some(tau) = &h.tau {
-            draw::check_spec(tau, 0.0).map_err(|m| self.err("humans.tau", m))?;
+            draw::check_delay(tau).map_err(|m| self.err("humans.tau", m))?;
         }
+        self.check_bounds("humans", h.accel_min, h.accel_max)?;
         if let Some(b) = &h.behind_cav {
             let model = match (&self.inventory, h.model.as_deref()) {
                 (Some(inv), _) => inv.entries[0].params.name().to_string(),
@@ -224,7 +234,7 @@ impl Scenario {
             draw::check_params(&model, &b.params, false)
                 .map_err(|(k, m)| self.err(&format!("humans.behind_cav.params.{k}"), m))?;
             if let Some(tau) = &b.tau {
-                draw::check_spec(tau, 0.0).map_err(|m| self.err("humans.behind_cav.tau", m))?;
+                draw::check_delay(tau).map_err(|m| self.err("humans.behind_cav.tau", m))?;
             }
         }
         Ok(())
@@ -353,10 +363,28 @@ impl Scenario {
         }
         self.validate_gains()?;
         let c = self.file.cav.as_ref().unwrap();
-        if !(c.tau >= 0.0 && c.tau.is_finite()) {
-            return Err(self.err("cav.tau", format!("must be >= 0, found {}", c.tau)));
+        if !(0.0..=MAX_REACTION_DELAY).contains(&c.tau) {
+            return Err(self.err(
+                "cav.tau",
+                format!("must be in [0, {MAX_REACTION_DELAY}] s, found {}", c.tau),
+            ));
         }
+        self.check_bounds("cav", c.accel_min, c.accel_max)?;
         self.validate_v_star(c.v_star)
+    }
+
+    /// Acceleration bounds that hold a steady speed: `min <= 0 <= max`, in
+    /// order, not NaN (the defaults are the infinities: no bound).
+    fn check_bounds(&self, table: &str, lo: f64, hi: f64) -> Result<(), ScenarioError> {
+        if lo > 0.0 || lo.is_nan() {
+            let m = format!("must be <= 0 (a vehicle must be able to keep its speed), found {lo}");
+            return Err(self.err(&format!("{table}.accel_min"), m));
+        }
+        if hi < 0.0 || hi.is_nan() {
+            let m = format!("must be >= 0 (a vehicle must be able to keep its speed), found {hi}");
+            return Err(self.err(&format!("{table}.accel_max"), m));
+        }
+        Ok(())
     }
 
     /// `cav.gains` or `cav.design`, the design's gains read into the
@@ -387,4 +415,57 @@ impl Scenario {
         src.check()
             .map_err(|(key, msg)| self.err(&format!("cav.v_star.{key}"), msg))
     }
+}
+
+/// Named values of a profile.
+type Fields = Vec<(&'static str, f64)>;
+
+/// A head's profile that drives forwards: speeds, decelerations and times
+/// finite, speeds and rates not negative (a negative `decel` reversed the
+/// head), the sine's amplitude not negative.
+fn check_profile(p: &LeaderProfile) -> Result<(), (String, String)> {
+    let (non_negative, positive): (Fields, Fields) = match p {
+        LeaderProfile::Constant { speed } => (vec![("speed", *speed)], vec![]),
+        LeaderProfile::Sine {
+            speed,
+            amplitude,
+            start,
+            ..
+        } => (
+            vec![
+                ("speed", *speed),
+                ("amplitude", *amplitude),
+                ("start", *start),
+            ],
+            vec![],
+        ),
+        LeaderProfile::Brake {
+            speed,
+            decel,
+            start,
+            duration,
+            recovery,
+        } => (
+            vec![
+                ("speed", *speed),
+                ("start", *start),
+                ("duration", *duration),
+            ],
+            std::iter::once(("decel", *decel))
+                .chain(recovery.map(|r| ("recovery", r)))
+                .collect(),
+        ),
+        LeaderProfile::Trace { .. } => (vec![], vec![]),
+    };
+    for (k, x) in non_negative {
+        if !(x.is_finite() && x >= 0.0) {
+            return Err((k.into(), format!("must be finite and >= 0, found {x}")));
+        }
+    }
+    for (k, x) in positive {
+        if !(x.is_finite() && x > 0.0) {
+            return Err((k.into(), format!("must be finite and > 0, found {x}")));
+        }
+    }
+    Ok(())
 }

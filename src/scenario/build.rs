@@ -8,19 +8,13 @@ use super::schema::*;
 use super::{draw, realism};
 use super::{Built, Scenario, ScenarioError};
 use crate::model::{CavController, Model, VStarSource};
-use crate::sim::{Kind, LeaderProfile, Sim, Topology, VehicleSpec};
+use crate::sim::{road, Kind, LeaderProfile, Sim, Topology, VehicleSpec};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// The vehicle that vehicle `i` of `n` follows: the one before it, and on a
-/// ring the last for the first. The head of a straight platoon follows its
-/// leader profile, no vehicle.
+/// The vehicle that vehicle `i` of `n` follows (`sim::road`).
 fn leader(i: usize, n: usize, ring: bool) -> Option<usize> {
-    match i {
-        0 if ring => Some(n - 1),
-        0 => None,
-        _ => Some(i - 1),
-    }
+    road::leader(ring, n, i)
 }
 
 /// For each vehicle, its place behind the nearest CAV ahead in following

@@ -19,20 +19,8 @@
 //! stop-and-go wave with small desired time gaps), and a leader further away
 //! than the view is not seen at all.
 
-use super::{bound, Kind};
+use super::{bound, road, Kind, RoadLayout};
 use crate::model::{brake_gap_euler, Model};
-
-/// How SUMO's road is cut into lanes in cavsim's coordinates.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LaneView {
-    /// A closed ring of `length` m (positions wrap), else a straight road.
-    pub ring: bool,
-    pub length: f64,
-    pub edges: usize,
-    pub edge_len: f64,
-    /// cavsim position `x` sits at SUMO road coordinate `x + phi`.
-    pub phi: f64,
-}
 
 /// The state one step's look-ahead reads (slices of the engine's arrays).
 pub(super) struct ViewIn<'b> {
@@ -51,18 +39,8 @@ pub(super) struct ViewIn<'b> {
 /// Gap that stands for "nothing ahead" (m): SUMO's free-road IDM uses 1e6.
 const FREE_GAP: f64 = 1e6;
 
-impl LaneView {
-    /// Edge index and front-bumper position on it of cavsim position `x`.
-    fn place(&self, x: f64) -> (usize, f64) {
-        let s = if self.ring {
-            (x + self.phi).rem_euclid(self.length)
-        } else {
-            x + self.phi
-        };
-        let k = ((s / self.edge_len).floor().max(0.0) as usize).min(self.edges - 1);
-        (k, s - k as f64 * self.edge_len)
-    }
-
+/// SUMO's lanes are the layout's edges (one lane each).
+impl RoadLayout {
     /// Replace the law's acceleration `a[i]` of every SUMO-driven vehicle
     /// (human, IDM) by the one SUMO's look-ahead gives, from the current state.
     #[inline(never)]
@@ -88,13 +66,7 @@ impl LaneView {
             let dist = vmax * dt + (brake_gap_euler(vmax, m.b, dt) + vmax * m.t);
             let look_min = 5.0 * length[i];
             // the walk ahead: vehicle j at front distance d from i's front
-            let leader = |j: usize| -> Option<usize> {
-                match (self.ring, j) {
-                    (true, 0) => Some(n - 1),
-                    (false, 0) => None,
-                    _ => Some(j - 1),
-                }
-            };
+            let leader = |j: usize| road::leader(self.ring, n, j);
             // speeds relative to i by the speed differences of the current
             // state (a straight road's head has already moved on in `v`)
             let mut j = leader(i);
@@ -190,8 +162,8 @@ mod tests {
         )
     }
 
-    fn view(length: f64, edges: usize) -> LaneView {
-        LaneView {
+    fn view(length: f64, edges: usize) -> RoadLayout {
+        RoadLayout {
             ring: true,
             length,
             edges,

@@ -1,10 +1,7 @@
 //! The engine: vehicle state as flat arrays, reaction-delay buffers, the
-//! fixed-step integrator, and the ring or straight topology.
-//!
-//! Vehicle `i` follows vehicle `i - 1`. On a ring vehicle 0 follows vehicle
-//! `n - 1`; on a straight road vehicle 0 is the platoon head and drives the
-//! leader profile. Positions are front bumpers and are kept unwrapped (a
-//! ring position is reduced modulo the length only for output), so that
+//! fixed-step integrator, on the road of `road` (who follows whom, where a
+//! collision begins). Positions are front bumpers and are kept unwrapped
+//! (a ring position is reduced modulo the length only for output), so that
 //! headways stay exact for any number of laps.
 
 mod driver;
@@ -14,18 +11,20 @@ mod lanes;
 pub mod leader;
 pub mod metrics;
 mod pass;
+pub mod road;
 pub mod run;
 mod vstar;
 
 pub use driver::Noise;
 pub use history::{Delay, History};
 pub use integrate::UpdateRule;
-pub use lanes::LaneView;
 pub use leader::LeaderProfile;
+pub use road::{Collision, RoadLayout, Topology};
 pub use vstar::VStarFeed;
 
 use crate::model::{Model, VStarSource};
-use pass::{check_collision, Pass};
+use pass::Pass;
+use road::check_collision;
 use serde::{Deserialize, Serialize};
 
 /// Human-driven or automated.
@@ -45,12 +44,6 @@ impl Kind {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
-pub enum Topology {
-    Ring { length: f64 },
-    Straight { leader: LeaderProfile },
-}
-
 /// Everything the engine needs to know about one vehicle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VehicleSpec {
@@ -65,14 +58,6 @@ pub struct VehicleSpec {
     pub accel_max: f64,
     pub x0: f64,
     pub v0: f64,
-}
-
-/// A vehicle whose headway fell below its leader's length.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Collision {
-    pub t: f64,
-    pub follower: usize,
-    pub leader: usize,
 }
 
 pub struct Sim {
@@ -107,19 +92,9 @@ pub struct Sim {
     in_collision: Vec<bool>,
     pub collisions: Vec<Collision>,
     /// SUMO's lane look-ahead (`--sumo-compat` runs only; see `lanes`).
-    view: Option<LaneView>,
+    view: Option<RoadLayout>,
     /// Safety rules and driver noise (off unless set).
     extras: driver::Extras,
-}
-
-/// Index of the vehicle that `i` of `n` follows: `i - 1`; vehicle 0 follows
-/// the last on a ring and nobody on a straight road.
-fn leader_index(topology: &Topology, n: usize, i: usize) -> Option<usize> {
-    match (topology, i) {
-        (Topology::Ring { .. }, 0) => Some(n - 1),
-        (Topology::Straight { .. }, 0) => None,
-        _ => Some(i - 1),
-    }
 }
 
 impl Sim {
@@ -135,7 +110,7 @@ impl Sim {
         let col = |f: &dyn Fn(&VehicleSpec) -> f64| vehicles.iter().map(f).collect::<Vec<f64>>();
         let length = col(&|s| s.length);
         let leader_len = (0..n)
-            .map(|i| leader_index(&topology, n, i).map_or(0.0, |j| length[j]))
+            .map(|i| road::leader(topology.is_ring(), n, i).map_or(0.0, |j| length[j]))
             .collect();
         let delay: Vec<Delay> = vehicles.iter().map(|s| Delay::new(s.tau, dt)).collect();
         let max_delay = delay
@@ -161,7 +136,7 @@ impl Sim {
             model: vehicles.iter().map(|s| s.model.with_step(dt)).collect(),
             law_const: (0..n)
                 .map(|i| {
-                    let leader = leader_index(&topology, n, i).map(|j| &vehicles[j].model);
+                    let leader = road::leader(topology.is_ring(), n, i).map(|j| &vehicles[j].model);
                     vehicles[i].model.constant_behind(leader)
                 })
                 .collect(),
@@ -195,7 +170,7 @@ impl Sim {
     /// Make the humans react to the vehicles SUMO's drivers see (its lane
     /// look-ahead, `lanes`) instead of their leader alone; `None` restores the
     /// normal law. For reproducing SUMO only.
-    pub fn set_lane_view(&mut self, view: Option<LaneView>) {
+    pub fn set_lane_view(&mut self, view: Option<RoadLayout>) {
         self.view = view;
     }
 
@@ -220,7 +195,7 @@ impl Sim {
 
     /// Index of the vehicle that `i` follows, if any.
     pub fn leader_of(&self, i: usize) -> Option<usize> {
-        leader_index(&self.topology, self.n, i)
+        road::leader(self.topology.is_ring(), self.n, i)
     }
 
     /// Position for output: reduced onto `[0, L)` on a ring.
@@ -250,16 +225,8 @@ impl Sim {
             self.dv[i] = self.v[i - 1] - self.v[i];
         }
         for i in 0..n {
-            let hit = self.h[i] < self.leader_len[i];
-            if hit && !self.in_collision[i] {
-                let leader = if i == 0 { n - 1 } else { i - 1 };
-                self.collisions.push(Collision {
-                    t: self.t,
-                    follower: i,
-                    leader,
-                });
-            }
-            self.in_collision[i] = hit;
+            let (ll, hits) = (&self.leader_len, &mut self.in_collision);
+            check_collision(ll, hits, &mut self.collisions, n, i, self.h[i], self.t);
         }
     }
 

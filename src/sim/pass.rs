@@ -2,6 +2,7 @@
 //! engine's hot loop, monomorphised per delay, update rule, safety rule and
 //! noise; docs/safety.md).
 
+use super::road::check_collision;
 use super::{bound, integrate, lanes, Collision, Delay, History, UpdateRule};
 use crate::model::{Model, SafeSpeed};
 
@@ -188,31 +189,5 @@ impl Pass<'_> {
                 }
             }
         }
-    }
-}
-
-/// Record a collision when vehicle `i`'s headway first falls below its
-/// leader's length (one event per overlap, not per step).
-#[inline(always)]
-pub(super) fn check_collision(
-    leader_len: &[f64],
-    in_collision: &mut [bool],
-    collisions: &mut Vec<Collision>,
-    n: usize,
-    i: usize,
-    h: f64,
-    t: f64,
-) {
-    let hit = h < leader_len[i];
-    if hit != in_collision[i] {
-        if hit {
-            let leader = if i == 0 { n - 1 } else { i - 1 };
-            collisions.push(Collision {
-                t,
-                follower: i,
-                leader,
-            });
-        }
-        in_collision[i] = hit;
     }
 }

@@ -109,7 +109,9 @@ fn heard(v: &[f64], h: &[f64], i: usize, count: usize, range: f64) -> f64 {
         if dist > range || !h[j].is_finite() {
             break;
         }
-        j = if j == 0 { n - 1 } else { j - 1 };
+        // the ring's rule: on a straight road the head's infinite headway
+        // has ended the walk before it could wrap
+        j = super::road::leader(true, n, j).unwrap_or(j);
         sum += v[j];
         k += 1;
     }

@@ -1,7 +1,7 @@
 //! `cavsim sumo compare`: the scenario's IDM or Krauss humans run natively in SUMO and
 //! in cavsim from the same initial state; the two runs are compared.
 
-use super::compat::{apply_sumo_compat, check_sumo_humans, lane_view};
+use super::compat::{apply_sumo_compat, check_sumo_humans};
 use super::files::{self, Driver, Options, Written};
 use super::locate::SumoInstall;
 use super::records::{self, Agreement, Records};
@@ -82,7 +82,7 @@ pub fn compare(
     let w = write_inputs(&sc, &built, seed, sumo, out)?;
     let mut template = sc.build(seed)?.sim;
     if sumo_compat {
-        built.sim.set_lane_view(Some(lane_view(&w.layout)));
+        built.sim.set_lane_view(Some(w.layout.clone()));
     }
     let (sumo_rec, (sumo_min, sumo_max)) = run_sumo(sumo, &w, n)?;
     let (cav_summary, cav_rec) = records::run_cavsim(

@@ -24,19 +24,6 @@ pub fn apply_sumo_compat(sc: &mut Scenario) {
     }
 }
 
-/// SUMO's lanes as the engine's look-ahead (`--sumo-compat`): SUMO's drivers
-/// react to the rear-most vehicle of every lane in view, not to their leader
-/// alone (`sim::LaneView`, results/sumo.md).
-pub fn lane_view(layout: &files::RoadLayout) -> crate::sim::LaneView {
-    crate::sim::LaneView {
-        ring: layout.ring,
-        length: layout.length,
-        edges: layout.edges,
-        edge_len: layout.edge_len,
-        phi: layout.phi,
-    }
-}
-
 /// Refuse a scenario whose humans SUMO cannot drive natively, or not as
 /// cavsim would.
 pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> anyhow::Result<()> {

@@ -8,16 +8,16 @@
 //! lags the measured state by exactly one step, as in cavsim's own Euler
 //! update: no extra delay.
 
-use super::compat::{apply_sumo_compat, check_sumo_humans, lane_view};
+use super::compat::{apply_sumo_compat, check_sumo_humans};
 use super::drive::{drive, Plan, Progress, SPEED_MODE};
-use super::files::{self, Driver, Options, RoadLayout, Written};
+use super::files::{self, Driver, Options, Written};
 use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session};
 use super::xml;
 use crate::scenario::{Built, Scenario};
 use crate::sim::metrics::Summary;
-use crate::sim::{Kind, Sim, Topology, UpdateRule};
+use crate::sim::{Kind, RoadLayout, Sim, Topology, UpdateRule};
 use anyhow::Context;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -332,7 +332,9 @@ fn references(
 ) -> anyhow::Result<References> {
     let (sc, built, seed, duration) = (&s.sc, &s.built, s.seed, s.duration);
     let mut b = sc.build(seed)?;
-    let view = sumo_compat.then(|| lane_view(layout));
+    // SUMO's drivers react to the rear-most vehicle of every lane in
+    // view, not to their leader alone (results/sumo.md)
+    let view = sumo_compat.then(|| layout.clone());
     b.sim.set_lane_view(view.clone());
     let (summary, r) =
         records::run_cavsim(&mut b.sim, duration, built.warmup, built.interval, seed);

@@ -2,13 +2,13 @@
 //! read the states SUMO reports, command the CAVs (and a straight platoon's
 //! head) over TraCI, and step SUMO; `mirror` reads the states the same way.
 
-use super::files::{self, Driver, RoadLayout};
+use super::files::{self, Driver};
 use super::link::{SimCounts, VehState};
 use super::records::Records;
 use super::traci::Session;
 use crate::model::Model;
 use crate::scenario::Scenario;
-use crate::sim::{Delay, History, VStarFeed};
+use crate::sim::{bound, Delay, History, RoadLayout, VStarFeed};
 use anyhow::bail;
 use std::time::Instant;
 
@@ -83,25 +83,17 @@ impl<'a> Plan<'a> {
         }
     }
 
-    /// The speed CAV `i` is commanded: its law on the delayed view, the
-    /// engine's NaN fallback, its safety layer on the present gap
-    /// (cav.safety) and its bounds, one Euler step ahead.
+    /// The speed CAV `i` is commanded: its law on the delayed view, its
+    /// safety layer on the present gap (cav.safety) and its bounds with the
+    /// engine's NaN fallback (`sim::bound`), one Euler step ahead.
     fn cav_target(&self, i: usize, hist: &History, now: [&[f64]; 3], v_star: f64) -> f64 {
         let ([h, v, dv], sim, dt) = (now, self.sim, self.dt);
         let (hi, vi, dvi) = hist.delayed(i, self.delay);
         let m = self.law[i].as_ref().unwrap();
-        let mut a = m.accel(hi, hi - sim.leader_len(i), vi, dvi, v_star);
-        if a.is_nan() {
-            a = if self.a_lo.is_finite() {
-                self.a_lo
-            } else {
-                -9.0
-            };
-        }
+        let a = m.accel(hi, hi - sim.leader_len(i), vi, dvi, v_star);
         let s_now = h[i] - sim.leader_len(i);
         let a = sim.safety_of(i).cap(a, s_now, v[i], v[i] + dv[i], dt);
-        let a = a.max(self.a_lo).min(self.a_hi);
-        (v[i] + a * dt).max(0.0)
+        (v[i] + bound(a, self.a_lo, self.a_hi) * dt).max(0.0)
     }
 }
 

@@ -1,7 +1,7 @@
 //! Reading SUMO's FCD output (`<timestep time=..><vehicle id= lane= pos=
 //! speed=/>`) into ring positions per vehicle and step.
 
-use super::files::RoadLayout;
+use crate::sim::RoadLayout;
 use anyhow::{bail, Context};
 use quick_xml::events::Event;
 use quick_xml::Reader;

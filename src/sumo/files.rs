@@ -6,110 +6,21 @@
 //! "Ring construction". A straight road is a line of edges long enough for
 //! the whole run.
 
-use crate::sim::{Kind, Sim, Topology};
+use crate::sim::{Kind, RoadLayout, Sim, Topology};
 use anyhow::bail;
 use std::path::PathBuf;
 
-/// How the road is cut into edges and where cavsim's coordinate 0 lies on
-/// it.
-#[derive(Debug, Clone)]
-pub struct RoadLayout {
-    /// A closed ring (positions wrap), else a straight road.
-    pub ring: bool,
-    pub length: f64,
-    pub edges: usize,
-    pub edge_len: f64,
-    /// cavsim position `x` sits at SUMO ring coordinate `x + phi`.
-    pub phi: f64,
-}
-
-impl RoadLayout {
-    /// About 57 m per edge and at least 4 edges: SUMO's cost grows with the
-    /// number of vehicles per lane (docs/sumo.md, "SUMO's cost per vehicle per lane").
-    pub fn new(length: f64) -> RoadLayout {
-        let edges = ((length / 57.5).round() as usize).max(4);
-        RoadLayout {
-            ring: true,
-            length,
-            edges,
-            edge_len: length / edges as f64,
-            phi: 0.0,
-        }
-    }
-
-    /// A straight road of `length` m in edges of about 500 m; cavsim
-    /// position `x` is at `x + phi` along it.
-    pub fn straight(length: f64, phi: f64) -> RoadLayout {
-        let edges = ((length / 500.0).ceil() as usize).max(1);
-        RoadLayout {
-            ring: false,
-            length,
-            edges,
-            edge_len: length / edges as f64,
-            phi,
-        }
-    }
-
-    /// Edge index and front-bumper lane position of cavsim position `x`.
-    pub fn place(&self, x: f64) -> (usize, f64) {
-        let s = if self.ring {
-            (x + self.phi).rem_euclid(self.length)
-        } else {
-            x + self.phi
-        };
-        let k = ((s / self.edge_len).floor() as usize).min(self.edges - 1);
-        (k, s - k as f64 * self.edge_len)
-    }
-
-    /// cavsim position (on a ring reduced onto `[0, L)`) of a vehicle at
-    /// `pos` on edge `e<k>`.
-    pub fn ring_pos(&self, edge: usize, pos: f64) -> f64 {
-        let x = edge as f64 * self.edge_len + pos - self.phi;
-        if self.ring {
-            x.rem_euclid(self.length)
-        } else {
-            x
-        }
-    }
-
-    /// The edge index of a road id `e<k>` (or a lane id `e<k>_0`).
-    pub fn edge_index(&self, road: &str) -> Option<usize> {
-        let rest = road.strip_prefix('e')?;
-        let num = rest.split('_').next()?;
-        num.parse::<usize>().ok().filter(|&k| k < self.edges)
-    }
-
-    /// Signed difference `a - b` of two positions; on a ring the shorter
-    /// way round, in `[-L/2, L/2)`.
-    pub fn diff(&self, a: f64, b: f64) -> f64 {
-        if self.ring {
-            (a - b + 0.5 * self.length).rem_euclid(self.length) - 0.5 * self.length
-        } else {
-            a - b
-        }
-    }
-
-    /// Headway (front to front) of a vehicle at `x` behind a leader at `lead`.
-    pub fn headway(&self, lead: f64, x: f64) -> f64 {
-        if self.ring {
-            self.diff(lead, x).rem_euclid(self.length)
-        } else {
-            lead - x
-        }
-    }
-
-    /// A lap from edge `k` (ring), or the rest of the road from it.
-    pub(super) fn lap_from(&self, k: usize) -> String {
-        let n = if self.ring {
-            self.edges
-        } else {
-            self.edges - k
-        };
-        (0..n)
-            .map(|j| format!("e{}", (k + j) % self.edges))
-            .collect::<Vec<_>>()
-            .join(" ")
-    }
+/// A lap from edge `k` (ring), or the rest of the road from it.
+pub(super) fn lap_from(layout: &RoadLayout, k: usize) -> String {
+    let n = if layout.ring {
+        layout.edges
+    } else {
+        layout.edges - k
+    };
+    (0..n)
+        .map(|j| format!("e{}", (k + j) % layout.edges))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Who moves a vehicle in SUMO.
@@ -252,8 +163,8 @@ mod tests {
         assert_eq!(l.edge_index(":n1_0"), None);
         // the shorter way round
         assert!((l.diff(1.0, l.length - 1.0) - 2.0).abs() < 1e-12);
-        assert_eq!(l.lap_from(35).split(' ').next(), Some("e35"));
-        assert_eq!(l.lap_from(35).split(' ').nth(1), Some("e0"));
+        assert_eq!(lap_from(&l, 35).split(' ').next(), Some("e35"));
+        assert_eq!(lap_from(&l, 35).split(' ').nth(1), Some("e0"));
     }
 
     #[test]

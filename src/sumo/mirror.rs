@@ -9,7 +9,7 @@
 //! after the step SUMO's position equals cavsim's.
 
 use super::drive::{read_states, SPEED_MODE};
-use super::files::{self, Driver, Options, RoadLayout, Written};
+use super::files::{self, Driver, Options, Written};
 use super::link::VehState;
 use super::locate::SumoInstall;
 use super::records::{self, Records};
@@ -17,7 +17,7 @@ use super::traci::{Client, Session};
 use super::xml;
 use crate::scenario::{Built, Scenario};
 use crate::sim::metrics::Observer;
-use crate::sim::Sim;
+use crate::sim::{RoadLayout, Sim};
 use anyhow::{bail, Context};
 use quick_xml::events::Event;
 use quick_xml::Reader;

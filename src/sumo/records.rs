@@ -1,10 +1,10 @@
 //! Per-step states of a ring run (cavsim's or SUMO's) and what is computed
 //! from them: the `summary.json` metrics, RMSEs, CSV and overlay plots.
 
-use super::files::RoadLayout;
 use crate::report::plot::{self, Series};
 use crate::sim::metrics::{Observer, Summary};
-use crate::sim::{Collision, Sim};
+use crate::sim::Sim;
+use crate::sim::{road, RoadLayout};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -95,6 +95,7 @@ pub fn summarize(
     template.collisions.clear();
     let mut obs = Observer::new(template, warmup);
     let mut colliding = vec![false; n];
+    let leader_len: Vec<f64> = (0..n).map(|i| template.leader_len(i)).collect();
     for k in 0..rec.len() {
         let sim = &mut *template;
         sim.t = rec.t[k];
@@ -102,26 +103,18 @@ pub fn summarize(
         sim.v.copy_from_slice(&rec.v[k]);
         #[allow(clippy::needless_range_loop)]
         for i in 0..n {
-            if !layout.ring && i == 0 {
+            let Some(l) = road::leader(layout.ring, n, i) else {
                 // the head of a straight platoon has no leader
                 sim.h[0] = f64::INFINITY;
                 sim.dv[0] = 0.0;
                 continue;
-            }
-            let l = if i == 0 { n - 1 } else { i - 1 };
+            };
             let h = layout.headway(sim.x[l], sim.x[i]);
             // a single vehicle on a ring follows itself one lap ahead
             sim.h[i] = if n == 1 { layout.length } else { h };
             sim.dv[i] = sim.v[l] - sim.v[i];
-            let hit = sim.h[i] < sim.leader_len(i);
-            if hit && !colliding[i] {
-                sim.collisions.push(Collision {
-                    t: sim.t,
-                    follower: i,
-                    leader: l,
-                });
-            }
-            colliding[i] = hit;
+            let log = &mut sim.collisions;
+            road::check_collision(&leader_len, &mut colliding, log, n, i, sim.h[i], sim.t);
         }
         obs.every_step(sim);
         let step = (rec.t[k] / dt).round() as u64;

@@ -2,10 +2,10 @@
 //! construction"), one function per file, written with quick-xml; the
 //! network goes through netconvert.
 
-use super::files::{layout_for, vid, Driver, Options, RoadLayout, Written};
+use super::files::{lap_from, layout_for, vid, Driver, Options, Written};
 use super::locate::SumoInstall;
 use crate::model::Model;
-use crate::sim::{Kind, Sim};
+use crate::sim::{Kind, RoadLayout, Sim};
 use anyhow::{bail, Context};
 use quick_xml::Writer;
 use std::io;
@@ -195,7 +195,7 @@ pub(super) fn write_additional(dir: &Path, layout: &RoadLayout) -> anyhow::Resul
                 w.create_element("route")
                     .with_attributes([
                         ("id", format!("loop_{k}").as_str()),
-                        ("edges", layout.lap_from(k).as_str()),
+                        ("edges", lap_from(layout, k).as_str()),
                     ])
                     .write_empty()?;
             }

@@ -1,6 +1,6 @@
 //! Run-level measures, collected outside the stepping loop.
 
-use super::{Sim, Topology};
+use super::{State, Topology};
 use serde::Serialize;
 
 /// Closing speed below which a pair is not counted for the time to
@@ -113,7 +113,7 @@ impl PerVehicle {
 }
 
 impl Observer {
-    pub fn new(sim: &Sim, warmup: f64) -> Observer {
+    pub fn new(sim: &State<'_>, warmup: f64) -> Observer {
         Observer {
             warmup,
             count: 0,
@@ -124,30 +124,30 @@ impl Observer {
             min_h: f64::INFINITY,
             min_ttc: f64::INFINITY,
             stops: 0,
-            stopped: vec![false; sim.n],
-            vmin: vec![f64::INFINITY; sim.n],
-            vmax: vec![f64::NEG_INFINITY; sim.n],
+            stopped: vec![false; sim.n()],
+            vmin: vec![f64::INFINITY; sim.n()],
+            vmax: vec![f64::NEG_INFINITY; sim.n()],
             modes: Vec::new(),
             first_obs: true,
             per_vehicle: match sim.topology {
-                Topology::Straight { .. } => Some(PerVehicle::new(sim.n)),
+                Topology::Straight { .. } => Some(PerVehicle::new(sim.n())),
                 Topology::Ring { .. } => None,
             },
         }
     }
 
-    fn active(&self, sim: &Sim) -> bool {
+    fn active(&self, sim: &State<'_>) -> bool {
         sim.t >= self.warmup - 1e-9
     }
 
     /// Called after every step: extremes, stops and time to collision.
-    pub fn every_step(&mut self, sim: &Sim) {
+    pub fn every_step(&mut self, sim: &State<'_>) {
         if !self.active(sim) {
             return;
         }
         let first = self.first_obs;
         self.first_obs = false;
-        for i in 0..sim.n {
+        for i in 0..sim.n() {
             let v = sim.v[i];
             self.vmin[i] = self.vmin[i].min(v);
             self.vmax[i] = self.vmax[i].max(v);
@@ -161,7 +161,7 @@ impl Observer {
                 self.min_h = self.min_h.min(h);
                 let closing = -sim.dv[i];
                 if closing > MIN_CLOSING_SPEED {
-                    let gap = (h - sim.leader_len(i)).max(0.0);
+                    let gap = (h - sim.leader_len[i]).max(0.0);
                     self.min_ttc = self.min_ttc.min(gap / closing);
                 }
             }
@@ -169,26 +169,26 @@ impl Observer {
     }
 
     /// Called at output sampling times: the speed statistics.
-    pub fn sample(&mut self, sim: &Sim) {
+    pub fn sample(&mut self, sim: &State<'_>) {
         if !self.active(sim) {
             return;
         }
         let mut s = 0.0;
-        for &v in &sim.v {
+        for &v in sim.v {
             self.sum_v += v;
             self.sum_v2 += v * v;
             self.min_v = self.min_v.min(v);
             self.max_v = self.max_v.max(v);
             s += v;
         }
-        self.count += sim.n as u64;
+        self.count += sim.n() as u64;
         if let Some(p) = self.per_vehicle.as_mut() {
-            p.add(&sim.v[..sim.n]);
+            p.add(&sim.v[..sim.n()]);
         }
-        if let Topology::Ring { length } = sim.topology {
-            let mean = s / sim.n as f64;
+        if let Topology::Ring { length } = *sim.topology {
+            let mean = s / sim.n() as f64;
             let mut m = [(0.0, 0.0); MODES];
-            for i in 0..sim.n {
+            for i in 0..sim.n() {
                 let th = 2.0 * std::f64::consts::PI * sim.position(i) / length;
                 for (k, mk) in m.iter_mut().enumerate() {
                     let a = (k + 1) as f64 * th;
@@ -200,32 +200,32 @@ impl Observer {
         }
     }
 
-    pub fn finish(self, sim: &Sim, seed: u64, duration: f64) -> Summary {
+    pub fn finish(self, sim: &State<'_>, seed: u64, duration: f64) -> Summary {
         let c = self.count.max(1) as f64;
         let mean = self.sum_v / c;
         let var = (self.sum_v2 / c - mean * mean).max(0.0);
         let std = var.sqrt();
         let amplification = match sim.topology {
-            Topology::Straight { .. } if sim.n > 1 => {
+            Topology::Straight { .. } if sim.n() > 1 => {
                 let amp = |i: usize| 0.5 * (self.vmax[i] - self.vmin[i]);
                 let a0 = amp(0);
-                (a0 > 0.0).then(|| amp(sim.n - 1) / a0)
+                (a0 > 0.0).then(|| amp(sim.n() - 1) / a0)
             }
             _ => None,
         };
         let (wave, flow) = match sim.topology {
             Topology::Ring { length } => {
                 let wave = if std > JAM_SPEED_STD {
-                    wave_speed(&self.modes, length).map(|w| w * 3.6)
+                    wave_speed(&self.modes, *length).map(|w| w * 3.6)
                 } else {
                     None
                 };
-                (wave, sim.n as f64 / length * mean * 3600.0)
+                (wave, sim.n() as f64 / length * mean * 3600.0)
             }
             Topology::Straight { .. } => {
-                let span = sim.x[0] - sim.x[sim.n - 1];
+                let span = sim.x[0] - sim.x[sim.n() - 1];
                 let density = if span > 0.0 {
-                    (sim.n - 1) as f64 / span
+                    (sim.n() - 1) as f64 / span
                 } else {
                     0.0
                 };
@@ -234,7 +234,7 @@ impl Observer {
         };
         Summary {
             seed,
-            vehicles: sim.n,
+            vehicles: sim.n(),
             cavs: sim.kind.iter().filter(|k| **k == super::Kind::Cav).count(),
             duration,
             warmup: self.warmup,

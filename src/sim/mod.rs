@@ -13,6 +13,7 @@ pub mod metrics;
 mod pass;
 pub mod road;
 pub mod run;
+mod state;
 mod vstar;
 
 pub use driver::Noise;
@@ -20,6 +21,7 @@ pub use history::{Delay, History};
 pub use integrate::UpdateRule;
 pub use leader::LeaderProfile;
 pub use road::{Collision, RoadLayout, Topology};
+pub use state::State;
 pub use vstar::VStarFeed;
 
 use crate::model::{Model, VStarSource};
@@ -200,10 +202,7 @@ impl Sim {
 
     /// Position for output: reduced onto `[0, L)` on a ring.
     pub fn position(&self, i: usize) -> f64 {
-        match self.topology {
-            Topology::Ring { length } => self.x[i].rem_euclid(length),
-            Topology::Straight { .. } => self.x[i],
-        }
+        self.state().position(i)
     }
 
     /// Headways and speed differences of the current state, and collision

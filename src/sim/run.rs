@@ -2,6 +2,7 @@
 
 use super::metrics::{Observer, Summary};
 use super::Sim;
+use std::convert::Infallible;
 
 /// Samples of every vehicle at the output times, column-wise.
 #[derive(Debug, Default, Clone)]
@@ -44,31 +45,56 @@ pub struct RunSettings {
     pub seed: u64,
 }
 
+/// The one driving loop of every run (`cavsim run`, and the cavsim side
+/// of `sumo compare`, `couple` and `mirror`): step to `duration`, observe
+/// every step and sample every `interval` (rounded to whole steps), and
+/// call `each` with the state after step `k` (0: the initial state) and
+/// whether it was sampled. An error from `each` ends the run.
+pub fn drive<E>(
+    sim: &mut Sim,
+    (duration, interval): (f64, f64),
+    obs: &mut Observer,
+    mut each: impl FnMut(&Sim, u64, bool) -> Result<(), E>,
+) -> Result<(), E> {
+    let total = (duration / sim.dt).round() as u64;
+    let every = ((interval / sim.dt).round() as u64).max(1);
+    obs.every_step(&sim.state());
+    obs.sample(&sim.state());
+    each(sim, 0, true)?;
+    for k in 1..=total {
+        sim.step();
+        let state = sim.state();
+        obs.every_step(&state);
+        let sampled = k % every == 0;
+        if sampled {
+            obs.sample(&state);
+        }
+        each(sim, k, sampled)?;
+    }
+    Ok(())
+}
+
 /// Run to `duration`, sampling every `interval` (rounded to whole steps),
 /// and report progress as a fraction in [0, 1] about 100 times.
 pub fn run(sim: &mut Sim, s: &RunSettings, progress: &mut dyn FnMut(f64)) -> (Summary, Trajectory) {
     let total = (s.duration / sim.dt).round() as u64;
-    let every = ((s.interval / sim.dt).round() as u64).max(1);
     let tick = (total / 100).max(1);
-    let mut obs = Observer::new(sim, s.warmup);
+    let mut obs = Observer::new(&sim.state(), s.warmup);
     let mut traj = Trajectory::default();
-    obs.every_step(sim);
-    obs.sample(sim);
-    if s.record {
-        traj.record(sim);
-    }
-    for k in 1..=total {
-        sim.step();
-        obs.every_step(sim);
-        if k % every == 0 {
-            obs.sample(sim);
-            if s.record {
+    let done: Result<(), Infallible> = drive(
+        sim,
+        (s.duration, s.interval),
+        &mut obs,
+        |sim, k, sampled| {
+            if sampled && s.record {
                 traj.record(sim);
             }
-        }
-        if k % tick == 0 {
-            progress(k as f64 / total as f64);
-        }
-    }
-    (obs.finish(sim, s.seed, s.duration), traj)
+            if k > 0 && k % tick == 0 {
+                progress(k as f64 / total as f64);
+            }
+            Ok(())
+        },
+    );
+    let Ok(()) = done;
+    (obs.finish(&sim.state(), s.seed, s.duration), traj)
 }

@@ -80,7 +80,7 @@ pub fn compare(
     }
     let n = built.sim.n;
     let w = write_inputs(&sc, &built, seed, sumo, out)?;
-    let mut template = sc.build(seed)?.sim;
+    let template = sc.build(seed)?.sim;
     if sumo_compat {
         built.sim.set_lane_view(Some(w.layout.clone()));
     }
@@ -93,7 +93,7 @@ pub fn compare(
         seed,
     );
     let sumo_summary = records::summarize(
-        &mut template,
+        &template,
         &sumo_rec,
         &w.layout,
         built.warmup,

@@ -159,9 +159,9 @@ pub fn couple(
     let (dt, total, cavs) = (plan.dt, plan.total, built.cav_indices.clone());
     let stepped = run_loop(&plan, n, &w.cfg, opt, sumo, out)?;
     let rec = stepped.rec;
-    let mut template = sc.build(seed)?.sim;
+    let template = sc.build(seed)?.sim;
     let coupled = records::summarize(
-        &mut template,
+        &template,
         &rec,
         &layout,
         built.warmup,

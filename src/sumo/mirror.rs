@@ -17,6 +17,7 @@ use super::traci::{Client, Session};
 use super::xml;
 use crate::scenario::{Built, Scenario};
 use crate::sim::metrics::Observer;
+use crate::sim::run::drive;
 use crate::sim::{RoadLayout, Sim};
 use anyhow::{bail, Context};
 use quick_xml::events::Event;
@@ -183,7 +184,7 @@ pub fn mirror(
     let duration = built.duration;
     let w = write_inputs(sc, &built.sim, seed, duration, sumo, out)?;
     let layout = w.layout.clone();
-    let mut obs = Observer::new(&built.sim, built.warmup);
+    let mut obs = Observer::new(&built.sim.state(), built.warmup);
     let mut rec = Mirrored::default();
     let mut session = Session::start(sumo, &w.cfg, opt.gui, opt.timeout, opt.client)?;
     let res = mirror_loop(&mut session, &mut built, &layout, &mut obs, &mut rec);
@@ -202,7 +203,7 @@ pub fn mirror(
     let version = sumo.version.clone();
     session.finish().context("ending the SUMO run")?;
     let ag = records::agreement(&rec.sumo, &rec.cav, &layout);
-    let cavsim = obs.finish(&built.sim, seed, duration);
+    let cavsim = obs.finish(&built.sim.state(), seed, duration);
     let em = read_emissions(w.emissions.as_ref().unwrap(), n, dt)?;
     let fleet = fleet(&em);
     let vkm = fleet.vehicle_km;
@@ -283,8 +284,6 @@ fn mirror_loop(
 ) -> anyhow::Result<f64> {
     let sim = &mut built.sim;
     let (n, dt) = (sim.n, sim.dt);
-    let total = (built.duration / dt).round() as u64;
-    let every = ((built.interval / dt).round() as u64).max(1);
     let ids: Vec<String> = (0..n).map(files::vid).collect();
     let first = session.insert_and_subscribe(&ids)?;
     for id in &ids {
@@ -293,18 +292,19 @@ fn mirror_loop(
         })?;
     }
     let (mut x, mut v) = (vec![0.0; n], vec![0.0; n]);
-    obs.every_step(sim);
-    obs.sample(sim);
     let t0 = Instant::now();
-    for k in 0..=total {
-        let seen = read_states(
-            session,
-            layout,
-            &ids,
-            (k == 0).then_some(&first[..]),
-            &mut x,
-            &mut v,
-        );
+    let pace = (built.duration, built.interval);
+    drive(sim, pace, obs, |sim, k, _| {
+        if k > 0 {
+            // cavsim has made step k: SUMO follows it there
+            rec.moves += push_states(session, sim, layout, &ids, &first, &x)?;
+            session.call(
+                &format!("at step {k} (t = {:.2} s)", (k - 1) as f64 * dt),
+                |l| l.step().map(|_| ()),
+            )?;
+        }
+        let initial = (k == 0).then_some(&first[..]);
+        let seen = read_states(session, layout, &ids, initial, &mut x, &mut v);
         rec.sumo.t.push(k as f64 * dt);
         rec.sumo.x.push(x.clone());
         rec.sumo.v.push(v.clone());
@@ -315,20 +315,8 @@ fn mirror_loop(
                 k as f64 * dt
             );
         }
-        if k == total {
-            break;
-        }
-        sim.step();
-        obs.every_step(sim);
-        if (k + 1).is_multiple_of(every) {
-            obs.sample(sim);
-        }
-        rec.moves += push_states(session, sim, layout, &ids, &first, &x)?;
-        session.call(
-            &format!("at step {} (t = {:.2} s)", k + 1, k as f64 * dt),
-            |l| l.step().map(|_| ()),
-        )?;
-    }
+        Ok(())
+    })?;
     Ok(t0.elapsed().as_secs_f64())
 }
 

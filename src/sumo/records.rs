@@ -3,9 +3,11 @@
 
 use crate::report::plot::{self, Series};
 use crate::sim::metrics::{Observer, Summary};
-use crate::sim::Sim;
+use crate::sim::run::drive;
 use crate::sim::{road, RoadLayout};
+use crate::sim::{Sim, State};
 use serde::Serialize;
+use std::convert::Infallible;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -59,29 +61,21 @@ pub fn run_cavsim(
     interval: f64,
     seed: u64,
 ) -> (Summary, Records) {
-    let total = (duration / sim.dt).round() as u64;
-    let every = ((interval / sim.dt).round() as u64).max(1);
-    let mut obs = Observer::new(sim, warmup);
+    let mut obs = Observer::new(&sim.state(), warmup);
     let mut rec = Records::default();
-    obs.every_step(sim);
-    obs.sample(sim);
-    rec.push_sim(sim);
-    for k in 1..=total {
-        sim.step();
-        obs.every_step(sim);
-        if k.is_multiple_of(every) {
-            obs.sample(sim);
-        }
+    let done: Result<(), Infallible> = drive(sim, (duration, interval), &mut obs, |sim, _, _| {
         rec.push_sim(sim);
-    }
-    (obs.finish(sim, seed, duration), rec)
+        Ok(())
+    });
+    let Ok(()) = done;
+    (obs.finish(&sim.state(), seed, duration), rec)
 }
 
-/// The `summary.json` metrics of recorded states, computed by loading them
-/// into `template` (the scenario's simulation, for lengths and topology)
-/// and observing them exactly as a cavsim run is observed.
+/// The `summary.json` metrics of recorded states, observed exactly as a
+/// cavsim run is: each record as a `State` with the road, lengths and kinds
+/// of `template` (the scenario's simulation).
 pub fn summarize(
-    template: &mut Sim,
+    template: &Sim,
     rec: &Records,
     layout: &RoadLayout,
     warmup: f64,
@@ -89,40 +83,62 @@ pub fn summarize(
     seed: u64,
     duration: f64,
 ) -> Summary {
-    let n = template.n;
-    let dt = template.dt;
+    let (n, dt) = (template.n, template.dt);
     let every = ((interval / dt).round() as u64).max(1);
-    template.collisions.clear();
-    let mut obs = Observer::new(template, warmup);
-    let mut colliding = vec![false; n];
-    let leader_len: Vec<f64> = (0..n).map(|i| template.leader_len(i)).collect();
+    let base = template.state();
+    let mut obs = Observer::new(&base, warmup);
+    let (mut h, mut dv) = (vec![0.0; n], vec![0.0; n]);
+    let (mut colliding, mut collisions) = (vec![false; n], Vec::new());
     for k in 0..rec.len() {
-        let sim = &mut *template;
-        sim.t = rec.t[k];
-        sim.x.copy_from_slice(&rec.x[k]);
-        sim.v.copy_from_slice(&rec.v[k]);
-        #[allow(clippy::needless_range_loop)]
+        let (x, v, t) = (&rec.x[k], &rec.v[k], rec.t[k]);
         for i in 0..n {
             let Some(l) = road::leader(layout.ring, n, i) else {
                 // the head of a straight platoon has no leader
-                sim.h[0] = f64::INFINITY;
-                sim.dv[0] = 0.0;
+                (h[0], dv[0]) = (f64::INFINITY, 0.0);
                 continue;
             };
-            let h = layout.headway(sim.x[l], sim.x[i]);
             // a single vehicle on a ring follows itself one lap ahead
-            sim.h[i] = if n == 1 { layout.length } else { h };
-            sim.dv[i] = sim.v[l] - sim.v[i];
-            let log = &mut sim.collisions;
-            road::check_collision(&leader_len, &mut colliding, log, n, i, sim.h[i], sim.t);
+            h[i] = if n == 1 {
+                layout.length
+            } else {
+                layout.headway(x[l], x[i])
+            };
+            dv[i] = v[l] - v[i];
+            let log = &mut collisions;
+            road::check_collision(base.leader_len, &mut colliding, log, n, i, h[i], t);
         }
-        obs.every_step(sim);
-        let step = (rec.t[k] / dt).round() as u64;
-        if step.is_multiple_of(every) {
-            obs.sample(sim);
+        let (h, dv, collisions) = (&h[..], &dv[..], &collisions[..]);
+        let state = State {
+            t,
+            x,
+            v,
+            h,
+            dv,
+            collisions,
+            ..base
+        };
+        obs.every_step(&state);
+        if ((t / dt).round() as u64).is_multiple_of(every) {
+            obs.sample(&state);
         }
     }
-    obs.finish(template, seed, duration)
+    // the last record's state, or the template's with no records
+    let state = match rec.len().checked_sub(1) {
+        None => State {
+            collisions: &[],
+            ..base
+        },
+        Some(k) => State {
+            t: rec.t[k],
+            x: &rec.x[k],
+            v: &rec.v[k],
+            h: &h,
+            dv: &dv,
+            collisions: &collisions,
+            ..base
+        },
+    };
+    obs.finish(&state, seed, duration)
 }
 
 /// Agreement of two runs over all vehicles and common times.

@@ -48,7 +48,7 @@ plots = false
 
 fn summary_of(text: &str) -> Summary {
     let sc = Scenario::parse(text, Path::new("p.toml")).unwrap();
-    let mut b = sc.build(sc.file.seed).unwrap();
+    let mut b = sc.build(sc.file().seed).unwrap();
     let s = RunSettings {
         duration: b.duration,
         warmup: b.warmup,

@@ -44,7 +44,7 @@ fn run_to_end(text: &str) -> Sim {
 /// Run for `seconds` or the scenario's duration, whichever is shorter.
 fn run_for(text: &str, seconds: f64) -> Sim {
     let sc = Scenario::parse(text, Path::new("inline.toml")).unwrap();
-    let mut b = sc.build(sc.file.seed).unwrap();
+    let mut b = sc.build(sc.file().seed).unwrap();
     let steps = (b.duration.min(seconds) / b.sim.dt).round() as usize;
     for _ in 0..steps {
         b.sim.step();
@@ -153,7 +153,7 @@ fn safety_defaults_to_none_and_every_shipped_scenario_chooses() {
     .unwrap();
     let text = ring((1.5, 0.2, 10.0, 7.0), 0.0, 0.5, "\"none\"").replace("safety = \"none\"", "");
     let implicit = Scenario::parse(&text, Path::new("b.toml")).unwrap();
-    assert_eq!(sc.file.humans.safety, implicit.file.humans.safety);
+    assert_eq!(sc.file().humans.safety, implicit.file().humans.safety);
     let sim = implicit.build(1).unwrap().sim;
     assert!((0..sim.n).all(|i| sim.safety_of(i).is_none()));
     // shipped scenarios set it explicitly: off only where SUMO's humans

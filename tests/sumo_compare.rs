@@ -263,9 +263,9 @@ recovery = 1.0"#,
 /// The largest speed difference over the run between SUMO's records and
 /// cavsim's compat update *without* SUMO's lane look-ahead (leader only).
 fn leader_only_gap(p: &std::path::Path, dir: &std::path::Path) -> f64 {
-    let mut sc = Scenario::load(p).unwrap();
-    cavsim::sumo::compat::apply_sumo_compat(&mut sc);
-    let mut b = sc.build(sc.file.seed).unwrap();
+    let sc = Scenario::load(p).unwrap();
+    let sc = cavsim::sumo::compat::apply_sumo_compat(&sc).unwrap();
+    let mut b = sc.build(sc.file().seed).unwrap();
     let n = b.sim.n;
     let text = std::fs::read_to_string(dir.join("sumo_trajectories.csv")).unwrap();
     let speeds: Vec<f64> = text

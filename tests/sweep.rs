@@ -281,3 +281,33 @@ fn bad_rate_lists_are_refused_before_anything_runs() {
         );
     }
 }
+
+/// A scenario's variants are validated again: a share outside [0, 1] or a
+/// scenario without CAVs is refused, and the original is left as it was.
+#[test]
+fn variants_are_validated_again() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let base = Scenario::load(&root.join("scenarios/sweep_ring.toml")).unwrap();
+    let e = base.with_penetration(1.5, Placement::Uniform).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("key `cav.penetration`: must be in [0, 1], found 1.5"),
+        "{e}"
+    );
+    let bare = base.without_cavs().unwrap();
+    assert_eq!(bare.cav_count(), 0);
+    assert_eq!(
+        bare.build(1).unwrap().sim.n,
+        22,
+        "the CAVs' places go to humans"
+    );
+    let e = bare.with_penetration(0.5, Placement::Uniform).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("key `cav`: a sweep needs a [cav] section"),
+        "{e}"
+    );
+    let e = base.with_sumo_compat(-9.0).unwrap_err();
+    assert!(e.to_string().contains("key `humans.accel_min`"), "{e}");
+    assert_eq!(base.file().cav.as_ref().unwrap().penetration, Some(0.0));
+}

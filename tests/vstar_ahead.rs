@@ -34,7 +34,7 @@ v_star = {v_star}
 
 fn build(text: &str) -> Built {
     let sc = Scenario::parse(text, Path::new("inline.toml")).unwrap();
-    sc.build(sc.file.seed).unwrap()
+    sc.build(sc.file().seed).unwrap()
 }
 
 #[test]

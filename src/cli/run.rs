@@ -90,7 +90,7 @@ pub fn run_scenario(
     out: &Path,
     show_progress: bool,
 ) -> anyhow::Result<RunResult> {
-    let seed = seed.unwrap_or(sc.file.seed);
+    let seed = seed.unwrap_or(sc.file().seed);
     let mut b = sc.build(seed)?;
     let settings = RunSettings {
         duration: b.duration,
@@ -125,7 +125,7 @@ pub fn run_scenario(
 pub fn check(args: &CheckArgs) -> anyhow::Result<()> {
     let sc = Scenario::load(&args.scenario)?;
     // a build also checks what only a draw can reveal (e.g. equilibria)
-    sc.build(sc.file.seed)?;
+    sc.build(sc.file().seed)?;
     println!(
         "{}: ok ({} vehicles, {} CAV)",
         args.scenario.display(),

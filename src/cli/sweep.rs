@@ -80,7 +80,7 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
         scenario: sc.name.clone(),
         scenario_hash: sweep::fnv1a(&text),
         rates: sweep::parse_rates(&args.penetration)?,
-        seeds: (0..args.seeds).map(|k| sc.file.seed + k).collect(),
+        seeds: (0..args.seeds).map(|k| sc.file().seed + k).collect(),
         placement,
         v_star,
     };

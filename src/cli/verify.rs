@@ -120,7 +120,7 @@ fn settings(p: &PlatoonArgs, seed: u64) -> anyhow::Result<platoon::Settings> {
 
 fn execute_platoon(p: &PlatoonArgs) -> anyhow::Result<()> {
     let sc = Scenario::load(&p.scenario)?;
-    let s = settings(p, sc.file.seed)?;
+    let s = settings(p, sc.file().seed)?;
     let opts = PairOptions {
         min_frames: p.min_frames,
         ..PairOptions::default()

@@ -52,7 +52,9 @@ impl std::error::Error for ScenarioError {}
 /// A parsed and validated scenario.
 #[derive(Debug, Clone)]
 pub struct Scenario {
-    pub file: ScenarioFile,
+    /// The file as validated: read through [`Scenario::file`], changed only
+    /// by the variants (`with_penetration`, ...), which validate again.
+    file: ScenarioFile,
     pub path: PathBuf,
     pub name: String,
     inventory: Option<Inventory>,
@@ -99,6 +101,72 @@ impl Scenario {
         };
         sc.validate()?;
         Ok(sc)
+    }
+
+    /// The scenario file as validated.
+    pub fn file(&self) -> &ScenarioFile {
+        &self.file
+    }
+
+    /// `self` changed by `edit` and validated again; side files already
+    /// read (inventory, design, leader trace) are not read again.
+    fn variant(&self, edit: impl FnOnce(&mut ScenarioFile)) -> Result<Scenario, ScenarioError> {
+        let mut sc = self.clone();
+        edit(&mut sc.file);
+        sc.validate()?;
+        Ok(sc)
+    }
+
+    /// A sweep's grid point: CAVs at `rate` of the eligible vehicles,
+    /// placed by `placement`.
+    pub fn with_penetration(
+        &self,
+        rate: f64,
+        placement: Placement,
+    ) -> Result<Scenario, ScenarioError> {
+        if self.file.cav.is_none() {
+            return Err(self.err(
+                "cav",
+                "a sweep needs a [cav] section with the CAVs' gains (count and penetration are set by the sweep)",
+            ));
+        }
+        self.variant(|f| {
+            let c = f.cav.as_mut().expect("checked above");
+            (c.count, c.penetration, c.placement) = (None, Some(rate), placement);
+        })
+    }
+
+    /// The same road and humans without CAVs (their places go to humans).
+    pub fn without_cavs(&self) -> Result<Scenario, ScenarioError> {
+        self.variant(|f| f.cav = None)
+    }
+
+    /// Stepped as SUMO steps its drivers: the Euler update, and unbounded
+    /// decelerations bounded at SUMO's emergency deceleration.
+    pub fn with_sumo_compat(&self, emergency_decel: f64) -> Result<Scenario, ScenarioError> {
+        self.variant(|f| {
+            f.time.update = crate::sim::UpdateRule::Euler;
+            if !f.humans.accel_min.is_finite() {
+                f.humans.accel_min = -emergency_decel;
+            }
+            if let Some(c) = f.cav.as_mut() {
+                if !c.accel_min.is_finite() {
+                    c.accel_min = -emergency_decel;
+                }
+            }
+        })
+    }
+
+    /// A straight platoon of `followers` behind a head driving `leader`.
+    pub fn with_leader(
+        &self,
+        leader: crate::sim::LeaderProfile,
+        followers: usize,
+    ) -> Result<Scenario, ScenarioError> {
+        self.variant(|f| {
+            f.leader = Some(leader);
+            f.vehicles.count = followers;
+        })
     }
 
     fn err(&self, key: &str, msg: impl Into<String>) -> ScenarioError {

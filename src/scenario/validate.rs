@@ -191,9 +191,13 @@ impl Scenario {
         Ok(())
     }
 
-    /// Reads a trace leader's file into the profile.
+    /// Reads a trace leader's file into the profile (once: a variant's
+    /// trace is already read, or given).
     fn validate_leader(&mut self) -> Result<(), ScenarioError> {
-        if let Some(LeaderProfile::Trace { file, .. }) = &self.file.leader {
+        if let Some(LeaderProfile::Trace { file, t, .. }) = &self.file.leader {
+            if !t.is_empty() {
+                return Ok(());
+            }
             let path = self.resolve(file);
             let (t, vs) = load::read_trace(&path).map_err(|m| self.err("leader.file", m))?;
             if let Some(LeaderProfile::Trace { t: tt, v: vv, .. }) = &mut self.file.leader {
@@ -217,6 +221,8 @@ impl Scenario {
     fn validate_humans(&mut self) -> Result<(), ScenarioError> {
         let inventory = self.file.humans.inventory.as_ref().map(|p| self.resolve(p));
         match inventory {
+            // read once: a variant keeps its drivers
+            Some(_) if self.inventory.is_some() => {}
             Some(path) => self.validate_inventory(&path)?,
             None => self.validate_human_law()?,
         }
@@ -402,6 +408,7 @@ impl Scenario {
                 }
                 Ok(())
             }
+            (None, Some(_)) if self.design_gains.is_some() => Ok(()),
             (None, Some(d)) => {
                 let path = self.resolve(d);
                 let gains = load::read_design(&path).map_err(|m| self.err("cav.design", m))?;

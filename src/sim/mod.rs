@@ -186,6 +186,21 @@ impl Sim {
         (d.steps as f64 + d.frac) * self.dt
     }
 
+    /// Vehicle `i`'s delay line: its delay in steps and fraction.
+    pub fn delay(&self, i: usize) -> Delay {
+        self.delay[i]
+    }
+
+    /// Vehicle `i`'s acceleration bounds `(accel_min, accel_max)`.
+    pub fn bounds(&self, i: usize) -> (f64, f64) {
+        (self.a_lo[i], self.a_hi[i])
+    }
+
+    /// Where the CAVs' `v*` comes from.
+    pub fn v_star_source(&self) -> VStarSource {
+        self.v_star_feed.source()
+    }
+
     /// The `v*` CAV `i` was given in the last step.
     pub fn v_star_of(&self, i: usize) -> f64 {
         self.v_star[i]

@@ -52,6 +52,10 @@ impl VStarFeed {
         }
     }
 
+    pub fn source(&self) -> VStarSource {
+        self.source
+    }
+
     /// Write each CAV's `v*` for the current state into `out[i]`. `v` and
     /// `h` are the engine's speeds and front-to-front headways (vehicle `i`
     /// follows `i - 1`, vehicle 0 the last on a ring; `h[0]` is infinite on

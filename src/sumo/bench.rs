@@ -169,7 +169,7 @@ fn sumo_alone(sumo: &SumoInstall, case: &Case) -> anyhow::Result<(Vec<f64>, Vec<
         &sc.name,
         &b.sim,
         &vec![Driver::Sumo; n],
-        &files::emergency_decels(&sc, &b.sim),
+        &files::emergency_decels(&b.sim),
         sumo,
         &Options {
             end: steps as f64 * 0.1,

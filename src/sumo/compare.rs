@@ -63,9 +63,9 @@ pub fn compare(
 ) -> anyhow::Result<CompareOutput> {
     let mut sc = sc.clone();
     if sumo_compat {
-        apply_sumo_compat(&mut sc);
+        sc = apply_sumo_compat(&sc)?;
     }
-    let seed = seed.unwrap_or(sc.file.seed);
+    let seed = seed.unwrap_or(sc.file().seed);
     let mut built = sc.build(seed)?;
     if !built.cav_indices.is_empty() {
         bail!(
@@ -108,7 +108,7 @@ pub fn compare(
         sumo_version: sumo.version.clone(),
         sumo_binary: sumo.sumo.display().to_string(),
         sumo_compat,
-        update: sc.file.time.update,
+        update: sc.file().time.update,
         seed,
         dt: built.sim.dt,
         duration: built.duration,
@@ -142,7 +142,7 @@ fn write_inputs(
     out: &Path,
 ) -> anyhow::Result<Written> {
     let drivers = vec![Driver::Sumo; built.sim.n];
-    let emergency = files::emergency_decels(sc, &built.sim);
+    let emergency = files::emergency_decels(&built.sim);
     let opt = Options {
         end: built.duration + built.sim.dt,
         fcd: true,
@@ -236,7 +236,7 @@ fn compare_straight(
         sumo_version: sumo.version.clone(),
         sumo_binary: sumo.sumo.display().to_string(),
         sumo_compat,
-        update: sc.file.time.update,
+        update: sc.file().time.update,
         seed,
         dt: run.dt,
         duration: run.duration,
@@ -258,7 +258,7 @@ fn compare_straight(
         &out.join("sumo_trajectories.csv"),
         r.records.csv().as_bytes(),
     )?;
-    if sc.file.output.plots {
+    if sc.file().output.plots {
         records::overlay_plot(
             &out.join("speeds_overlay.svg"),
             "Speeds: cavsim and SUMO",

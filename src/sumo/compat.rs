@@ -5,29 +5,20 @@
 use super::files;
 use crate::model::Model;
 use crate::scenario::Scenario;
-use crate::sim::UpdateRule;
 use anyhow::bail;
 
 /// Make a scenario's humans update as SUMO does: Euler with the new speed,
 /// and the speed change bounded below by SUMO's emergency deceleration (the
 /// upper bound `accel` is never exceeded by the IDM law itself, and the
 /// Krauss law, SUMO's speed law, holds every other bound of SUMO's).
-pub fn apply_sumo_compat(sc: &mut Scenario) {
-    sc.file.time.update = UpdateRule::Euler;
-    if !sc.file.humans.accel_min.is_finite() {
-        sc.file.humans.accel_min = -files::DEFAULT_EMERGENCY_DECEL;
-    }
-    if let Some(c) = sc.file.cav.as_mut() {
-        if !c.accel_min.is_finite() {
-            c.accel_min = -files::DEFAULT_EMERGENCY_DECEL;
-        }
-    }
+pub fn apply_sumo_compat(sc: &Scenario) -> anyhow::Result<Scenario> {
+    Ok(sc.with_sumo_compat(files::DEFAULT_EMERGENCY_DECEL)?)
 }
 
 /// Refuse a scenario whose humans SUMO cannot drive natively, or not as
 /// cavsim would.
 pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> anyhow::Result<()> {
-    if let Some(tau) = &sc.file.humans.tau {
+    if let Some(tau) = &sc.file().humans.tau {
         if *tau != crate::scenario::ParamSpec::Fixed(0.0) {
             bail!(
                 "{}: key `humans.tau`: SUMO's IDM and Krauss have no reaction delay, so `cavsim sumo {mode}` needs \
@@ -65,7 +56,8 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
         }
     }
     // cavsim's safety rule and driver noise are not SUMO's (docs/safety.md)
-    if sc.file.humans.safety != crate::scenario::SafetySpec::None || sc.file.humans.noise.is_some()
+    if sc.file().humans.safety != crate::scenario::SafetySpec::None
+        || sc.file().humans.noise.is_some()
     {
         bail!(
             "{}: key `humans.safety`/`humans.noise`: SUMO's humans have neither cavsim's safety rule nor its \
@@ -80,7 +72,7 @@ pub fn check_sumo_humans(sc: &Scenario, sim: &crate::sim::Sim, mode: &str) -> an
 /// What `mode` would refuse about a scenario, checked before SUMO is
 /// looked for: non-ring roads, and (compare, couple) humans SUMO lacks.
 pub fn precheck(sc: &Scenario, seed: Option<u64>, mode: &str) -> anyhow::Result<()> {
-    let b = sc.build(seed.unwrap_or(sc.file.seed))?;
+    let b = sc.build(seed.unwrap_or(sc.file().seed))?;
     if mode == "mirror" {
         return Ok(());
     }

@@ -148,7 +148,6 @@ pub fn couple(
     let w = write_inputs(&s, &drivers, opt, sumo, out)?;
     let layout = w.layout.clone();
     let plan = Plan::new(
-        sc,
         sim,
         &layout,
         &built.cav_indices,
@@ -180,7 +179,7 @@ pub fn couple(
         sumo_version: stepped.version,
         traci_api: stepped.api,
         sumo_compat: opt.sumo_compat,
-        update: sc.file.time.update,
+        update: sc.file().time.update,
         seed,
         dt,
         duration,
@@ -215,9 +214,9 @@ pub fn couple(
 fn prepare(sc: &Scenario, opt: &CoupleOptions) -> anyhow::Result<Setup> {
     let mut sc = sc.clone();
     if opt.sumo_compat {
-        apply_sumo_compat(&mut sc);
+        sc = apply_sumo_compat(&sc)?;
     }
-    let seed = opt.seed.unwrap_or(sc.file.seed);
+    let seed = opt.seed.unwrap_or(sc.file().seed);
     let built = sc.build(seed)?;
     check_sumo_humans(&sc, &built.sim, "couple")?;
     let duration = opt.duration.unwrap_or(built.duration);
@@ -251,7 +250,7 @@ fn write_inputs(
     out: &Path,
 ) -> anyhow::Result<Written> {
     let sim = &s.built.sim;
-    let emergency = files::emergency_decels(&s.sc, sim);
+    let emergency = files::emergency_decels(sim);
     let dir = out.join("sumo");
     xml::write_inputs(
         &dir,
@@ -348,9 +347,7 @@ fn references(
             ("cavsim", &r),
         )?;
     }
-    let mut hs = sc.clone();
-    hs.file.cav = None;
-    let mut hb = hs.build(seed)?;
+    let mut hb = sc.without_cavs()?.build(seed)?;
     hb.sim.set_lane_view(view);
     let humans = records::run_cavsim(&mut hb.sim, duration, built.warmup, built.interval, seed).0;
     Ok(References {

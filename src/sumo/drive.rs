@@ -7,7 +7,6 @@ use super::link::{SimCounts, VehState};
 use super::records::Records;
 use super::traci::Session;
 use crate::model::Model;
-use crate::scenario::Scenario;
 use crate::sim::{bound, Delay, History, RoadLayout, VStarFeed};
 use anyhow::bail;
 use std::time::Instant;
@@ -37,7 +36,6 @@ pub(super) struct Plan<'a> {
 
 impl<'a> Plan<'a> {
     pub(super) fn new(
-        sc: &Scenario,
         sim: &'a crate::sim::Sim,
         layout: &'a RoadLayout,
         cavs: &'a [usize],
@@ -46,9 +44,10 @@ impl<'a> Plan<'a> {
         duration: f64,
     ) -> Plan<'a> {
         let n = sim.n;
-        let (a_lo, a_hi, tau) = match sc.file.cav.as_ref() {
-            Some(c) => (c.accel_min, c.accel_max, c.tau),
-            None => (f64::NEG_INFINITY, f64::INFINITY, 0.0),
+        // every CAV of a scenario has the same delay and bounds
+        let ((a_lo, a_hi), delay) = match cavs.first() {
+            Some(&c) => (sim.bounds(c), sim.delay(c)),
+            None => ((f64::NEG_INFINITY, f64::INFINITY), Delay::new(0.0, sim.dt)),
         };
         Plan {
             sim,
@@ -62,8 +61,8 @@ impl<'a> Plan<'a> {
                 .collect(),
             a_lo,
             a_hi,
-            delay: Delay::new(tau, sim.dt),
-            v_star: sc.file.cav.as_ref().map(|c| c.v_star).unwrap_or_default(),
+            delay,
+            v_star: sim.v_star_source(),
             dt: sim.dt,
             total: (duration / sim.dt).round() as u64,
         }

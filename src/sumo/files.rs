@@ -6,7 +6,7 @@
 //! "Ring construction". A straight road is a line of edges long enough for
 //! the whole run.
 
-use crate::sim::{Kind, RoadLayout, Sim, Topology};
+use crate::sim::{RoadLayout, Sim, Topology};
 use anyhow::bail;
 use std::path::PathBuf;
 
@@ -95,8 +95,8 @@ pub fn layout_for(sim: &Sim, drivers: &[Driver], opt: &Options) -> anyhow::Resul
 }
 
 /// The emergency deceleration of each vehicle: minus its lower acceleration
-/// bound in the scenario when finite, else SUMO's default.
-pub fn emergency_decels(sc: &crate::scenario::Scenario, sim: &Sim) -> Vec<f64> {
+/// bound when finite, else SUMO's default.
+pub fn emergency_decels(sim: &Sim) -> Vec<f64> {
     let pick = |lo: f64| {
         if lo.is_finite() && lo < 0.0 {
             -lo
@@ -104,17 +104,7 @@ pub fn emergency_decels(sc: &crate::scenario::Scenario, sim: &Sim) -> Vec<f64> {
             DEFAULT_EMERGENCY_DECEL
         }
     };
-    (0..sim.n)
-        .map(|i| match sim.kind[i] {
-            Kind::Hdv => pick(sc.file.humans.accel_min),
-            Kind::Cav => pick(
-                sc.file
-                    .cav
-                    .as_ref()
-                    .map_or(f64::NEG_INFINITY, |c| c.accel_min),
-            ),
-        })
-        .collect()
+    (0..sim.n).map(|i| pick(sim.bounds(i).0)).collect()
 }
 
 /// An offset that keeps every vehicle's front at least one car length past

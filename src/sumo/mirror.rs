@@ -177,7 +177,7 @@ pub fn mirror(
     sumo: &SumoInstall,
     out: &Path,
 ) -> anyhow::Result<MirrorOutput> {
-    let seed = opt.seed.unwrap_or(sc.file.seed);
+    let seed = opt.seed.unwrap_or(sc.file().seed);
     let mut built = sc.build(seed)?;
     let n = built.sim.n;
     let dt = built.sim.dt;
@@ -254,7 +254,7 @@ fn write_inputs(
     out: &Path,
 ) -> anyhow::Result<Written> {
     let drivers = vec![Driver::Traci; sim.n];
-    let emergency = files::emergency_decels(sc, sim);
+    let emergency = files::emergency_decels(sim);
     let dir = out.join("sumo");
     xml::write_inputs(
         &dir,

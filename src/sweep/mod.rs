@@ -154,17 +154,7 @@ impl Manifest {
 
 /// The scenario for one grid point: CAV share and placement set by the sweep.
 pub fn scenario_for(base: &Scenario, rate: f64, placement: Placement) -> anyhow::Result<Scenario> {
-    let mut sc = base.clone();
-    let cav = sc.file.cav.as_mut().with_context(|| {
-        format!(
-            "{}: a sweep needs a [cav] section with the CAVs' gains (count and penetration are set by the sweep)",
-            base.path.display()
-        )
-    })?;
-    cav.count = None;
-    cav.penetration = Some(rate);
-    cav.placement = placement;
-    Ok(sc)
+    Ok(base.with_penetration(rate, placement)?)
 }
 
 /// Run one grid point and return its summary (no files written).

@@ -52,14 +52,18 @@ struct Run {
 }
 
 /// `sc` with its head driving the recorded speeds `v` at times `t`.
-fn behind_record(sc: &Scenario, t: &[f64], v: &[f64]) -> Scenario {
-    let mut sc = sc.clone();
-    sc.file.leader = Some(LeaderProfile::Trace {
+fn behind_record(
+    sc: &Scenario,
+    t: &[f64],
+    v: &[f64],
+    followers: usize,
+) -> anyhow::Result<Scenario> {
+    let leader = LeaderProfile::Trace {
         t: t.iter().map(|x| x - t[0]).collect(),
         v: v.to_vec(),
         file: String::new(),
-    });
-    sc
+    };
+    Ok(sc.with_leader(leader, followers)?)
 }
 
 /// The platoon `sc` (its head on a record of `frames` frames `dt_rec`
@@ -120,14 +124,13 @@ pub fn replay(
     s: &Settings,
     an: &Analyser,
 ) -> anyhow::Result<Option<Replay>> {
-    let followers = sc.file.vehicles.count;
+    let followers = sc.file().vehicles.count;
     let dt_rec = t[1] - t[0];
     // the head holds its last speed until the record has reached the back
     let frames = v.len() + (s.lag_per_vehicle * followers as f64 / dt_rec).ceil() as usize;
-    let with_cav = behind_record(sc, t, v);
-    let mut bare = with_cav.clone();
-    bare.file.cav = None;
-    bare.file.vehicles.count = followers - 1;
+    let with_cav = behind_record(sc, t, v, followers)?;
+    // the same humans without the CAV: one vehicle fewer
+    let bare = behind_record(sc, t, v, followers - 1)?.without_cavs()?;
     let ctx = || format!("pair {pair_id}");
     let with = drive(&with_cav, seed, dt_rec, frames).with_context(ctx)?;
     let without = drive(&bare, seed, dt_rec, frames).with_context(ctx)?;
@@ -230,14 +233,14 @@ pub fn check_scenario(sc: &Scenario) -> anyhow::Result<()> {
         );
     }
     if sc
-        .file
+        .file()
         .cav
         .as_ref()
         .is_some_and(|c| c.placement != Placement::Uniform)
     {
         bail!("{p}: cav.placement: the replay puts the CAV right behind the head: use \"uniform\"");
     }
-    if sc.file.vehicles.count < 2 {
+    if sc.file().vehicles.count < 2 {
         bail!("{p}: vehicles.count: the replay needs the CAV and at least one human");
     }
     Ok(())

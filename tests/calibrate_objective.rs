@@ -230,13 +230,13 @@ fn simulated_follower_matches_the_engine() {
 }
 
 #[test]
-fn candidates_evaluated_in_lanes_score_exactly_as_alone() {
-    use cavsim::calibrate::objective::{LaneWorkspace, LANES};
+fn candidates_evaluated_in_a_batch_score_exactly_as_alone() {
+    use cavsim::calibrate::objective::{BatchWorkspace, BATCH};
     use cavsim::calibrate::space::{ModelKind, ParamSpace};
     use rand::{Rng, SeedableRng};
     let pair = &common::read_pairs("i80_pairs_extract.csv")[0];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    // a follower that ignores its leader collides: lanes mix collided and not
+    // a follower that ignores its leader collides: a batch mixes collided and not
     let blind = Model::Fvdm(Fvdm {
         alpha: 1.0,
         beta: 0.0,
@@ -247,13 +247,13 @@ fn candidates_evaluated_in_lanes_score_exactly_as_alone() {
     });
     for rule in [UpdateRule::Ballistic, UpdateRule::Euler] {
         let obj = Objective::new(pair, 0, pair.len(), rule);
-        // a lane workspace shallower than some delays: it must grow
-        let mut lanes = LaneWorkspace::new(0.5, pair.dt);
+        // a batch workspace shallower than some delays: it must grow
+        let mut batch = BatchWorkspace::new(0.5, pair.dt);
         let mut ws = Workspace::new(2.0, pair.dt);
         for kind in [ModelKind::Fvdm, ModelKind::Ovm, ModelKind::Idm] {
             let sp = ParamSpace::new(kind, None);
             for round in 0..40 {
-                let mut cands: Vec<(Model, f64)> = (0..LANES)
+                let mut cands: Vec<(Model, f64)> = (0..BATCH)
                     .map(|_| {
                         let u: Vec<f64> = (0..sp.dim()).map(|_| rng.random()).collect();
                         sp.decode(&u)
@@ -261,19 +261,19 @@ fn candidates_evaluated_in_lanes_score_exactly_as_alone() {
                     .collect();
                 match round % 4 {
                     0 => cands[0].1 = 0.0,
-                    1 => cands[LANES - 1] = (blind, 0.3),
+                    1 => cands[BATCH - 1] = (blind, 0.3),
                     2 => cands.iter_mut().for_each(|c| c.1 = 0.0),
                     _ => {}
                 }
                 let laws = std::array::from_fn(|l| cands[l].0);
                 let taus = std::array::from_fn(|l| cands[l].1);
-                let got = obj.f_mix_lanes(&laws, &taus, &mut lanes);
+                let got = obj.f_mix_batch(&laws, &taus, &mut batch);
                 for (l, (law, tau)) in cands.iter().enumerate() {
                     let alone = obj.f_mix(law, *tau, &mut ws);
                     assert_eq!(
                         got[l].to_bits(),
                         alone.to_bits(),
-                        "{kind:?} {rule:?} lane {l}: {law:?} tau {tau}"
+                        "{kind:?} {rule:?} candidate {l}: {law:?} tau {tau}"
                     );
                 }
             }

@@ -516,7 +516,7 @@ fn stable_only_skips_drivers_beyond_their_delay_margin() {
     let all = build(false);
     let stable = build(true);
     let delayed =
-        |b: &cavsim::scenario::Built| (0..b.sim.n).filter(|&i| b.sim.delay_of(i) > 0.0).count();
+        |b: &cavsim::scenario::Instance| (0..b.sim.n).filter(|&i| b.sim.delay_of(i) > 0.0).count();
     assert!(
         delayed(&all) > 0,
         "22 draws of two entries include the late one"

@@ -9,8 +9,15 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use sumo_support::*;
 
+/// Whether a process with this pid exists; a zombie is dead for our purposes.
 fn alive(pid: u32) -> bool {
-    cavsim::sumo::process::pid_alive(pid)
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(s) => !s
+            .rsplit(')')
+            .next()
+            .is_some_and(|r| r.trim_start().starts_with('Z')),
+        Err(_) => false,
+    }
 }
 
 /// The SUMO child of `parent`, waited for up to 30 s.

@@ -2,7 +2,7 @@
 //! names, the ring-wide mean and the leader's speed, and a local `v*` that
 //! changes the run.
 
-use cavsim::scenario::{Built, Scenario};
+use cavsim::scenario::{Instance, Scenario};
 use std::path::Path;
 
 /// An unstable heterogeneous ring of 22 (a jam forms) with three CAVs.
@@ -32,7 +32,7 @@ v_star = {v_star}
     )
 }
 
-fn build(text: &str) -> Built {
+fn build(text: &str) -> Instance {
     let sc = Scenario::parse(text, Path::new("inline.toml")).unwrap();
     sc.build(sc.file().seed).unwrap()
 }
@@ -50,7 +50,7 @@ fn the_whole_ring_in_range_is_the_ring_wide_mean() {
             assert!((a - b).abs() < 1e-9, "t = {}: {a} vs {b}", mean.sim.t);
         }
     }
-    let spread = |b: &Built| {
+    let spread = |b: &Instance| {
         let m = b.sim.v.iter().sum::<f64>() / 22.0;
         b.sim.v.iter().map(|v| (v - m).abs()).fold(0.0, f64::max)
     };

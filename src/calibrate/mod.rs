@@ -13,7 +13,7 @@ use crate::data::PairTrace;
 use crate::inventory::{Inventory, InventoryEntry, INVENTORY_FORMAT};
 use crate::model::Model;
 use crate::sim::UpdateRule;
-use objective::{Errors, LaneWorkspace, Objective, Workspace, LANES};
+use objective::{BatchWorkspace, Errors, Objective, Workspace, BATCH};
 use optim::{GaSettings, OptResult, Optimizer};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -119,11 +119,11 @@ pub fn optimise_with(
     }
     let sp = &s.space;
     let mut ws = Workspace::new(sp.max_tau(), obj.dt);
-    let mut lanes = LaneWorkspace::new(sp.max_tau(), obj.dt);
+    let mut batch = BatchWorkspace::new(sp.max_tau(), obj.dt);
     let dim = sp.dim();
     let h_mean = obj.s_data().iter().sum::<f64>() / obj.len() as f64;
-    // candidates waiting for a full set of lanes: (index, law, tau)
-    let mut queue: Vec<(usize, Model, f64)> = Vec::with_capacity(LANES);
+    // candidates waiting for a full batch: (index, law, tau)
+    let mut queue: Vec<(usize, Model, f64)> = Vec::with_capacity(BATCH);
     let f = |u: &[f64], out: &mut [f64]| {
         queue.clear();
         for (i, g) in u.chunks_exact(dim).enumerate() {
@@ -133,10 +133,10 @@ pub fn optimise_with(
                 continue;
             }
             queue.push((i, law, tau));
-            if queue.len() == LANES {
+            if queue.len() == BATCH {
                 let laws = std::array::from_fn(|l| queue[l].1);
                 let taus = std::array::from_fn(|l| queue[l].2);
-                let got = obj.f_mix_lanes(&laws, &taus, &mut lanes);
+                let got = obj.f_mix_batch(&laws, &taus, &mut batch);
                 for (q, f) in queue.iter().zip(got) {
                     out[q.0] = f;
                 }

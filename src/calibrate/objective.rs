@@ -61,30 +61,30 @@ impl Workspace {
     }
 }
 
-/// Candidates evaluated together by [`Objective::f_mix_lanes`]. Two was
+/// Candidates evaluated together by [`Objective::f_mix_batch`]. Two was
 /// measured fastest (all-pairs calibration: 26 % faster than one at a time;
 /// three about the same, four and eight slower than two).
-pub const LANES: usize = 2;
+pub const BATCH: usize = 2;
 
-/// [`Workspace`] for [`Objective::f_mix_lanes`]: one delay line per lane.
-pub struct LaneWorkspace {
+/// [`Workspace`] for [`Objective::f_mix_batch`]: one delay line per candidate.
+pub struct BatchWorkspace {
     hist: History,
     max_delay: Delay,
 }
 
-impl LaneWorkspace {
-    pub fn new(max_tau: f64, dt: f64) -> LaneWorkspace {
+impl BatchWorkspace {
+    pub fn new(max_tau: f64, dt: f64) -> BatchWorkspace {
         let max_delay = Delay::new(max_tau.max(0.0), dt);
-        LaneWorkspace {
-            hist: History::new(LANES, max_delay),
+        BatchWorkspace {
+            hist: History::new(BATCH, max_delay),
             max_delay,
         }
     }
 
-    fn ensure(&mut self, d: &[Delay; LANES], dt: f64) {
+    fn ensure(&mut self, d: &[Delay; BATCH], dt: f64) {
         let steps = d.iter().map(|d| d.steps).max().unwrap_or(0);
         if steps > self.max_delay.steps {
-            *self = LaneWorkspace::new((steps + 1) as f64 * dt, dt);
+            *self = BatchWorkspace::new((steps + 1) as f64 * dt, dt);
         }
     }
 }
@@ -306,75 +306,75 @@ impl Objective {
         }
     }
 
-    /// `F_mix` of `LANES` candidates at once, each exactly as [`Objective::f_mix`]
+    /// `F_mix` of `BATCH` candidates at once, each exactly as [`Objective::f_mix`]
     /// gives it (the same operations in the same order per candidate). The
     /// follower's step is one long chain of dependent operations; running
     /// independent candidates side by side lets the processor overlap their
     /// chains, which one candidate alone cannot.
-    pub fn f_mix_lanes(
+    pub fn f_mix_batch(
         &self,
-        laws: &[Model; LANES],
-        taus: &[f64; LANES],
-        ws: &mut LaneWorkspace,
-    ) -> [f64; LANES] {
+        laws: &[Model; BATCH],
+        taus: &[f64; BATCH],
+        ws: &mut BatchWorkspace,
+    ) -> [f64; BATCH] {
         let d = taus.map(|t| Delay::new(t.max(0.0), self.dt));
         ws.ensure(&d, self.dt);
         let delayed = d.iter().any(|d| d.steps > 0 || d.frac > 0.0);
         let (mix, hit) = match (delayed, self.rule) {
-            (true, UpdateRule::Ballistic) => self.lanes_with::<true, true>(laws, &d, ws),
-            (true, UpdateRule::Euler) => self.lanes_with::<true, false>(laws, &d, ws),
-            (false, UpdateRule::Ballistic) => self.lanes_with::<false, true>(laws, &d, ws),
-            (false, UpdateRule::Euler) => self.lanes_with::<false, false>(laws, &d, ws),
+            (true, UpdateRule::Ballistic) => self.batch_with::<true, true>(laws, &d, ws),
+            (true, UpdateRule::Euler) => self.batch_with::<true, false>(laws, &d, ws),
+            (false, UpdateRule::Ballistic) => self.batch_with::<false, true>(laws, &d, ws),
+            (false, UpdateRule::Euler) => self.batch_with::<false, false>(laws, &d, ws),
         };
         std::array::from_fn(|l| self.mix_score(mix[l], (hit[l] != usize::MAX).then_some(hit[l])))
     }
 
-    /// The lanes' runs of [`Objective::run_with`] interleaved step by step;
-    /// returns the sums of `F_mix` and the frame of each lane's first
-    /// collision (`usize::MAX` for none). A collided lane goes on being
-    /// stepped (its state no longer counts) until every lane has collided.
+    /// The candidates' runs of [`Objective::run_with`] interleaved step by step;
+    /// returns the sums of `F_mix` and the frame of each candidate's first
+    /// collision (`usize::MAX` for none). A collided candidate goes on being
+    /// stepped (its state no longer counts) until every candidate has collided.
     #[inline(always)]
-    fn lanes_with<const DELAYED: bool, const BALLISTIC: bool>(
+    fn batch_with<const DELAYED: bool, const BALLISTIC: bool>(
         &self,
-        laws: &[Model; LANES],
-        d: &[Delay; LANES],
-        ws: &mut LaneWorkspace,
-    ) -> ([f64; LANES], [usize; LANES]) {
+        laws: &[Model; BATCH],
+        d: &[Delay; BATCH],
+        ws: &mut BatchWorkspace,
+    ) -> ([f64; BATCH], [usize; BATCH]) {
         let n = self.len();
         let dt = self.dt;
         let ll = self.leader_length;
-        let mut x = [self.x0; LANES];
-        let mut v = [self.v0; LANES];
+        let mut x = [self.x0; BATCH];
+        let mut v = [self.v0; BATCH];
         if DELAYED {
             let h0 = self.x_lead[0] - self.x0;
             let dv0 = self.v_lead[0] - self.v0;
-            ws.hist.fill(&[h0; LANES], &v, &[dv0; LANES]);
+            ws.hist.fill(&[h0; BATCH], &v, &[dv0; BATCH]);
         }
         let (lo, hi) = (self.accel_min, self.accel_max);
         let c = laws.map(|m| m.constant());
         let (xl, vl) = (&self.x_lead[..n], &self.v_lead[..n]);
         let (sd, ia) = (&self.s_data[..n], &self.inv_abs[..n]);
-        let mut mix = [0.0; LANES];
-        let mut hit = [usize::MAX; LANES];
-        let mut alive = LANES;
+        let mut mix = [0.0; BATCH];
+        let mut hit = [usize::MAX; BATCH];
+        let mut alive = BATCH;
         for k in 0..n - 1 {
             let (xk, vk, xk1) = (xl[k], vl[k], xl[k + 1]);
-            let mut input = [(0.0, 0.0, 0.0); LANES];
+            let mut input = [(0.0, 0.0, 0.0); BATCH];
             if DELAYED {
                 let slot = ws.hist.next_slot();
-                for l in 0..LANES {
+                for l in 0..BATCH {
                     ws.hist.write(slot, l, xk - x[l], v[l], vk - v[l]);
                 }
                 ws.hist.advance();
-                for l in 0..LANES {
+                for l in 0..BATCH {
                     input[l] = ws.hist.delayed(l, d[l]);
                 }
             } else {
-                for l in 0..LANES {
+                for l in 0..BATCH {
                     input[l] = (xk - x[l], v[l], vk - v[l]);
                 }
             }
-            for l in 0..LANES {
+            for l in 0..BATCH {
                 let (hp, vp, dvp) = input[l];
                 let a =
                     crate::sim::bound(laws[l].accel_with(hp, hp - ll, vp, dvp, 0.0, c[l]), lo, hi);

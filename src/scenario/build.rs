@@ -6,7 +6,7 @@
 
 use super::schema::*;
 use super::{draw, realism};
-use super::{Built, Scenario, ScenarioError};
+use super::{Instance, Scenario, ScenarioError};
 use crate::model::{CavController, Model, VStarSource};
 use crate::sim::{road, Kind, LeaderProfile, Sim, Topology, VehicleSpec};
 use rand::SeedableRng;
@@ -64,7 +64,7 @@ impl Scenario {
     }
 
     /// Draw everything for `seed` and set up the simulation.
-    pub fn build(&self, seed: u64) -> Result<Built, ScenarioError> {
+    pub fn build(&self, seed: u64) -> Result<Instance, ScenarioError> {
         let f = &self.file;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let placement = f.cav.as_ref().map(|c| c.placement).unwrap_or_default();
@@ -80,7 +80,7 @@ impl Scenario {
         self.initial_state(&mut specs, &topology, v_star_source)?;
         let mut sim = Sim::new(topology, specs, f.time.dt, f.time.update, v_star_source);
         self.attach_realism(&mut sim, seed);
-        Ok(Built {
+        Ok(Instance {
             sim,
             seed,
             duration: f.time.duration,

@@ -63,8 +63,9 @@ pub struct Scenario {
     design_gains: Option<crate::model::Gains>,
 }
 
-/// What a scenario becomes for one seed.
-pub struct Built {
+/// A scenario instance: the simulation drawn for one seed, and how to run
+/// it.
+pub struct Instance {
     pub sim: Sim,
     pub seed: u64,
     pub duration: f64,

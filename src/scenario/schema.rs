@@ -91,16 +91,18 @@ pub enum SpacingRule {
     Equilibrium,
 }
 
+/// `initial.speed`: a number (m/s), or `"equilibrium"`.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(untagged)]
 pub enum SpeedInit {
     Value(f64),
-    Named(EquilibriumWord),
+    Named(SpeedRule),
 }
 
+/// The named initial speed: the equilibrium speed of the initial spacing.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
 #[serde(rename_all = "lowercase")]
-pub enum EquilibriumWord {
+pub enum SpeedRule {
     Equilibrium,
 }
 

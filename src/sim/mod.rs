@@ -83,7 +83,7 @@ pub struct Sim {
     leader_len: Vec<f64>,
     model: Vec<Model>,
     /// `Model::constant_behind` of each vehicle, computed once.
-    law_const: Vec<f64>,
+    constant_behind: Vec<f64>,
     delay: Vec<Delay>,
     a_lo: Vec<f64>,
     a_hi: Vec<f64>,
@@ -136,7 +136,7 @@ impl Sim {
             length,
             leader_len,
             model: vehicles.iter().map(|s| s.model.with_step(dt)).collect(),
-            law_const: (0..n)
+            constant_behind: (0..n)
                 .map(|i| {
                     let leader = road::leader(topology.is_ring(), n, i).map(|j| &vehicles[j].model);
                     vehicles[i].model.constant_behind(leader)
@@ -260,7 +260,7 @@ impl Sim {
             dv,
             leader_len,
             model,
-            law_const,
+            constant_behind,
             delay,
             a_lo,
             a_hi,
@@ -283,8 +283,12 @@ impl Sim {
             &mut h[..n],
             &mut dv[..n],
         );
-        let (leader_len, model, law_const, delay) =
-            (&leader_len[..n], &model[..n], &law_const[..n], &delay[..n]);
+        let (leader_len, model, constant_behind, delay) = (
+            &leader_len[..n],
+            &model[..n],
+            &constant_behind[..n],
+            &delay[..n],
+        );
         let (a_lo, a_hi) = (&a_lo[..n], &a_hi[..n]);
         let in_collision = &mut in_collision[..n];
         let (length, kind) = (&length[..n], &kind[..n]);
@@ -299,7 +303,7 @@ impl Sim {
             dv,
             leader_len,
             model,
-            law_const,
+            constant_behind,
             delay,
             a_lo,
             a_hi,

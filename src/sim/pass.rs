@@ -15,7 +15,7 @@ pub(super) struct Pass<'a> {
     pub(super) dv: &'a mut [f64],
     pub(super) leader_len: &'a [f64],
     pub(super) model: &'a [Model],
-    pub(super) law_const: &'a [f64],
+    pub(super) constant_behind: &'a [f64],
     pub(super) delay: &'a [Delay],
     pub(super) a_lo: &'a [f64],
     pub(super) a_hi: &'a [f64],
@@ -69,8 +69,14 @@ impl Pass<'_> {
             _ => (self.h[i], self.v[i], self.dv[i]),
         };
         let ll = self.leader_len[i];
-        let mut acc =
-            self.model[i].accel_with(hd, hd - ll, vd, dvd, self.v_star[i], self.law_const[i]);
+        let mut acc = self.model[i].accel_with(
+            hd,
+            hd - ll,
+            vd,
+            dvd,
+            self.v_star[i],
+            self.constant_behind[i],
+        );
         if NOISE {
             acc += self.xi[i];
         }

@@ -7,7 +7,7 @@ use super::locate::SumoInstall;
 use super::records::{self, Agreement, Records};
 use super::xml;
 use super::{fcd, process};
-use crate::scenario::{Built, Scenario};
+use crate::scenario::{Instance, Scenario};
 use crate::sim::metrics::Summary;
 use crate::sim::UpdateRule;
 use anyhow::{bail, Context};
@@ -136,7 +136,7 @@ pub fn compare(
 /// one step past the end so that SUMO records the state at `duration`.
 fn write_inputs(
     sc: &Scenario,
-    built: &Built,
+    built: &Instance,
     seed: u64,
     sumo: &SumoInstall,
     out: &Path,

@@ -15,7 +15,7 @@ use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session};
 use super::xml;
-use crate::scenario::{Built, Scenario};
+use crate::scenario::{Instance, Scenario};
 use crate::sim::metrics::Summary;
 use crate::sim::{Kind, RoadLayout, Sim, Topology, UpdateRule};
 use anyhow::Context;
@@ -101,7 +101,7 @@ pub struct CoupleOutput {
 /// The scenario as the coupled run uses it, fixed before SUMO starts.
 struct Setup {
     sc: Scenario,
-    built: Built,
+    built: Instance,
     seed: u64,
     duration: f64,
 }

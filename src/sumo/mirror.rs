@@ -15,7 +15,7 @@ use super::locate::SumoInstall;
 use super::records::{self, Records};
 use super::traci::{Client, Session};
 use super::xml;
-use crate::scenario::{Built, Scenario};
+use crate::scenario::{Instance, Scenario};
 use crate::sim::metrics::Observer;
 use crate::sim::run::drive;
 use crate::sim::{RoadLayout, Sim};
@@ -277,7 +277,7 @@ fn write_inputs(
 /// each step; returns the loop's wall time.
 fn mirror_loop(
     session: &mut Session,
-    built: &mut Built,
+    built: &mut Instance,
     layout: &RoadLayout,
     obs: &mut Observer,
     rec: &mut Mirrored,

@@ -286,23 +286,3 @@ pub fn run_plain(sumo: &SumoInstall, cfg: &Path, limit: Duration) -> anyhow::Res
     let p = SumoProcess::start(sumo, &sumo.sumo, dir, &["-c".into(), name], false)?;
     p.wait(limit)
 }
-
-/// Whether a process with this pid exists (for tests of orphan handling).
-pub fn pid_alive(pid: u32) -> bool {
-    #[cfg(target_os = "linux")]
-    {
-        // a zombie is dead for our purposes
-        match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-            Ok(s) => !s
-                .rsplit(')')
-                .next()
-                .is_some_and(|r| r.trim_start().starts_with('Z')),
-            Err(_) => false,
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    {
-        let _ = pid;
-        false
-    }
-}

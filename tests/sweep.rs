@@ -311,3 +311,44 @@ fn variants_are_validated_again() {
     assert!(e.to_string().contains("key `humans.accel_min`"), "{e}");
     assert_eq!(base.file().cav.as_ref().unwrap().penetration, Some(0.0));
 }
+
+/// A folder held by a live process is refused, one left by a process that
+/// is gone is taken over, and a finished sweep releases its folder.
+#[test]
+fn a_held_folder_is_refused_and_a_stale_lock_taken_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path());
+    let out = dir.path().join("held");
+    std::fs::create_dir_all(&out).unwrap();
+    let lock = out.join(cavsim::sweep::lock::LOCK_FILE);
+    // this test's own process is alive
+    std::fs::write(&lock, std::process::id().to_string()).unwrap();
+    let o = cavsim()
+        .arg("sweep")
+        .arg(&sc)
+        .args(["--penetration", "0", "--seeds", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains(&format!(
+            "the folder is held by process {}",
+            std::process::id()
+        )),
+        "{err}"
+    );
+    assert!(
+        !out.join("sweep.csv").exists(),
+        "nothing written into a held folder"
+    );
+    // a finished process's pid: its lock is stale
+    let mut gone = Command::new("true").spawn().unwrap();
+    let pid = gone.id();
+    gone.wait().unwrap();
+    std::fs::write(&lock, pid.to_string()).unwrap();
+    sweep(&sc, &out, &[]);
+    assert!(out.join("sweep.csv").exists());
+    assert!(!lock.exists(), "the sweep released its folder");
+}

@@ -75,6 +75,9 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
     let sc = Scenario::parse(&text, &args.scenario)?;
     let placement: Placement = args.placement.into();
     sweep::scenario_for(&sc, 0.0, placement)?;
+    if args.seeds == 0 || args.seeds > 100_000 {
+        anyhow::bail!("--seeds: must be in [1, 100000], found {}", args.seeds);
+    }
     let manifest = Manifest {
         format: "cavsim-sweep/1".into(),
         scenario: sc.name.clone(),
@@ -90,6 +93,7 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| Path::new("results").join(format!("{}_sweep", sc.name)));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let _lock = sweep::lock::FolderLock::take(&out, "sweep")?;
     let mpath = out.join("sweep.json");
     if mpath.exists() {
         let old = sweep::read_manifest(&out)?;
@@ -228,7 +232,15 @@ pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
             }
         }
     }
-    std::fs::create_dir_all(&args.out)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let _lock = sweep::lock::FolderLock::take(&args.out, "merge")?;
+    if args.out.join("sweep.json").exists() && sweep::read_manifest(&args.out)? != first {
+        bail!(
+            "{}: holds a different sweep (scenario, grid or placement differ); use another --out",
+            args.out.display()
+        );
+    }
     crate::report::write_json(&args.out.join("sweep.json"), &first)?;
     let stats = sweep::finish(&args.out, &mut rows)?;
     print_table(&stats, &rows);

@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
+pub mod lock;
 mod rows;
 pub use rows::{header, read_rows, row, Row, RowWriter};
 

@@ -103,8 +103,10 @@ impl DesignArgs {
             ("--report-draws", self.report_draws),
         ] {
             let min = if name == "--grid" { 2 } else { 1 };
-            if n < min {
-                anyhow::bail!("{name}: must be at least {min}, found {n}");
+            // the search evaluates grid^3 gains over freqs and humans
+            let max = if name == "--grid" { 200 } else { 100_000 };
+            if n < min || n > max {
+                anyhow::bail!("{name}: must be in [{min}, {max}], found {n}");
             }
         }
         if self.k_max.len() != 3 {

@@ -129,21 +129,8 @@ pub struct StabilityArgs {
 
 /// `gains` of a `design.json`.
 pub fn read_design_gains(path: &Path) -> anyhow::Result<[f64; 3]> {
-    #[derive(serde::Deserialize)]
-    struct D {
-        gains: crate::model::Gains,
-    }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| anyhow::anyhow!("{}: cannot read design: {e}", path.display()))?;
-    let d: D = serde_json::from_str(&text).map_err(|e| {
-        anyhow::anyhow!(
-            "{}:{}:{}: no usable `gains` object: {e}",
-            path.display(),
-            e.line(),
-            e.column()
-        )
-    })?;
-    Ok([d.gains.k1, d.gains.k2, d.gains.k3])
+    let g = crate::scenario::read_design(path).map_err(|m| anyhow::anyhow!(m))?;
+    Ok([g.k1, g.k2, g.k3])
 }
 
 pub fn check_eta(eta: f64) -> anyhow::Result<()> {
@@ -155,8 +142,8 @@ pub fn check_eta(eta: f64) -> anyhow::Result<()> {
 
 pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
     check_eta(args.eta)?;
-    if args.humans == 0 {
-        anyhow::bail!("--humans: must be at least 1");
+    if args.humans == 0 || args.humans > 100_000 {
+        anyhow::bail!("--humans: must be in [1, 100000], found {}", args.humans);
     }
     if args.freqs == 0 {
         anyhow::bail!("--freqs: must be at least 1");

@@ -83,6 +83,9 @@ pub struct Smoothed {
     pub a: Vec<f64>,
 }
 
+/// The longest smoothing time scale accepted (s).
+pub const MAX_SMOOTHING: f64 = 60.0;
+
 impl Sema {
     /// Differentiate the raw positions, then smooth all three series.
     pub fn smooth(&self, x: &[f64], dt: f64) -> Smoothed {
@@ -96,8 +99,12 @@ impl Sema {
 
     pub fn validate(&self) -> anyhow::Result<()> {
         for (name, t) in [("T_x", self.t_x), ("T_v", self.t_v), ("T_a", self.t_a)] {
-            if !(t.is_finite() && t >= 0.0) {
-                anyhow::bail!("smoothing time {name} = {t} s must be a number >= 0");
+            // the kernel spans a few time scales of samples: beyond a minute
+            // it smooths away the record (and its width overflows memory)
+            if !(t.is_finite() && (0.0..=MAX_SMOOTHING).contains(&t)) {
+                anyhow::bail!(
+                    "smoothing time {name} = {t} s must be a number in [0, {MAX_SMOOTHING}]"
+                );
             }
         }
         Ok(())

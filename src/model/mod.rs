@@ -15,7 +15,7 @@ pub use cav::{CavController, VStarSource};
 pub use fvdm::Fvdm;
 pub use idm::Idm;
 pub use krauss::{brake_gap_euler, Krauss};
-pub use params::{check_law, params_of, Param, MAX_REACTION_DELAY};
+pub use params::{check_cav_gains, check_law, params_of, Param, MAX_CAV_GAIN, MAX_REACTION_DELAY};
 pub use safety::SafeSpeed;
 
 use serde::{Deserialize, Serialize};

@@ -103,6 +103,24 @@ const KRAUSS: &[Param] = &[
 /// not a driver's, and its delay line would hold `tau / dt` rows of state.
 pub const MAX_REACTION_DELAY: f64 = 10.0;
 
+/// The largest CAV gain accepted (1/s or 1/s^2): a CAV answering a speed
+/// error at 100 1/s would change its speed by ten times the error in a
+/// step of 0.1 s, beyond any actuator.
+pub const MAX_CAV_GAIN: f64 = 100.0;
+
+/// A CAV's gains `(k1, k2, k3)`: finite and at most `MAX_CAV_GAIN` in size,
+/// as `(key, what is wrong)`.
+pub fn check_cav_gains(k: [f64; 3]) -> Result<(), (String, String)> {
+    for (name, x) in ["k1", "k2", "k3"].iter().zip(k) {
+        if !(x.is_finite() && x.abs() <= MAX_CAV_GAIN) {
+            let m =
+                format!("must be a finite number in [-{MAX_CAV_GAIN}, {MAX_CAV_GAIN}], found {x}");
+            return Err((name.to_string(), m));
+        }
+    }
+    Ok(())
+}
+
 /// The parameters of the human law `model` (`fvdm`, `ovm`, `idm`, `krauss`).
 pub fn params_of(model: &str) -> Option<&'static [Param]> {
     match model {

@@ -52,12 +52,15 @@ struct DesignFile {
 }
 
 /// The gains of a `design.json` (`cav.design`).
-pub(super) fn read_design(path: &Path) -> Result<Gains, String> {
+pub fn read_design(path: &Path) -> Result<Gains, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let design: DesignFile = serde_json::from_str(&text)
         .map_err(|e| format!("{}: no usable `gains` object: {e}", path.display()))?;
-    Ok(design.gains)
+    let g = design.gains;
+    crate::model::check_cav_gains([g.k1, g.k2, g.k3])
+        .map_err(|(k, m)| format!("{}: key `gains.{k}`: {m}", path.display()))?;
+    Ok(g)
 }
 
 /// A leader speed trace (`leader.file`), read by `data`.

@@ -19,6 +19,7 @@ pub use realism::{NoiseSpec, SafetySpec, SafetyTable};
 pub use schema::*;
 
 pub use crate::data::trace::read_trace;
+pub use load::read_design;
 
 use crate::inventory::Inventory;
 use crate::sim::Sim;

@@ -13,6 +13,15 @@ use super::{Scenario, ScenarioError};
 use crate::model::{VStarSource, MAX_REACTION_DELAY};
 use crate::sim::LeaderProfile;
 
+/// The most vehicles a scenario may hold (the engine is measured up to
+/// 100,000; docs/architecture.md, "Limits").
+pub const MAX_VEHICLES: usize = 1_000_000;
+/// The most steps a run may take.
+pub const MAX_STEPS: u64 = 100_000_000;
+/// The most trajectory rows (vehicles times samples) a run may hold: about
+/// 1 GB in memory.
+pub const MAX_TRAJECTORY_ROWS: u64 = 20_000_000;
+
 impl Scenario {
     pub(super) fn validate(&mut self) -> Result<(), ScenarioError> {
         self.validate_name()?;
@@ -63,6 +72,14 @@ impl Scenario {
                 ),
             ));
         }
+        let steps = t.duration / t.dt;
+        if steps > MAX_STEPS as f64 {
+            let msg = format!(
+                "{:.3e} steps of dt = {} s: at most {MAX_STEPS} steps are run (shorten the run or lengthen dt)",
+                steps, t.dt
+            );
+            return Err(self.err("time.duration", msg));
+        }
         if t.dt > t.duration {
             let msg = format!("must not exceed duration = {}, found {}", t.duration, t.dt);
             return Err(self.err("time.dt", msg));
@@ -88,8 +105,19 @@ impl Scenario {
 
     fn validate_vehicles(&self) -> Result<(), ScenarioError> {
         let v = &self.file.vehicles;
-        if v.count == 0 {
-            return Err(self.err("vehicles.count", "must be at least 1"));
+        if v.count == 0 || v.count > MAX_VEHICLES {
+            let msg = format!("must be in [1, {MAX_VEHICLES}], found {}", v.count);
+            return Err(self.err("vehicles.count", msg));
+        }
+        // trajectories are held in memory until the run ends
+        let out = &self.file.output;
+        let rows = (self.file.time.duration / out.interval + 1.0) * self.vehicle_count() as f64;
+        if out.trajectories && rows > MAX_TRAJECTORY_ROWS as f64 {
+            let msg = format!(
+                "trajectories would hold {rows:.3e} rows (vehicles times samples), at most {MAX_TRAJECTORY_ROWS}: \
+                 lengthen output.interval or set output.trajectories = false"
+            );
+            return Err(self.err("output.trajectories", msg));
         }
         if !(v.length > 0.0 && v.length.is_finite()) {
             return Err(self.err(
@@ -172,6 +200,12 @@ impl Scenario {
     fn validate_initial(&self) -> Result<(), ScenarioError> {
         let init = &self.file.initial;
         if let Some(p) = &init.perturbation {
+            for (k, x) in [("dx", p.dx), ("dv", p.dv)] {
+                if !x.is_finite() {
+                    let key = format!("initial.perturbation.{k}");
+                    return Err(self.err(&key, format!("must be a finite number, found {x}")));
+                }
+            }
             if p.vehicle >= self.vehicle_count() {
                 return Err(self.err(
                     "initial.perturbation.vehicle",
@@ -211,7 +245,9 @@ impl Scenario {
             }
         }
         match &self.file.leader {
-            Some(p) => check_profile(p).map_err(|(k, m)| self.err(&format!("leader.{k}"), m)),
+            Some(p) => p
+                .check()
+                .map_err(|(k, m)| self.err(&format!("leader.{k}"), m)),
             None => Ok(()),
         }
     }
@@ -400,14 +436,8 @@ impl Scenario {
         match (&c.gains, &c.design) {
             (Some(_), Some(_)) => Err(self.err("cav", "give gains or design, not both")),
             (None, None) => Err(self.err("cav.gains", "missing: give gains or a design file")),
-            (Some(g), None) => {
-                for (k, x) in [("k1", g.k1), ("k2", g.k2), ("k3", g.k3)] {
-                    if !x.is_finite() {
-                        return Err(self.err(&format!("cav.gains.{k}"), "must be a finite number"));
-                    }
-                }
-                Ok(())
-            }
+            (Some(g), None) => crate::model::check_cav_gains([g.k1, g.k2, g.k3])
+                .map_err(|(k, m)| self.err(&format!("cav.gains.{k}"), m)),
             (None, Some(_)) if self.design_gains.is_some() => Ok(()),
             (None, Some(d)) => {
                 let path = self.resolve(d);
@@ -422,57 +452,4 @@ impl Scenario {
         src.check()
             .map_err(|(key, msg)| self.err(&format!("cav.v_star.{key}"), msg))
     }
-}
-
-/// Named values of a profile.
-type Fields = Vec<(&'static str, f64)>;
-
-/// A head's profile that drives forwards: speeds, decelerations and times
-/// finite, speeds and rates not negative (a negative `decel` reversed the
-/// head), the sine's amplitude not negative.
-fn check_profile(p: &LeaderProfile) -> Result<(), (String, String)> {
-    let (non_negative, positive): (Fields, Fields) = match p {
-        LeaderProfile::Constant { speed } => (vec![("speed", *speed)], vec![]),
-        LeaderProfile::Sine {
-            speed,
-            amplitude,
-            start,
-            ..
-        } => (
-            vec![
-                ("speed", *speed),
-                ("amplitude", *amplitude),
-                ("start", *start),
-            ],
-            vec![],
-        ),
-        LeaderProfile::Brake {
-            speed,
-            decel,
-            start,
-            duration,
-            recovery,
-        } => (
-            vec![
-                ("speed", *speed),
-                ("start", *start),
-                ("duration", *duration),
-            ],
-            std::iter::once(("decel", *decel))
-                .chain(recovery.map(|r| ("recovery", r)))
-                .collect(),
-        ),
-        LeaderProfile::Trace { .. } => (vec![], vec![]),
-    };
-    for (k, x) in non_negative {
-        if !(x.is_finite() && x >= 0.0) {
-            return Err((k.into(), format!("must be finite and >= 0, found {x}")));
-        }
-    }
-    for (k, x) in positive {
-        if !(x.is_finite() && x > 0.0) {
-            return Err((k.into(), format!("must be finite and > 0, found {x}")));
-        }
-    }
-    Ok(())
 }

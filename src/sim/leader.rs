@@ -39,6 +39,9 @@ pub enum LeaderProfile {
     },
 }
 
+/// Named values of a profile.
+type Fields = Vec<(&'static str, f64)>;
+
 impl LeaderProfile {
     pub fn speed(&self, t: f64) -> f64 {
         match self {
@@ -75,6 +78,56 @@ impl LeaderProfile {
             }
             LeaderProfile::Trace { t: ts, v, .. } => interp(ts, v, t),
         }
+    }
+
+    /// A profile that drives forwards: speeds, decelerations and times
+    /// finite, speeds and rates not negative (a negative `decel` reversed the
+    /// head), the sine's amplitude not negative.
+    pub fn check(&self) -> Result<(), (String, String)> {
+        let (non_negative, positive): (Fields, Fields) = match self {
+            LeaderProfile::Constant { speed } => (vec![("speed", *speed)], vec![]),
+            LeaderProfile::Sine {
+                speed,
+                amplitude,
+                start,
+                ..
+            } => (
+                vec![
+                    ("speed", *speed),
+                    ("amplitude", *amplitude),
+                    ("start", *start),
+                ],
+                vec![],
+            ),
+            LeaderProfile::Brake {
+                speed,
+                decel,
+                start,
+                duration,
+                recovery,
+            } => (
+                vec![
+                    ("speed", *speed),
+                    ("start", *start),
+                    ("duration", *duration),
+                ],
+                std::iter::once(("decel", *decel))
+                    .chain(recovery.map(|r| ("recovery", r)))
+                    .collect(),
+            ),
+            LeaderProfile::Trace { .. } => (vec![], vec![]),
+        };
+        for (k, x) in non_negative {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err((k.into(), format!("must be finite and >= 0, found {x}")));
+            }
+        }
+        for (k, x) in positive {
+            if !(x.is_finite() && x > 0.0) {
+                return Err((k.into(), format!("must be finite and > 0, found {x}")));
+            }
+        }
+        Ok(())
     }
 
     /// The speed at time 0, used for the platoon's initial speed.

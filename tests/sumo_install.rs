@@ -112,3 +112,28 @@ fn command_line_names_the_missing_sumo() {
         "{err}"
     );
 }
+
+/// A relative `--sumo` names the binary from where cavsim was started,
+/// although SUMO's runs happen in the output folder.
+#[test]
+fn a_relative_sumo_path_is_resolved_before_the_run() {
+    let Some(s) = sumo_support::sumo() else {
+        return;
+    };
+    let home = s.sumo.parent().unwrap().parent().unwrap();
+    let rel = Path::new(s.sumo.parent().unwrap().file_name().unwrap()).join("sumo");
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_cavsim"))
+        .args(["sumo", "compare"])
+        .arg(sumo_support::scenario("idm_ring.toml"))
+        .arg("--sumo")
+        .arg(&rel)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .current_dir(home)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "--sumo {}: {err}", rel.display());
+    assert!(dir.path().join("out/comparison.json").exists());
+}

@@ -3,7 +3,8 @@
 
 use anyhow::{bail, Context};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
 
 /// A SUMO installation that answered `--version`.
 #[derive(Debug, Clone)]
@@ -134,17 +135,36 @@ fn home_of(bin: &Path) -> Option<PathBuf> {
         .find(|home| home.join("data").is_dir())
 }
 
+/// How long `sumo --version` may take (a binary that hangs is not SUMO).
+const VERSION_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// The standard output of `c`, which must exit within `limit` (it is
+/// killed otherwise). Its output is short: it is read after it exits.
+fn output_within(c: &mut Command, limit: Duration) -> anyhow::Result<Vec<u8>> {
+    let mut child = c.stdout(Stdio::piped()).stderr(Stdio::null()).spawn()?;
+    let t0 = Instant::now();
+    while child.try_wait()?.is_none() {
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            bail!("no answer within {} s", limit.as_secs_f64());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let mut out = Vec::new();
+    std::io::Read::read_to_end(child.stdout.as_mut().expect("piped"), &mut out)?;
+    Ok(out)
+}
+
 /// Ask a binary for its version (`Eclipse SUMO sumo 1.28.0`).
 pub fn version_of(bin: &Path, home: Option<&Path>) -> anyhow::Result<String> {
     let mut c = Command::new(bin);
     if let Some(h) = home {
         c.env("SUMO_HOME", h);
     }
-    let out = c
-        .arg("--version")
-        .output()
-        .with_context(|| format!("cannot run {}", bin.display()))?;
-    let text = String::from_utf8_lossy(&out.stdout);
+    let out = output_within(c.arg("--version"), VERSION_TIMEOUT)
+        .with_context(|| format!("cannot run {} --version", bin.display()))?;
+    let text = String::from_utf8_lossy(&out);
     let line = text.lines().next().unwrap_or("").trim();
     match line.rsplit(' ').next() {
         Some(v)
@@ -160,6 +180,12 @@ pub fn version_of(bin: &Path, home: Option<&Path>) -> anyhow::Result<String> {
     }
 }
 
+/// `p` made absolute against the current folder.
+fn absolute(p: &Path) -> anyhow::Result<PathBuf> {
+    std::path::absolute(p)
+        .with_context(|| format!("{}: cannot make the path absolute", p.display()))
+}
+
 /// Find SUMO in the documented order. `explicit` is `--sumo PATH`.
 pub fn find(explicit: Option<&Path>) -> anyhow::Result<SumoInstall> {
     let sumo_dir = project_sumo_dir();
@@ -167,13 +193,15 @@ pub fn find(explicit: Option<&Path>) -> anyhow::Result<SumoInstall> {
         if !p.is_file() {
             bail!("--sumo {}: no such file", p.display());
         }
-        (p.to_path_buf(), "--sumo")
+        // SUMO's children run in the output folder: a relative path would
+        // no longer name the binary there
+        (absolute(p)?, "--sumo")
     } else if let Some(p) = std::env::var_os("SUMO_BINARY").filter(|s| !s.is_empty()) {
         let p = PathBuf::from(p);
         if !p.is_file() {
             bail!("$SUMO_BINARY = {}: no such file", p.display());
         }
-        (p, "$SUMO_BINARY")
+        (absolute(&p)?, "$SUMO_BINARY")
     } else if let Some(p) = venv_binary(&sumo_dir) {
         (p, "sumo/.venv")
     } else if let Some(p) = on_path("sumo") {
@@ -232,4 +260,25 @@ pub fn find_or_install(explicit: Option<&Path>) -> anyhow::Result<SumoInstall> {
         );
     }
     find(explicit)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_command_that_hangs_is_killed_at_the_limit() {
+        let t0 = Instant::now();
+        let mut c = Command::new("sleep");
+        c.arg("20");
+        let e = output_within(&mut c, Duration::from_millis(200)).unwrap_err();
+        assert!(e.to_string().contains("no answer within 0.2 s"), "{e}");
+        assert!(t0.elapsed() < Duration::from_secs(5));
+        let mut c = Command::new("echo");
+        c.arg("Eclipse SUMO sumo 1.28.0");
+        assert_eq!(
+            output_within(&mut c, VERSION_TIMEOUT).unwrap(),
+            b"Eclipse SUMO sumo 1.28.0\n"
+        );
+    }
 }

@@ -24,9 +24,12 @@ pub fn interrupted() -> bool {
     INTERRUPTED.load(Ordering::SeqCst)
 }
 
+/// End SUMO's whole process group (it leads its own: `prepare`), so that
+/// a wrapper's children go with it.
 fn kill_pid(pid: u32) {
     #[cfg(unix)]
     unsafe {
+        libc::kill(-(pid as libc::pid_t), libc::SIGKILL);
         libc::kill(pid as libc::pid_t, libc::SIGKILL);
     }
     #[cfg(not(unix))]
@@ -101,6 +104,13 @@ fn prepare(cmd: &mut Command) {
     cmd.stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt;
+        // a group of its own, ended whole (`kill_pid`); Ctrl-C reaches it
+        // through cavsim's handler
+        cmd.process_group(0);
+    }
     #[cfg(target_os = "linux")]
     unsafe {
         use std::os::unix::process::CommandExt;
@@ -260,7 +270,7 @@ impl SumoProcess {
 
     fn kill(&mut self) {
         if self.exited().is_none() {
-            let _ = self.child.kill();
+            kill_pid(self.pid);
         }
         let _ = self.child.wait();
         self.stop.store(true, Ordering::SeqCst);

@@ -352,3 +352,51 @@ fn a_held_folder_is_refused_and_a_stale_lock_taken_over() {
     assert!(out.join("sweep.csv").exists());
     assert!(!lock.exists(), "the sweep released its folder");
 }
+
+/// `merge` refuses rows it cannot trust: outside the grid, a run whose
+/// shards disagree, a field that is not a finite number.
+#[test]
+fn merge_refuses_rows_outside_the_grid_conflicts_and_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path());
+    let a = dir.path().join("a");
+    sweep(&sc, &a, &[]);
+    let csv = read(&a.join("sweep.csv"));
+    let lines: Vec<&str> = csv.lines().collect();
+    let merge = |b_rows: &str| {
+        let b = dir.path().join("b");
+        let _ = std::fs::remove_dir_all(&b);
+        std::fs::create_dir_all(&b).unwrap();
+        std::fs::copy(a.join("sweep.json"), b.join("sweep.json")).unwrap();
+        std::fs::write(b.join("sweep.csv"), format!("{}\n{b_rows}\n", lines[0])).unwrap();
+        let o = cavsim()
+            .arg("merge")
+            .arg(&a)
+            .arg(&b)
+            .arg("--out")
+            .arg(dir.path().join("m"))
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    // the same run with another value
+    let row = lines[1];
+    let mut f: Vec<String> = row.split(',').map(String::from).collect();
+    let k = f.len() - 1;
+    f[k] = "12345".into();
+    let err = merge(&f.join(","));
+    assert!(
+        err.contains("differs from the same run in another shard"),
+        "{err}"
+    );
+    // a rate the grid does not hold
+    f[0] = "0.77".into();
+    let err = merge(&f.join(","));
+    assert!(err.contains("is outside the sweep's grid"), "{err}");
+    // NaN in a field
+    let mut f: Vec<String> = row.split(',').map(String::from).collect();
+    f[4] = "NaN".into();
+    let err = merge(&f.join(","));
+    assert!(err.contains("is not a finite number"), "{err}");
+}

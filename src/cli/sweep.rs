@@ -94,6 +94,7 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| Path::new("results").join(format!("{}_sweep", sc.name)));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let _lock = sweep::lock::FolderLock::take(&out, "sweep")?;
+    crate::report::remove_stale_temps(&out);
     let mpath = out.join("sweep.json");
     if mpath.exists() {
         let old = sweep::read_manifest(&out)?;
@@ -213,10 +214,18 @@ fn print_table(stats: &sweep::Stats, rows: &[Row]) {
     }
 }
 
+/// Whether a row is one of the manifest's runs.
+fn in_grid(m: &Manifest, r: &Row) -> anyhow::Result<bool> {
+    let placement = serde_json::to_value(m.placement)?;
+    Ok(m.rates.iter().any(|x| x.to_bits() == r.rate.to_bits())
+        && m.seeds.contains(&r.seed)
+        && placement.as_str() == Some(r.placement.as_str()))
+}
+
 pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
     let first = sweep::read_manifest(&args.dirs[0])?;
     let mut rows: Vec<Row> = Vec::new();
-    let mut seen = HashSet::new();
+    let mut seen = std::collections::HashMap::new();
     for d in &args.dirs {
         let m = sweep::read_manifest(d)?;
         if m != first {
@@ -226,9 +235,34 @@ pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
                 d.display()
             );
         }
-        for r in sweep::read_rows(&d.join("sweep.csv"), false)? {
-            if seen.insert(r.key()) {
-                rows.push(r);
+        let csv = d.join("sweep.csv");
+        for r in sweep::read_rows(&csv, false)? {
+            let at = || {
+                format!(
+                    "{}: the row at rate {}, seed {}",
+                    csv.display(),
+                    r.rate,
+                    r.seed
+                )
+            };
+            if !in_grid(&first, &r)? {
+                bail!(
+                    "{} is outside the sweep's grid (rates, seeds, placement of sweep.json)",
+                    at()
+                );
+            }
+            match seen.get(&r.key()) {
+                Some(text) if *text != r.text => {
+                    bail!(
+                        "{} differs from the same run in another shard: refusing to merge",
+                        at()
+                    )
+                }
+                Some(_) => {}
+                None => {
+                    seen.insert(r.key(), r.text.clone());
+                    rows.push(r);
+                }
             }
         }
     }

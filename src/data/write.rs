@@ -5,6 +5,10 @@
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+/// The end of every temporary file cavsim writes (`.NAME.PID.cavsim-tmp`),
+/// so that one a killed run left is recognised (`report::remove_stale_temps`).
+pub const TEMP_SUFFIX: &str = ".cavsim-tmp";
+
 pub struct AtomicWriter {
     out: Option<BufWriter<std::fs::File>>,
     tmp: PathBuf,
@@ -23,7 +27,7 @@ impl AtomicWriter {
             .file_name()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+        let tmp = dir.join(format!(".{name}.{}{TEMP_SUFFIX}", std::process::id()));
         let f = std::fs::File::create(&tmp)
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         Ok(AtomicWriter {

@@ -5,6 +5,7 @@ use super::plot::{self, Series};
 use crate::sim::metrics::Summary;
 use crate::sim::run::Trajectory;
 use crate::sim::{Kind, Sim, Topology};
+use anyhow::Context;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -42,7 +43,8 @@ pub fn write_run(
     traj: &Trajectory,
     plots: bool,
 ) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    super::remove_stale_temps(dir);
     let mut json = serde_json::to_value(summary)?;
     if let (Some(obj), serde_json::Value::Object(more)) = (json.as_object_mut(), extra) {
         for (k, v) in more {

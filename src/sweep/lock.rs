@@ -3,6 +3,7 @@
 //! pid and command, is created atomically, and is removed when the holder ends. A lock
 //! left by a process that is gone (killed) is taken over.
 
+use crate::report::process_alive;
 use anyhow::{bail, Context};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -39,7 +40,7 @@ impl FolderLock {
                     let pid = words.next().and_then(|w| w.parse::<u32>().ok());
                     let holder = words.next().unwrap_or("sweep or merge");
                     match pid {
-                        Some(pid) if alive(pid) => bail!(
+                        Some(pid) if process_alive(pid) => bail!(
                             "{}: the folder is held by process {pid} (a {holder}); \
                              wait for it to end or use another --out",
                             dir.display()
@@ -63,15 +64,4 @@ impl Drop for FolderLock {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
     }
-}
-
-/// Whether a process with this pid exists (a signal 0 reaches it, or it
-/// exists but is not ours to signal).
-fn alive(pid: u32) -> bool {
-    let Ok(pid) = libc::pid_t::try_from(pid) else {
-        return false;
-    };
-    // SAFETY: signal 0 performs the permission and existence checks only
-    let r = unsafe { libc::kill(pid, 0) };
-    r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
 }

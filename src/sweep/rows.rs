@@ -99,7 +99,7 @@ pub fn read_rows(path: &Path, truncate_partial: bool) -> anyhow::Result<Vec<Row>
         }
         let bad = |c: usize| {
             anyhow::anyhow!(
-                "{}:{}: field {} is not a number",
+                "{}:{}: field {} is not a finite number",
                 path.display(),
                 k + 1,
                 c + 1
@@ -110,7 +110,13 @@ pub fn read_rows(path: &Path, truncate_partial: bool) -> anyhow::Result<Vec<Row>
             values.push(if x.is_empty() {
                 None
             } else {
-                Some(x.parse::<f64>().map_err(|_| bad(c + 3))?)
+                // a sweep writes finite numbers or leaves the field empty
+                let v = x.parse::<f64>().map_err(|_| bad(c + 3))?;
+                Some(
+                    Some(v)
+                        .filter(|v| v.is_finite())
+                        .ok_or_else(|| bad(c + 3))?,
+                )
             });
         }
         rows.push(Row {

@@ -240,7 +240,7 @@ impl Sim {
         }
         for i in 0..n {
             let (ll, hits) = (&self.leader_len, &mut self.in_collision);
-            check_collision(ll, hits, &mut self.collisions, n, i, self.h[i], self.t);
+            check_collision(ll[i], hits, &mut self.collisions, n, i, self.h[i], self.t);
         }
     }
 
@@ -421,7 +421,7 @@ fn close_ring(
         Topology::Ring { length } => {
             h[0] = x[n - 1] + *length - x[0];
             dv[0] = v[n - 1] - v[0];
-            check_collision(leader_len, in_collision, collisions, n, 0, h[0], t_new);
+            check_collision(leader_len[0], in_collision, collisions, n, 0, h[0], t_new);
         }
         Topology::Straight { .. } => {
             h[0] = f64::INFINITY;

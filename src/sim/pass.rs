@@ -95,9 +95,9 @@ impl Pass<'_> {
     /// bounds bind (uniform flow), the law stands and the speed the test
     /// computed is the update's: `cap` and `bound` would return `a` as it is.
     #[inline(always)]
-    fn capped_update<const BALLISTIC: bool>(&mut self, i: usize) {
+    fn capped_update<const BALLISTIC: bool>(&mut self, i: usize, ll: f64) {
         let (v, a, dt) = (self.v[i], self.a[i], self.dt);
-        let s = self.h[i] - self.leader_len[i];
+        let s = self.h[i] - ll;
         let vl = v + self.dv[i];
         let (lo, hi) = (self.a_lo[i], self.a_hi[i]);
         let u = v + a * dt;
@@ -116,9 +116,9 @@ impl Pass<'_> {
 
     /// Vehicle `i`'s update, capped or not.
     #[inline(always)]
-    fn any_update<const BALLISTIC: bool, const CAP: bool>(&mut self, i: usize) {
+    fn any_update<const BALLISTIC: bool, const CAP: bool>(&mut self, i: usize, ll: f64) {
         if CAP {
-            self.capped_update::<BALLISTIC>(i)
+            self.capped_update::<BALLISTIC>(i, ll)
         } else {
             self.update::<BALLISTIC>(i)
         }
@@ -171,24 +171,18 @@ impl Pass<'_> {
         });
         let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
         if first == 0 {
-            self.any_update::<BALLISTIC, CAP>(0);
+            self.any_update::<BALLISTIC, CAP>(0, self.leader_len[0]);
         }
         for i in 1..n {
-            self.any_update::<BALLISTIC, CAP>(i);
+            // read once for the safety test and the collision check
+            let ll = self.leader_len[i];
+            self.any_update::<BALLISTIC, CAP>(i, ll);
             let (xi, vi) = (self.x[i], self.v[i]);
             let hi = self.x[i - 1] - xi;
             let dvi = self.v[i - 1] - vi;
             self.h[i] = hi;
             self.dv[i] = dvi;
-            check_collision(
-                self.leader_len,
-                self.in_collision,
-                self.collisions,
-                n,
-                i,
-                hi,
-                self.t_new,
-            );
+            check_collision(ll, self.in_collision, self.collisions, n, i, hi, self.t_new);
             if DELAYED {
                 if let Some(hs) = hist.as_deref_mut() {
                     hs.write(slot, i, hi, vi, dvi);

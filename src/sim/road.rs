@@ -47,10 +47,10 @@ pub struct Collision {
 }
 
 /// Record a collision when vehicle `i`'s headway first falls below its
-/// leader's length (one event per overlap, not per step).
+/// leader's length `leader_len` (one event per overlap, not per step).
 #[inline(always)]
 pub fn check_collision(
-    leader_len: &[f64],
+    leader_len: f64,
     in_collision: &mut [bool],
     collisions: &mut Vec<Collision>,
     n: usize,
@@ -58,7 +58,7 @@ pub fn check_collision(
     h: f64,
     t: f64,
 ) {
-    let hit = h < leader_len[i];
+    let hit = h < leader_len;
     if hit != in_collision[i] {
         if hit {
             // only vehicles with a leader are checked (never a straight

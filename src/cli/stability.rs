@@ -6,7 +6,7 @@ use crate::stability::humans::{draw_many, humans_or_skipped};
 use crate::stability::platoon::{Band, FreqGrid, PlatoonTable, PoolTable};
 use crate::stability::{delay_margin, w0_exact, w0_no_delay, CavGains, GainSource, Hearing, Human};
 use anyhow::Context;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Where the humans' gains come from, shared by `stability` and `design`.
 #[derive(clap::Args, Debug, Clone)]
@@ -127,12 +127,7 @@ pub struct StabilityArgs {
     pub v_star: Option<String>,
 }
 
-/// `gains` of a `design.json`.
-pub fn read_design_gains(path: &Path) -> anyhow::Result<[f64; 3]> {
-    let g = crate::scenario::read_design(path).map_err(|m| anyhow::anyhow!(m))?;
-    Ok([g.k1, g.k2, g.k3])
-}
-
+/// `--eta`: a positive, finite number.
 pub fn check_eta(eta: f64) -> anyhow::Result<()> {
     if !(eta > 0.0 && eta.is_finite()) {
         anyhow::bail!("--eta: must be a positive number, found {eta}");
@@ -185,7 +180,10 @@ fn cav_gains(args: &StabilityArgs) -> anyhow::Result<Option<[f64; 3]>> {
             anyhow::bail!("--gains: expected three values k1,k2,k3, found {}", g.len())
         }
         (Some(g), _) => Some([g[0], g[1], g[2]]),
-        (None, Some(p)) => Some(read_design_gains(p)?),
+        (None, Some(p)) => {
+            let g = crate::scenario::read_design(p).map_err(|m| anyhow::anyhow!(m))?;
+            Some([g.k1, g.k2, g.k3])
+        }
         (None, None) => None,
     };
     if let Some(g) = gains {

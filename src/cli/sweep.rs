@@ -214,18 +214,22 @@ fn print_table(stats: &sweep::Stats, rows: &[Row]) {
     }
 }
 
-/// Whether a row is one of the manifest's runs.
-fn in_grid(m: &Manifest, r: &Row) -> anyhow::Result<bool> {
-    let placement = serde_json::to_value(m.placement)?;
-    Ok(m.rates.iter().any(|x| x.to_bits() == r.rate.to_bits())
+/// Whether a row is one of the manifest's runs (`placement`: the
+/// manifest's, as rows spell it).
+fn in_grid(m: &Manifest, placement: &str, r: &Row) -> bool {
+    m.rates.iter().any(|x| x.to_bits() == r.rate.to_bits())
         && m.seeds.contains(&r.seed)
-        && placement.as_str() == Some(r.placement.as_str()))
+        && r.placement == placement
 }
 
 pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
     let first = sweep::read_manifest(&args.dirs[0])?;
     let mut rows: Vec<Row> = Vec::new();
     let mut seen = std::collections::HashMap::new();
+    let placement = serde_json::to_value(first.placement)?
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
     for d in &args.dirs {
         let m = sweep::read_manifest(d)?;
         if m != first {
@@ -245,7 +249,7 @@ pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
                     r.seed
                 )
             };
-            if !in_grid(&first, &r)? {
+            if !in_grid(&first, &placement, &r) {
                 bail!(
                     "{} is outside the sweep's grid (rates, seeds, placement of sweep.json)",
                     at()

@@ -16,18 +16,19 @@ fn optional(model: &str, name: &str) -> bool {
     matches!((model, name), ("idm", "delta") | ("krauss", "sigma"))
 }
 
-/// Smallest and largest value a parameter can be drawn with.
-fn range(spec: &ParamSpec) -> (f64, f64) {
+/// Smallest and largest value a parameter can be drawn with (a
+/// lognormal: `(0, inf)`).
+pub(super) fn range(spec: &ParamSpec) -> (f64, f64) {
     match spec {
         ParamSpec::Fixed(x) => (*x, *x),
         ParamSpec::Dist(Dist::Normal { min, max, .. }) => (*min, *max),
         ParamSpec::Dist(Dist::Uniform { low, high }) => (*low, *high),
-        ParamSpec::Dist(Dist::Lognormal { .. }) => (f64::MIN_POSITIVE, f64::MAX),
+        ParamSpec::Dist(Dist::Lognormal { .. }) => (f64::MIN_POSITIVE, f64::INFINITY),
     }
 }
 
 /// Every value `spec` can draw lies in the parameter's range (model/params.rs).
-fn check_support(p: &Param, spec: &ParamSpec) -> Result<(), String> {
+pub(super) fn check_support(p: &Param, spec: &ParamSpec) -> Result<(), String> {
     let (lo, hi) = range(spec);
     if !(lo > p.min || (!p.open && lo == p.min)) {
         let op = if p.open { ">" } else { ">=" };

@@ -11,21 +11,11 @@ use super::draw;
 use super::schema::ParamSpec;
 pub use super::schema::{NoiseSpec, SafetySpec, SafetyTable};
 use super::{Scenario, ScenarioError};
+use crate::model::Param;
 use crate::model::SafeSpeed;
 use crate::sim::{Kind, Noise, Sim};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-
-/// Smallest and largest value of a spec (a lognormal: `(0, inf)`).
-fn bounds(p: &ParamSpec) -> (f64, f64) {
-    use super::schema::Dist;
-    match p {
-        ParamSpec::Fixed(x) => (*x, *x),
-        ParamSpec::Dist(Dist::Normal { min, max, .. }) => (*min, *max),
-        ParamSpec::Dist(Dist::Uniform { low, high }) => (*low, *high),
-        ParamSpec::Dist(Dist::Lognormal { .. }) => (f64::MIN_POSITIVE, f64::INFINITY),
-    }
-}
 
 impl Scenario {
     /// Check one drawable parameter: valid distribution, every draw at
@@ -38,15 +28,13 @@ impl Scenario {
         strict: bool,
     ) -> Result<(), ScenarioError> {
         draw::check_spec(p, f64::NEG_INFINITY).map_err(|m| self.err(key, m))?;
-        let lo = bounds(p).0;
-        if lo < min || (strict && lo == min) || lo.is_nan() {
-            let need = if strict { ">" } else { ">=" };
-            return Err(self.err(
-                key,
-                format!("must be {need} {min} for every draw, found a lowest value of {lo}"),
-            ));
-        }
-        Ok(())
+        let range = Param {
+            name: "",
+            min,
+            open: strict,
+            max: f64::MAX,
+        };
+        draw::check_support(&range, p).map_err(|m| self.err(key, m))
     }
 
     /// Check a safety table under `key` against the braking its vehicles
@@ -64,7 +52,7 @@ impl Scenario {
         if let Some(p) = &t.min_gap {
             self.check_drawn(&format!("{key}.min_gap"), p, 0.0, false)?;
         }
-        let b = bounds(&t.decel).1;
+        let b = draw::range(&t.decel).1;
         if accel_min > -b {
             let bound = key.replace(".safety", ".accel_min");
             return Err(self.err(
@@ -144,9 +132,13 @@ pub(super) fn start_gap(spec: &SafetySpec, v: f64, tau: f64, dt: f64) -> f64 {
     let SafetySpec::Gipps(t) = spec else {
         return 0.0;
     };
-    let s0 = t.min_gap.as_ref().map_or(1.0, |p| bounds(p).1);
-    let b = bounds(&t.decel).0;
-    let bl = t.leader_decel.as_ref().map_or(b, |p| bounds(p).1).max(b);
+    let s0 = t.min_gap.as_ref().map_or(1.0, |p| draw::range(p).1);
+    let b = draw::range(&t.decel).0;
+    let bl = t
+        .leader_decel
+        .as_ref()
+        .map_or(b, |p| draw::range(p).1)
+        .max(b);
     SafeSpeed::new(b, bl, s0, tau, dt).cruise_gap(v)
 }
 

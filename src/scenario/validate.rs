@@ -239,11 +239,6 @@ impl Scenario {
                 *vv = vs;
             }
         }
-        if let Some(LeaderProfile::Sine { period, .. }) = &self.file.leader {
-            if *period <= 0.0 || period.is_nan() {
-                return Err(self.err("leader.period", format!("must be positive, found {period}")));
-            }
-        }
         match &self.file.leader {
             Some(p) => p
                 .check()

@@ -82,7 +82,7 @@ impl LeaderProfile {
 
     /// A profile that drives forwards: speeds, decelerations and times
     /// finite, speeds and rates not negative (a negative `decel` reversed the
-    /// head), the sine's amplitude not negative.
+    /// head), the sine's amplitude not negative and its period positive.
     pub fn check(&self) -> Result<(), (String, String)> {
         let (non_negative, positive): (Fields, Fields) = match self {
             LeaderProfile::Constant { speed } => (vec![("speed", *speed)], vec![]),
@@ -90,14 +90,14 @@ impl LeaderProfile {
                 speed,
                 amplitude,
                 start,
-                ..
+                period,
             } => (
                 vec![
                     ("speed", *speed),
                     ("amplitude", *amplitude),
                     ("start", *start),
                 ],
-                vec![],
+                vec![("period", *period)],
             ),
             LeaderProfile::Brake {
                 speed,

@@ -105,13 +105,7 @@ impl Pass<'_> {
             self.a[i] = bound(self.safety[i].cap(a, s, v, vl, dt), lo, hi);
             return self.update::<BALLISTIC>(i);
         }
-        let (xi, vi) = if BALLISTIC {
-            integrate::ballistic_to(self.x[i], v, a, u, dt)
-        } else {
-            integrate::euler_to(self.x[i], u, dt)
-        };
-        self.x[i] = xi;
-        self.v[i] = vi;
+        self.update_to::<BALLISTIC>(i, u);
     }
 
     /// Vehicle `i`'s update, capped or not.
@@ -127,10 +121,16 @@ impl Pass<'_> {
     /// Update of vehicle `i` with the acceleration already in `a[i]`.
     #[inline(always)]
     fn update<const BALLISTIC: bool>(&mut self, i: usize) {
+        self.update_to::<BALLISTIC>(i, self.v[i] + self.a[i] * self.dt);
+    }
+
+    /// [`Pass::update`] given the unclamped new speed `v + a dt`.
+    #[inline(always)]
+    fn update_to<const BALLISTIC: bool>(&mut self, i: usize, v1: f64) {
         let (xi, vi) = if BALLISTIC {
-            integrate::ballistic(self.x[i], self.v[i], self.a[i], self.dt)
+            integrate::ballistic_to(self.x[i], self.v[i], self.a[i], v1, self.dt)
         } else {
-            integrate::euler(self.x[i], self.v[i], self.a[i], self.dt)
+            integrate::euler_to(self.x[i], v1, self.dt)
         };
         self.x[i] = xi;
         self.v[i] = vi;

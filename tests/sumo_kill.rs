@@ -224,3 +224,83 @@ fn a_killed_cavsim_takes_sumo_with_it() {
         "orphaned SUMO {sumo_pid}"
     );
 }
+
+/// A shell script named `sumo` that starts the real SUMO as its child (not
+/// `exec`), with `netconvert` next to it, as site wrappers do.
+fn wrapper_install(dir: &Path) -> std::path::PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let real = sumo().unwrap();
+    let bin = dir.join("wrap");
+    std::fs::create_dir_all(&bin).unwrap();
+    let home = real
+        .home
+        .as_ref()
+        .map(|h| format!("export SUMO_HOME='{}'\n", h.display()))
+        .unwrap_or_default();
+    let script = format!(
+        "#!/bin/sh\n{home}'{}' \"$@\" &\nwait\n",
+        real.sumo.display()
+    );
+    let p = bin.join("sumo");
+    std::fs::write(&p, script).unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::os::unix::fs::symlink(&real.netconvert, bin.join("netconvert")).unwrap();
+    p
+}
+
+/// The pid of the first child of `parent` whose command line contains `arg`.
+fn child_with(parent: u32, arg: &str) -> u32 {
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(30) {
+        for e in std::fs::read_dir("/proc").unwrap().flatten() {
+            let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+                continue;
+            };
+            let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+                continue;
+            };
+            let rest = &stat[stat.rfind(')').unwrap() + 2..];
+            let ppid: u32 = rest.split_whitespace().nth(1).unwrap().parse().unwrap();
+            let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            if ppid == parent && String::from_utf8_lossy(&cmd).contains(arg) {
+                return pid;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("no child of {parent} with {arg} appeared");
+}
+
+#[test]
+fn a_killed_cavsim_takes_a_wrapped_sumo_with_it() {
+    if sumo().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let wrapper = wrapper_install(dir.path());
+    // `compare` runs SUMO without TraCI: no closed socket would end it
+    let p = scenario_variant(dir.path(), "idm_ring.toml", |t| {
+        t.replace("duration = 300.0", "duration = 30000.0")
+    });
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cavsim"))
+        .args(["sumo", "compare"])
+        .arg(&p)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .arg("--sumo")
+        .arg(&wrapper)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // the script that runs the configuration, not the `--version` probe
+    let script = child_with(child.id(), ".sumocfg");
+    let real = child_with(script, ".sumocfg");
+    std::thread::sleep(Duration::from_millis(500));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        wait_gone(real, Duration::from_secs(5)),
+        "SUMO {real} outlived cavsim and its wrapper"
+    );
+}

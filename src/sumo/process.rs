@@ -38,6 +38,12 @@ fn kill_pid(pid: u32) {
 
 fn install_ctrlc_handler() {
     HANDLER.call_once(|| {
+        // orphans of SUMO's group (its watcher, a wrapper's SUMO) come to
+        // cavsim, which reaps them (`Lifeline::release`)
+        #[cfg(target_os = "linux")]
+        unsafe {
+            libc::prctl(libc::PR_SET_CHILD_SUBREAPER, 1);
+        }
         // best effort: an application may have installed its own handler
         let _ = ctrlc::set_handler(|| {
             INTERRUPTED.store(true, Ordering::SeqCst);
@@ -72,6 +78,8 @@ pub struct SumoProcess {
     stop: Arc<AtomicBool>,
     epoch: Instant,
     pub log: PathBuf,
+    /// Dropped with the process: its watcher then ends SUMO's group.
+    _lifeline: Option<Lifeline>,
 }
 
 fn free_port() -> anyhow::Result<u16> {
@@ -100,7 +108,94 @@ fn pipe_reader(
     })
 }
 
-fn prepare(cmd: &mut Command) {
+/// A pipe whose write end only cavsim holds: when cavsim ends, however it
+/// ends, the read end sees end-of-file. A watcher forked into SUMO's group
+/// waits for that and ends the group, so a wrapper's SUMO goes too (a
+/// parent-death signal reaches the direct child only).
+#[cfg(target_os = "linux")]
+struct Lifeline {
+    read: libc::c_int,
+    write: libc::c_int,
+}
+
+#[cfg(target_os = "linux")]
+impl Lifeline {
+    fn new() -> anyhow::Result<Lifeline> {
+        let mut fds = [0 as libc::c_int; 2];
+        // close-on-exec: no other child, nor SUMO after exec, keeps an end
+        if unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) } != 0 {
+            anyhow::bail!("cannot create a pipe: {}", std::io::Error::last_os_error());
+        }
+        Ok(Lifeline {
+            read: fds[0],
+            write: fds[1],
+        })
+    }
+
+    /// Close the pipe, which ends the watcher and what is left of SUMO's
+    /// `group`, and reap them: SUMO (reaped already) left them to cavsim,
+    /// the subreaper, as a container's init might never reap them.
+    fn release(self, group: u32) {
+        drop(self);
+        loop {
+            let r = unsafe { libc::waitpid(-(group as libc::pid_t), std::ptr::null_mut(), 0) };
+            let again =
+                r < 0 && std::io::Error::last_os_error().kind() == std::io::ErrorKind::Interrupted;
+            if r <= 0 && !again {
+                break;
+            }
+        }
+    }
+
+    /// In the child before exec: fork the watcher, which keeps only the
+    /// read end, blocks until end-of-file and then kills its process group
+    /// (SUMO's, itself included). Only async-signal-safe calls.
+    fn fork_watcher(read: libc::c_int) {
+        unsafe {
+            if libc::fork() != 0 {
+                return; // the child goes on to exec SUMO; a failed fork: no watcher
+            }
+            for fd in 0..read {
+                libc::close(fd);
+            }
+            if libc::syscall(libc::SYS_close_range, read + 1, libc::c_uint::MAX, 0) != 0 {
+                for fd in read + 1..4096 {
+                    libc::close(fd);
+                }
+            }
+            let mut b = 0u8;
+            while libc::read(read, (&mut b as *mut u8).cast(), 1) < 0
+                && *libc::__errno_location() == libc::EINTR
+            {}
+            libc::kill(0, libc::SIGKILL);
+            libc::_exit(0);
+        }
+    }
+}
+
+#[cfg(target_os = "linux")]
+impl Drop for Lifeline {
+    fn drop(&mut self) {
+        unsafe {
+            libc::close(self.read);
+            libc::close(self.write);
+        }
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+struct Lifeline;
+
+#[cfg(not(target_os = "linux"))]
+impl Lifeline {
+    fn new() -> anyhow::Result<Lifeline> {
+        Ok(Lifeline)
+    }
+
+    fn release(self, _group: u32) {}
+}
+
+fn prepare(cmd: &mut Command, _line: &Lifeline) {
     cmd.stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
@@ -114,9 +209,11 @@ fn prepare(cmd: &mut Command) {
     #[cfg(target_os = "linux")]
     unsafe {
         use std::os::unix::process::CommandExt;
-        // SUMO dies with the thread that started it, even if cavsim is killed
-        cmd.pre_exec(|| {
+        let read = _line.read;
+        // runs after the child joined its group (std sets the group first)
+        cmd.pre_exec(move || {
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            Lifeline::fork_watcher(read);
             Ok(())
         });
     }
@@ -143,7 +240,8 @@ impl SumoProcess {
         if traci {
             cmd.args(["--remote-port", &port.to_string(), "--num-clients", "1"]);
         }
-        prepare(&mut cmd);
+        let lifeline = Lifeline::new()?;
+        prepare(&mut cmd, &lifeline);
         // register before the child exists so that Ctrl-C cannot miss it
         let mut reg = CHILDREN.lock().unwrap_or_else(|e| e.into_inner());
         let mut child = cmd
@@ -189,6 +287,7 @@ impl SumoProcess {
             stop,
             epoch,
             log: log_path,
+            _lifeline: Some(lifeline),
         })
     }
 
@@ -273,6 +372,9 @@ impl SumoProcess {
             kill_pid(self.pid);
         }
         let _ = self.child.wait();
+        if let Some(line) = self._lifeline.take() {
+            line.release(self.pid);
+        }
         self.stop.store(true, Ordering::SeqCst);
         if let Ok(mut reg) = CHILDREN.lock() {
             reg.retain(|&p| p != self.pid);

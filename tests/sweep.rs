@@ -400,3 +400,62 @@ fn merge_refuses_rows_outside_the_grid_conflicts_and_nan() {
     let err = merge(&f.join(","));
     assert!(err.contains("is not a finite number"), "{err}");
 }
+
+/// Resume checks the scenario's side files, not only its text: an edited
+/// inventory is refused by name, and the manifest records its SHA-256.
+#[test]
+fn resume_refuses_an_edited_inventory() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let inv = dir.path().join("inv.json");
+    std::fs::copy(root.join("tests/data/inventory_small.json"), &inv).unwrap();
+    let text = read(&short_scenario(dir.path()));
+    let (i, j) = (text.find("[humans]").unwrap(), text.find("[cav]").unwrap());
+    let sc = dir.path().join("inv_ring.toml");
+    std::fs::write(
+        &sc,
+        format!(
+            "{}[humans]\ninventory = \"inv.json\"\nsafety = {{ decel = 6.0, leader_decel = 6.0, min_gap = 1.0 }}\n\n{}",
+            &text[..i],
+            &text[j..]
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    sweep(&sc, &out, &[]);
+    let manifest = read(&out.join("sweep.json"));
+    let want = cavsim::data::provenance::sha256_file(&inv).unwrap();
+    assert!(
+        want.starts_with("sha256:") && manifest.contains(&want),
+        "{manifest}"
+    );
+    assert!(
+        sweep(&sc, &out, &[]).contains("9 of 9 runs already present"),
+        "an unchanged input resumes"
+    );
+
+    let mut bytes = std::fs::read(&inv).unwrap();
+    bytes.extend_from_slice(b"\n");
+    std::fs::write(&inv, bytes).unwrap();
+    let o = cavsim()
+        .arg("sweep")
+        .arg(&sc)
+        .args([
+            "--penetration",
+            "0,0.1,0.5",
+            "--seeds",
+            "3",
+            "--placement",
+            "random",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("another version of the scenario's humans.inventory file"),
+        "{err}"
+    );
+}

@@ -65,6 +65,29 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
+/// The hash of each side file, by scenario key.
+fn input_hashes(sc: &Scenario) -> anyhow::Result<std::collections::BTreeMap<String, String>> {
+    sc.side_files()
+        .into_iter()
+        .map(|(key, p)| {
+            let h = crate::data::provenance::sha256_file(&p).map_err(|m| anyhow::anyhow!(m))?;
+            Ok((key.to_string(), h))
+        })
+        .collect()
+}
+
+/// The first side file whose hash differs between two manifests of the
+/// same scenario text.
+fn changed_input(old: &Manifest, new: &Manifest) -> Option<String> {
+    if old.scenario_hash != new.scenario_hash {
+        return None;
+    }
+    new.inputs
+        .iter()
+        .find(|(k, h)| old.inputs.get(*k) != Some(h))
+        .map(|(k, _)| k.clone())
+}
+
 pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
     let mut text = std::fs::read_to_string(&args.scenario)
         .with_context(|| format!("cannot read {}", args.scenario.display()))?;
@@ -85,6 +108,7 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
         rates: sweep::parse_rates(&args.penetration)?,
         seeds: (0..args.seeds).map(|k| sc.file().seed + k).collect(),
         placement,
+        inputs: input_hashes(&sc)?,
         v_star,
     };
     let shard = args.shard.as_deref().map(sweep::parse_shard).transpose()?;
@@ -98,6 +122,17 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
     let mpath = out.join("sweep.json");
     if mpath.exists() {
         let old = sweep::read_manifest(&out)?;
+        if let Some(key) = changed_input(&old, &manifest) {
+            let why = if old.inputs.is_empty() {
+                "records no hash of its input files (an older cavsim wrote it), so its rows may come from another"
+            } else {
+                "was run on another"
+            };
+            bail!(
+                "{}: {why} version of the scenario's {key} file; use another --out",
+                mpath.display()
+            );
+        }
         if old != manifest {
             bail!(
                 "{}: holds a different sweep (scenario, grid or placement differ); use another --out",

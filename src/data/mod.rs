@@ -5,6 +5,7 @@ pub mod load;
 pub mod ngsim;
 pub mod pairfile;
 pub mod pairs;
+pub mod provenance;
 pub mod read;
 pub mod sema;
 pub mod smooth;

@@ -179,6 +179,23 @@ impl Scenario {
         }
     }
 
+    /// The files the scenario reads besides itself, each with the key that
+    /// names it, resolved.
+    pub fn side_files(&self) -> Vec<(&'static str, PathBuf)> {
+        let f = &self.file;
+        let mut v = Vec::new();
+        if let Some(p) = &f.humans.inventory {
+            v.push(("humans.inventory", self.resolve(p)));
+        }
+        if let Some(d) = f.cav.as_ref().and_then(|c| c.design.as_ref()) {
+            v.push(("cav.design", self.resolve(d)));
+        }
+        if let Some(crate::sim::LeaderProfile::Trace { file, .. }) = &f.leader {
+            v.push(("leader.file", self.resolve(file)));
+        }
+        v
+    }
+
     /// A path from the scenario, relative to the scenario file's folder.
     pub fn resolve(&self, p: &str) -> PathBuf {
         let p = Path::new(p);

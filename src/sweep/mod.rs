@@ -50,6 +50,10 @@ pub struct Manifest {
     pub rates: Vec<f64>,
     pub seeds: Vec<u64>,
     pub placement: Placement,
+    /// SHA-256 of each file the scenario reads (inventory, design, leader
+    /// trace), by its key: resume refuses a folder whose inputs changed.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub inputs: std::collections::BTreeMap<String, String>,
     /// The CAVs' `v*` when `--v-star` replaced the scenario's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v_star: Option<VStarSource>,

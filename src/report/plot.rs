@@ -60,25 +60,63 @@ pub fn speed_color(t: f64) -> RGBColor {
     RGBColor(30, 80, 200)
 }
 
-fn bounds(it: impl Iterator<Item = f64>) -> (f64, f64) {
+/// Values whose padded range is not a finite span of f64 (about 1e308 and
+/// up): plotters' search for axis ticks never ends on such a range.
+#[derive(Debug)]
+struct Unplottable(f64);
+
+impl std::fmt::Display for Unplottable {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "a value of {:e} is beyond what a plot can show", self.0)
+    }
+}
+
+impl std::error::Error for Unplottable {}
+
+fn bounds(it: impl Iterator<Item = f64>) -> anyhow::Result<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for x in it.filter(|x| x.is_finite()) {
         lo = lo.min(x);
         hi = hi.max(x);
     }
     if !lo.is_finite() {
-        return (0.0, 1.0);
+        return Ok((0.0, 1.0));
     }
     if hi - lo < 1e-12 {
         let d = lo.abs().max(1.0) * 0.05;
-        return (lo - d, hi + d);
+        return Ok((lo - d, hi + d));
     }
     let pad = 0.03 * (hi - lo);
-    (lo - pad, hi + pad)
+    let (a, b) = (lo - pad, hi + pad);
+    if !(a.is_finite() && b.is_finite() && (b - a).is_finite()) {
+        let worst = if hi.abs() > lo.abs() { hi } else { lo };
+        return Err(Unplottable(worst).into());
+    }
+    Ok((a, b))
 }
 
 fn err(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!("plotting failed: {e}")
+}
+
+/// The SVG text that `draw` writes.
+fn render(draw: impl FnOnce(&mut String) -> anyhow::Result<()>) -> anyhow::Result<String> {
+    let mut svg = String::new();
+    draw(&mut svg)?;
+    Ok(svg)
+}
+
+/// Write a drawn plot; a plot of values no axis can show is skipped with
+/// a warning instead (the data files that hold them are written).
+fn finish(path: &Path, drawn: anyhow::Result<String>) -> anyhow::Result<()> {
+    match drawn {
+        Ok(svg) => super::write_atomic(path, svg.as_bytes()),
+        Err(e) if e.downcast_ref::<Unplottable>().is_some() => {
+            eprintln!("warning: {} not drawn: {e}", path.display());
+            Ok(())
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// Curves against a common x axis.
@@ -101,14 +139,14 @@ pub fn lines_scaled(
     series: &[Series],
     log_y: bool,
 ) -> anyhow::Result<()> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 520)).into_drawing_area();
+    let drawn = render(|svg| {
+        let root = SVGBackend::with_string(svg, (900, 520)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         draw_lines(&root, title, xlabel, ylabel, series, log_y)?;
         root.present().map_err(err)?;
-    }
-    super::write_atomic(path, svg.as_bytes())
+        Ok(())
+    });
+    finish(path, drawn)
 }
 
 /// Several charts stacked vertically over a common x quantity, each
@@ -118,10 +156,9 @@ pub fn panels(
     xlabel: &str,
     charts: &[(&str, &str, Vec<Series>)],
 ) -> anyhow::Result<()> {
-    let mut svg = String::new();
-    {
+    let drawn = render(|svg| {
         let h = 320 * charts.len().max(1) as u32;
-        let root = SVGBackend::with_string(&mut svg, (900, h)).into_drawing_area();
+        let root = SVGBackend::with_string(svg, (900, h)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         for (area, (title, ylabel, series)) in
             root.split_evenly((charts.len(), 1)).iter().zip(charts)
@@ -129,8 +166,9 @@ pub fn panels(
             draw_lines(area, title, xlabel, ylabel, series, false)?;
         }
         root.present().map_err(err)?;
-    }
-    super::write_atomic(path, svg.as_bytes())
+        Ok(())
+    });
+    finish(path, drawn)
 }
 
 fn draw_lines<DB: DrawingBackend>(
@@ -147,7 +185,7 @@ fn draw_lines<DB: DrawingBackend>(
             .iter()
             .flat_map(|s| s.band.iter().flat_map(|b| [b.1, b.2]))
     };
-    let (x0, x1) = bounds(all().map(|p| p.0));
+    let (x0, x1) = bounds(all().map(|p| p.0))?;
     let tr = |y: f64| if log_y { y.log10() } else { y };
     let (y0, y1) = bounds(
         all()
@@ -155,7 +193,7 @@ fn draw_lines<DB: DrawingBackend>(
             .chain(bands())
             .filter(|y| !log_y || *y > 0.0)
             .map(tr),
-    );
+    )?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 20))
         .margin(12)
@@ -258,10 +296,9 @@ pub fn heatmap(
     ys: &[f64],
     z: &[Vec<f64>],
 ) -> anyhow::Result<()> {
-    let (zlo, zhi) = bounds(z.iter().flatten().copied());
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (640, 560)).into_drawing_area();
+    let drawn = render(|svg| {
+        let (zlo, zhi) = bounds(z.iter().flatten().copied())?;
+        let root = SVGBackend::with_string(svg, (640, 560)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let step = |v: &[f64]| if v.len() > 1 { v[1] - v[0] } else { 1.0 };
         let (dx, dy) = (step(xs), step(ys));
@@ -295,8 +332,9 @@ pub fn heatmap(
         });
         chart.draw_series(cells).map_err(err)?;
         root.present().map_err(err)?;
-    }
-    super::write_atomic(path, svg.as_bytes())
+        Ok(())
+    });
+    finish(path, drawn)
 }
 
 /// A line segment from one point to another, with the value that colours it.
@@ -312,12 +350,11 @@ pub fn colored_segments(
     segs: &[Segment],
     vrange: (f64, f64),
 ) -> anyhow::Result<()> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1000, 560)).into_drawing_area();
+    let drawn = render(|svg| {
+        let root = SVGBackend::with_string(svg, (1000, 560)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let (x0, x1) = bounds(segs.iter().flat_map(|s| [s.0 .0, s.1 .0]));
-        let (y0, y1) = bounds(segs.iter().flat_map(|s| [s.0 .1, s.1 .1]));
+        let (x0, x1) = bounds(segs.iter().flat_map(|s| [s.0 .0, s.1 .0]))?;
+        let (y0, y1) = bounds(segs.iter().flat_map(|s| [s.0 .1, s.1 .1]))?;
         let cap = format!(
             "{title} (colour: speed, dark red {:.1} .. blue {:.1} m/s)",
             vrange.0, vrange.1
@@ -346,6 +383,41 @@ pub fn colored_segments(
             }))
             .map_err(err)?;
         root.present().map_err(err)?;
+        Ok(())
+    });
+    finish(path, drawn)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values near f64::MAX used to hang plotters' tick search; now the
+    /// plot is skipped, and ordinary large values still plot.
+    #[test]
+    fn unplottable_values_skip_the_plot() {
+        let d = tempfile::tempdir().unwrap();
+        for (i, big) in [1e300, f64::MAX, -f64::MAX].into_iter().enumerate() {
+            let p = d.path().join(format!("{i}.svg"));
+            let s = Series::new("a", vec![(0.0, 0.0), (1.0, big)]);
+            lines(&p, "t", "x", "y", &[s]).unwrap();
+            assert_eq!(p.exists(), i == 0, "{big:e}");
+            let p = d.path().join(format!("x{i}.svg"));
+            let s = Series::new("a", vec![(-big, 0.0), (big, 1.0)]);
+            lines(&p, "t", "x", "y", &[s]).unwrap();
+            assert!(!p.exists() || i == 0, "{big:e}");
+        }
+        let p = d.path().join("h.svg");
+        heatmap(
+            &p,
+            "t",
+            "x",
+            "y",
+            &[0.0, 1.0],
+            &[0.0],
+            &[vec![0.0, f64::MAX]],
+        )
+        .unwrap();
+        assert!(!p.exists());
     }
-    super::write_atomic(path, svg.as_bytes())
 }

@@ -52,20 +52,23 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = Cli::parse();
+    // a command that fails leaves no partial set of files (sweeps keep
+    // their rows to resume; SUMO runs keep the trajectories recorded)
+    use cavsim::data::write::staged;
     let res = match &cli.cmd {
-        Cmd::Run(a) => cli::run::execute(a),
+        Cmd::Run(a) => staged(|| cli::run::execute(a)),
         Cmd::Check(a) => cli::run::check(a),
         Cmd::Bench(a) => cli::bench::execute(a),
-        Cmd::Stability(a) => cli::stability::execute(a),
-        Cmd::Design(a) => cli::design::execute(a),
+        Cmd::Stability(a) => staged(|| cli::stability::execute(a)),
+        Cmd::Design(a) => staged(|| cli::design::execute(a)),
         Cmd::Sweep(a) => cli::sweep::execute(a),
-        Cmd::Merge(a) => cli::sweep::merge(a),
-        Cmd::Smooth(a) => cli::smooth::execute(a),
-        Cmd::Pairs(a) => cli::pairs::execute(a),
-        Cmd::Spectra(a) => cli::spectra::execute(a),
-        Cmd::Calibrate(a) => cli::calibrate::execute(a),
+        Cmd::Merge(a) => staged(|| cli::sweep::merge(a)),
+        Cmd::Smooth(a) => staged(|| cli::smooth::execute(a)),
+        Cmd::Pairs(a) => staged(|| cli::pairs::execute(a)),
+        Cmd::Spectra(a) => staged(|| cli::spectra::execute(a)),
+        Cmd::Calibrate(a) => staged(|| cli::calibrate::execute(a)),
         Cmd::Sumo(a) => cli::sumo::execute(a),
-        Cmd::Verify(a) => cli::verify::execute(a),
+        Cmd::Verify(a) => staged(|| cli::verify::execute(a)),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

@@ -88,6 +88,35 @@ fn changed_input(old: &Manifest, new: &Manifest) -> Option<String> {
         .map(|(k, _)| k.clone())
 }
 
+/// A new folder gets the manifest; an old one must hold the same sweep,
+/// on the same versions of its input files.
+fn check_or_write_manifest(out: &Path, manifest: &Manifest) -> anyhow::Result<()> {
+    let mpath = out.join("sweep.json");
+    if mpath.exists() {
+        let old = sweep::read_manifest(out)?;
+        if let Some(key) = changed_input(&old, manifest) {
+            let why = if old.inputs.is_empty() {
+                "records no hash of its input files (an older cavsim wrote it), so its rows may come from another"
+            } else {
+                "was run on another"
+            };
+            bail!(
+                "{}: {why} version of the scenario's {key} file; use another --out",
+                mpath.display()
+            );
+        }
+        if old != *manifest {
+            bail!(
+                "{}: holds a different sweep (scenario, grid or placement differ); use another --out",
+                mpath.display()
+            );
+        }
+    } else {
+        crate::report::write_json(&mpath, manifest)?;
+    }
+    Ok(())
+}
+
 pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
     let mut text = std::fs::read_to_string(&args.scenario)
         .with_context(|| format!("cannot read {}", args.scenario.display()))?;
@@ -119,29 +148,7 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let _lock = sweep::lock::FolderLock::take(&out, "sweep")?;
     crate::report::remove_stale_temps(&out);
-    let mpath = out.join("sweep.json");
-    if mpath.exists() {
-        let old = sweep::read_manifest(&out)?;
-        if let Some(key) = changed_input(&old, &manifest) {
-            let why = if old.inputs.is_empty() {
-                "records no hash of its input files (an older cavsim wrote it), so its rows may come from another"
-            } else {
-                "was run on another"
-            };
-            bail!(
-                "{}: {why} version of the scenario's {key} file; use another --out",
-                mpath.display()
-            );
-        }
-        if old != manifest {
-            bail!(
-                "{}: holds a different sweep (scenario, grid or placement differ); use another --out",
-                mpath.display()
-            );
-        }
-    } else {
-        crate::report::write_json(&mpath, &manifest)?;
-    }
+    check_or_write_manifest(&out, &manifest)?;
     let csv = out.join("sweep.csv");
     let existing = sweep::read_rows(&csv, true)?;
     let done: HashSet<_> = existing.iter().map(|r| r.key()).collect();

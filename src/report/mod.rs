@@ -40,7 +40,8 @@ pub fn process_alive(pid: u32) -> bool {
 }
 
 /// Write a file through a temporary sibling and a rename, so that a reader
-/// never sees half a file and a failed run leaves none.
+/// never sees half a file and a failed run leaves none (inside
+/// `data::write::staged`, the rename waits for the whole set).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let dir = path
         .parent()
@@ -57,7 +58,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        crate::data::write::place(&tmp, path)
     })();
     if res.is_err() {
         let _ = std::fs::remove_file(&tmp);

@@ -26,12 +26,13 @@ pub struct DesignArgs {
     /// Folder for the heatmaps and |T(jw)| curves.
     #[arg(long)]
     pub plots: Option<PathBuf>,
-    /// Upper ends of the k1, k2, k3 axes.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![2.0, 4.0, 4.0])]
+    /// Upper ends of the k1, k2, k3 axes, comma-separated (k1 in 1/s^2, k2 and
+    /// k3 in 1/s; the CAV law of docs/model.md).
+    #[arg(long, value_delimiter = ',', value_name = "K1,K2,K3", default_value = "2,4,4")]
     pub k_max: Vec<f64>,
     /// Lower ends of the k1, k2, k3 axes, e.g. `0.05,0,0` to keep a gap term
     /// (a ring needs one to keep its flow; results/design.md).
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.0, 0.0])]
+    #[arg(long, value_delimiter = ',', value_name = "K1,K2,K3", default_value = "0,0,0")]
     pub k_min: Vec<f64>,
     /// Grid points per gain axis.
     #[arg(long, default_value_t = 50)]
@@ -39,6 +40,8 @@ pub struct DesignArgs {
     /// Frequencies in the band.
     #[arg(long, default_value_t = 400)]
     pub freqs: usize,
+    /// Frequency band of the counts: union = (0, max_i w0_i], every frequency at
+    /// which some human amplifies; eq30 = (0, min_i w0_i], only where all do (Eq. 30).
     #[arg(long, value_enum, default_value_t = Band::Union)]
     pub band: Band,
     /// Humans behind the CAV per drawn sequence.
@@ -53,6 +56,7 @@ pub struct DesignArgs {
     /// Fresh sequences for the reported distribution of n* at the optimum.
     #[arg(long, default_value_t = 200)]
     pub report_draws: usize,
+    /// Seed of the drawn human sequences (recorded in design.json).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// CAV time headway lambda2 (s).

@@ -1,5 +1,7 @@
-//! The command implementations behind `main.rs`, one file per command.
+//! The command line (`app`) and the command implementations behind it,
+//! one file per command.
 
+pub mod app;
 pub mod bench;
 pub mod calibrate;
 pub mod design;

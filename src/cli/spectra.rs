@@ -32,6 +32,7 @@ pub struct SpectraArgs {
     /// Overlap of consecutive segments, in [0, 1).
     #[arg(long, default_value_t = 0.5)]
     pub overlap: f64,
+    /// Taper of each Welch segment: hann (low leakage) or rect (none).
     #[arg(long, value_enum, default_value_t = Window::Hann)]
     pub window: Window,
     /// What is removed from each segment before the taper.

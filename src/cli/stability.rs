@@ -116,6 +116,8 @@ pub struct StabilityArgs {
     /// Frequencies in the band.
     #[arg(long, default_value_t = 400)]
     pub freqs: usize,
+    /// Frequency band of the counts: union = (0, max_i w0_i], every frequency at
+    /// which some human amplifies; eq30 = (0, min_i w0_i], only where all do (Eq. 30).
     #[arg(long, value_enum, default_value_t = Band::Union)]
     pub band: Band,
     /// `paper`: the CAV's v* constant; `heard`: heard as --v-star says

@@ -81,8 +81,10 @@ pub enum Mode {
         /// Ring sizes (vehicles; one CAV per 22).
         #[arg(long, value_delimiter = ',', default_value = "22,200")]
         vehicles: Vec<usize>,
+        /// Steps per timed run (of 0.1 s).
         #[arg(long, default_value_t = 3000)]
         steps: u64,
+        /// Timed runs per size and client; the median is reported.
         #[arg(long, default_value_t = 3)]
         repeats: usize,
         /// Python with SUMO's traci (default: sumo/.venv's, else python3).
@@ -94,6 +96,7 @@ pub enum Mode {
         /// Folder of bench.json; default results/sumo_bench/.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// The sumo binary (default: $SUMO_BINARY, then sumo/.venv, then PATH).
         #[arg(long)]
         sumo: Option<PathBuf>,
     },

@@ -21,6 +21,8 @@ pub struct SweepArgs {
     /// Seeds per rate: the scenario's seed, seed+1, ...
     #[arg(long, default_value_t = 20)]
     pub seeds: u64,
+    /// Where the CAVs go on the ring: evenly spaced, at random places (drawn
+    /// per seed) or in one block of consecutive vehicles at a random start.
     #[arg(long, value_enum, default_value = "uniform")]
     pub placement: PlacementArg,
     /// Output folder; default: results/<scenario name>_sweep/.
@@ -61,6 +63,8 @@ pub struct MergeArgs {
     /// Sweep folders (shards) to combine.
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
+    /// Folder of the combined sweep (sweep.json, sweep.csv, summary, plot);
+    /// refused if it holds another sweep.
     #[arg(long)]
     pub out: PathBuf,
 }

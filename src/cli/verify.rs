@@ -54,6 +54,7 @@ pub struct PlatoonArgs {
     /// Seconds per human the head holds its last speed after the record.
     #[arg(long, default_value_t = 3.0)]
     pub lag_per_vehicle: f64,
+    /// Bootstrap resamples of the intervals.
     #[arg(long, default_value_t = 2000)]
     pub bootstrap: usize,
     /// Output folder; default: results/verify/<scenario name>/.
@@ -71,8 +72,10 @@ pub struct RingArgs {
     /// Speed std (m/s) below which the ring counts as stabilised.
     #[arg(long, default_value_t = 0.5)]
     pub threshold: f64,
+    /// Bootstrap resamples of the intervals.
     #[arg(long, default_value_t = 2000)]
     pub bootstrap: usize,
+    /// Seed of the bootstrap resampling.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Write the comparison as JSON here as well.

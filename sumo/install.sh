@@ -27,17 +27,19 @@ command -v "$python" >/dev/null 2>&1 || {
 lock="$here/.install.lock"
 install_it() {
     if find_bin >/dev/null; then return 0; fi
-    echo "install.sh: installing eclipse-sumo==$version into $venv" >&2
+    echo "install.sh: installing eclipse-sumo==$version from PyPI into $venv (about 530 MB; 20-60 s)" >&2
     # a half-finished earlier attempt has no binary: start over
     rm -rf "$venv"
-    "$python" -m venv "$venv"
-    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check "eclipse-sumo==$version" >&2 || {
+    "$python" -m venv "$venv" >&2 || {
+        rm -rf "$venv"; echo "install.sh: cannot create a venv with $python (Debian: apt-get install python3-venv)" >&2; exit 1; }
+    # pip's own lines (collecting, downloading with its size, installing) are the progress
+    "$venv/bin/python" -m pip install --disable-pip-version-check --progress-bar off "eclipse-sumo==$version" >&2 || {
         rm -rf "$venv"; echo "install.sh: pip could not install eclipse-sumo==$version" >&2; exit 1; }
 }
 
 if command -v flock >/dev/null 2>&1; then
     (
-        flock 9
+        flock -n 9 || { echo "install.sh: another install is running; waiting for it" >&2; flock 9; }
         install_it
     ) 9>"$lock"
 else

@@ -537,7 +537,7 @@ fn run_without_a_file_uses_the_embedded_sugiyama_ring() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let dir = tmp.path().join("results/sugiyama_ring");
+    let dir = tmp.path().join("out/sugiyama_ring");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     // the same run as the shipped file

@@ -11,6 +11,7 @@ use sumo_support::*;
 const TOL: f64 = 1e-7;
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn compat_matches_sumo_on_the_stop_and_go_ring() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -79,6 +80,7 @@ fn compat_matches_sumo_on_the_stop_and_go_ring() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn compat_matches_sumo_on_the_uniform_ring() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -101,6 +103,7 @@ fn compat_matches_sumo_on_the_uniform_ring() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn ballistic_difference_is_reported() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -114,6 +117,7 @@ fn ballistic_difference_is_reported() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn refuses_humans_sumo_does_not_have() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -126,6 +130,7 @@ fn refuses_humans_sumo_does_not_have() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn refuses_humans_with_a_reaction_delay() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -143,6 +148,7 @@ fn refuses_humans_with_a_reaction_delay() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn refuses_humans_with_cavsims_safety_rule_or_noise() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -165,6 +171,7 @@ fn refuses_humans_with_cavsims_safety_rule_or_noise() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn per_vehicle_parameters_map_to_their_own_types() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -184,6 +191,7 @@ fn per_vehicle_parameters_map_to_their_own_types() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn compat_matches_sumo_on_a_straight_platoon() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -199,6 +207,7 @@ fn compat_matches_sumo_on_a_straight_platoon() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn compat_matches_sumo_krauss_on_the_ring() {
     // SUMO's default model, natively in SUMO: one car pushed to 2.65 m
     // behind its leader (0.15 m past minGap), so that it brakes beyond decel
@@ -230,6 +239,7 @@ fn compat_matches_sumo_krauss_on_the_ring() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn compat_matches_sumo_krauss_behind_a_hard_braking_head() {
     // the head brakes at 6 m/s^2, beyond the followers' decel of 4.5: the
     // safe speed's emergency branch decides their braking
@@ -285,6 +295,7 @@ fn leader_only_gap(p: &std::path::Path, dir: &std::path::Path) -> f64 {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn compat_sees_past_the_leader_as_sumo_does() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -314,6 +325,7 @@ fn compat_sees_past_the_leader_as_sumo_does() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn compat_matches_sumo_in_a_fast_stop_and_go_ring() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();

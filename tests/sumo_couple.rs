@@ -7,6 +7,7 @@ use cavsim::sumo::couple::{couple, CoupleOptions};
 use sumo_support::*;
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn coupled_ring_stays_closed_for_300_s_and_matches_cavsim() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -46,6 +47,7 @@ fn coupled_ring_stays_closed_for_300_s_and_matches_cavsim() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn coupled_ring_with_a_v_star_heard_from_ahead_matches_cavsim() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -71,6 +73,7 @@ fn coupled_ring_with_a_v_star_heard_from_ahead_matches_cavsim() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn couple_refuses_fvdm_humans() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -81,6 +84,7 @@ fn couple_refuses_fvdm_humans() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn raw_client_gives_the_same_coupled_run_as_traci_rs() {
     let Some(sumo) = sumo() else { return };
     let sc = Scenario::load(&scenario("idm_ring_one_cav.toml")).unwrap();
@@ -105,6 +109,7 @@ fn raw_client_gives_the_same_coupled_run_as_traci_rs() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn coupled_straight_platoon_with_cavs_matches_cavsim() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();

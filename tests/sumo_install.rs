@@ -116,6 +116,7 @@ fn command_line_names_the_missing_sumo() {
 /// A relative `--sumo` names the binary from where cavsim was started,
 /// although SUMO's runs happen in the output folder.
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn a_relative_sumo_path_is_resolved_before_the_run() {
     let Some(s) = sumo_support::sumo() else {
         return;

@@ -114,6 +114,7 @@ fn partial_rows(dir: &Path) -> usize {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn killing_sumo_mid_run_gives_a_clear_error_and_keeps_the_rows() {
     if sumo().is_none() {
         return;
@@ -136,6 +137,7 @@ fn killing_sumo_mid_run_gives_a_clear_error_and_keeps_the_rows() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn a_hanging_sumo_is_killed_after_the_timeout() {
     if sumo().is_none() {
         return;
@@ -158,6 +160,7 @@ fn a_hanging_sumo_is_killed_after_the_timeout() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn ctrl_c_stops_sumo_and_keeps_the_rows() {
     if sumo().is_none() {
         return;
@@ -179,6 +182,7 @@ fn ctrl_c_stops_sumo_and_keeps_the_rows() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn raw_client_handles_a_dead_and_a_hanging_sumo() {
     if sumo().is_none() {
         return;
@@ -209,6 +213,7 @@ fn raw_client_handles_a_dead_and_a_hanging_sumo() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn a_killed_cavsim_takes_sumo_with_it() {
     if sumo().is_none() {
         return;
@@ -272,6 +277,7 @@ fn child_with(parent: u32, arg: &str) -> u32 {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn a_killed_cavsim_takes_a_wrapped_sumo_with_it() {
     if sumo().is_none() {
         return;

@@ -8,6 +8,7 @@ use cavsim::sumo::mirror::{mirror, MirrorOptions};
 use sumo_support::*;
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn mirrored_fvdm_ring_follows_cavsim_and_gets_sumo_emissions() {
     let Some(sumo) = sumo() else { return };
     let wave_dir = tempfile::tempdir().unwrap();
@@ -70,6 +71,7 @@ fn mirrored_fvdm_ring_follows_cavsim_and_gets_sumo_emissions() {
 }
 
 #[test]
+#[cfg_attr(cavsim_skip_sumo, ignore = "needs SUMO; CAVSIM_SKIP_SUMO=1")]
 fn mirrored_straight_platoon_follows_its_leader_profile() {
     let Some(sumo) = sumo() else { return };
     let dir = tempfile::tempdir().unwrap();

@@ -57,7 +57,7 @@ pub struct CompletionsArgs {
 #[derive(clap::Args, Debug)]
 pub struct ManArgs {
     /// Folder for cavsim.1 and cavsim-COMMAND.1 (read with `man -l cavsim.1`).
-    #[arg(long, default_value = "man")]
+    #[arg(long, default_value = "out/man")]
     pub out: std::path::PathBuf,
 }
 

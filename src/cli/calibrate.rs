@@ -31,7 +31,7 @@ pub struct CalibrateArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Inventory file to write.
-    #[arg(long, default_value = "inventory.json")]
+    #[arg(long, default_value = "out/inventory.json")]
     pub out: PathBuf,
     /// Folder for plots (GA progress and headways of one pair, F_mix distribution).
     #[arg(long)]

@@ -21,18 +21,28 @@ pub struct DesignArgs {
     #[arg(long, default_value_t = 2.0)]
     pub eta: f64,
     /// Output file (read by a scenario's `[cav] design = "..."`).
-    #[arg(long, default_value = "design.json")]
+    #[arg(long, default_value = "out/design.json")]
     pub out: PathBuf,
     /// Folder for the heatmaps and |T(jw)| curves.
     #[arg(long)]
     pub plots: Option<PathBuf>,
     /// Upper ends of the k1, k2, k3 axes, comma-separated (k1 in 1/s^2, k2 and
     /// k3 in 1/s; the CAV law of docs/model.md).
-    #[arg(long, value_delimiter = ',', value_name = "K1,K2,K3", default_value = "2,4,4")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "K1,K2,K3",
+        default_value = "2,4,4"
+    )]
     pub k_max: Vec<f64>,
     /// Lower ends of the k1, k2, k3 axes, e.g. `0.05,0,0` to keep a gap term
     /// (a ring needs one to keep its flow; results/design.md).
-    #[arg(long, value_delimiter = ',', value_name = "K1,K2,K3", default_value = "0,0,0")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "K1,K2,K3",
+        default_value = "0,0,0"
+    )]
     pub k_min: Vec<f64>,
     /// Grid points per gain axis.
     #[arg(long, default_value_t = 50)]

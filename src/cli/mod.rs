@@ -19,6 +19,16 @@ use crate::model::VStarSource;
 use crate::stability::Hearing;
 use anyhow::Context;
 
+/// Where a command writes when not told (`--out`): under `out/` in the
+/// current folder, which git ignores, so that no default lands in the
+/// committed reference results of `results/`.
+pub fn default_out(rel: impl AsRef<std::path::Path>) -> std::path::PathBuf {
+    std::path::Path::new(DEFAULT_OUT_ROOT).join(rel)
+}
+
+/// The root of every default output (README, "Where outputs go").
+pub const DEFAULT_OUT_ROOT: &str = "out";
+
 /// `f` on a pool of `threads` workers, or as called (rayon's global pool,
 /// all cores) without a thread count.
 pub fn on_threads<T: Send>(

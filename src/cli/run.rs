@@ -15,7 +15,7 @@ pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/sugiyama_ring.t
 pub struct RunArgs {
     /// Scenario file (TOML); default: the embedded scenarios/sugiyama_ring.toml.
     pub scenario: Option<PathBuf>,
-    /// Output folder; default: results/<scenario name>/.
+    /// Output folder; default: out/<scenario name>/.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Seed of every random draw (default: the scenario's `seed`).
@@ -43,7 +43,7 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| Path::new("results").join(&sc.name));
+        .unwrap_or_else(|| super::default_out(&sc.name));
     let res = run_scenario(&sc, args.seed, &out, true)?;
     let s = &res.summary;
     println!(

@@ -52,7 +52,7 @@ pub struct SmoothArgs {
     /// Raw NGSIM trajectories (18-column CSV with header, or the official .txt).
     pub input: PathBuf,
     /// Smoothed output, in the input's format and units
-    /// (default: <input name>_smoothed.<ext> in the current folder).
+    /// (default: out/<input name>_smoothed.<ext>).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Draw speed and acceleration histograms (raw against smoothed) here.
@@ -159,7 +159,7 @@ fn default_out(input: &Path) -> PathBuf {
         .extension()
         .map(|s| format!(".{}", s.to_string_lossy()))
         .unwrap_or_default();
-    PathBuf::from(format!("{stem}_smoothed{ext}"))
+    super::default_out(format!("{stem}_smoothed{ext}"))
 }
 
 /// Index of `vehicle`, or of the trajectory with the most rows.

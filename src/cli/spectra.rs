@@ -54,7 +54,7 @@ pub struct SpectraArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Output folder (spectra.csv, spectra.json, plots).
-    #[arg(long, default_value = "spectra")]
+    #[arg(long, default_value = "out/spectra")]
     pub out: PathBuf,
     /// Compare an inventory's fitted drivers with the data instead: each
     /// driver is replayed behind its pair's leader (found by pair id in the

@@ -17,7 +17,7 @@ pub struct SumoArgs {
 pub struct Common {
     /// Scenario file (TOML).
     pub scenario: PathBuf,
-    /// Output folder; default: results/<scenario name>/sumo_<mode>/.
+    /// Output folder; default: out/<scenario name>/sumo_<mode>/.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Seed of every random draw (default: the scenario's `seed`).
@@ -93,7 +93,7 @@ pub enum Mode {
         /// Skip the Python client.
         #[arg(long)]
         no_python: bool,
-        /// Folder of bench.json; default results/sumo_bench/.
+        /// Folder of bench.json; default out/sumo_bench/.
         #[arg(long)]
         out: Option<PathBuf>,
         /// The sumo binary (default: $SUMO_BINARY, then sumo/.venv, then PATH).
@@ -113,11 +113,9 @@ fn find_sumo(c: &Common) -> anyhow::Result<locate::SumoInstall> {
 }
 
 fn out_dir(c: &Common, sc: &Scenario, mode: &str) -> PathBuf {
-    c.out.clone().unwrap_or_else(|| {
-        Path::new("results")
-            .join(&sc.name)
-            .join(format!("sumo_{mode}"))
-    })
+    c.out
+        .clone()
+        .unwrap_or_else(|| super::default_out(&sc.name).join(format!("sumo_{mode}")))
 }
 
 /// What every mode does first: the scenario, checked for what `mode` refuses
@@ -322,7 +320,7 @@ fn run_bench(
 ) -> anyhow::Result<()> {
     let s = locate::find(sumo)?;
     eprintln!("using {}", s.describe());
-    let out = out.map_or_else(|| PathBuf::from("results/sumo_bench"), Path::to_path_buf);
+    let out = out.map_or_else(|| super::default_out("sumo_bench"), Path::to_path_buf);
     let py = (!no_python).then(|| python.map_or_else(bench::default_python, Path::to_path_buf));
     // SUMO files and trajectories of the runs go to a scratch folder
     let work = std::env::temp_dir().join(format!("cavsim_sumo_bench_{}", std::process::id()));

@@ -25,7 +25,7 @@ pub struct SweepArgs {
     /// per seed) or in one block of consecutive vehicles at a random start.
     #[arg(long, value_enum, default_value = "uniform")]
     pub placement: PlacementArg,
-    /// Output folder; default: results/<scenario name>_sweep/.
+    /// Output folder; default: out/<scenario name>_sweep/.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Worker threads (default: all cores).
@@ -148,7 +148,7 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| Path::new("results").join(format!("{}_sweep", sc.name)));
+        .unwrap_or_else(|| super::default_out(format!("{}_sweep", sc.name)));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let _lock = sweep::lock::FolderLock::take(&out, "sweep")?;
     crate::report::remove_stale_temps(&out);

@@ -57,7 +57,7 @@ pub struct PlatoonArgs {
     /// Bootstrap resamples of the intervals.
     #[arg(long, default_value_t = 2000)]
     pub bootstrap: usize,
-    /// Output folder; default: results/verify/<scenario name>/.
+    /// Output folder; default: out/verify/<scenario name>/.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -138,7 +138,7 @@ fn execute_platoon(p: &PlatoonArgs) -> anyhow::Result<()> {
     let out = p
         .out
         .clone()
-        .unwrap_or_else(|| Path::new("results/verify").join(&sc.name));
+        .unwrap_or_else(|| super::default_out("verify").join(&sc.name));
     let start = std::time::Instant::now();
     let bar = Mutex::new(Progress::new(1000, "verify platoon"));
     let tick = |f: f64| bar.lock().unwrap().set((f * 1000.0) as u64);

@@ -35,7 +35,7 @@ impl Scenario {
         self.validate_realism()
     }
 
-    /// The name picks the default output folder (`results/<name>`), so it
+    /// The name picks the default output folder (`out/<name>`), so it
     /// must be one plain folder name: never a path out of `results/`.
     fn validate_name(&self) -> Result<(), ScenarioError> {
         let n = &self.name;

@@ -208,8 +208,9 @@ pub fn find(explicit: Option<&Path>) -> anyhow::Result<SumoInstall> {
         (p, "PATH")
     } else {
         bail!(
-            "SUMO not found: give --sumo PATH or set $SUMO_BINARY, or install it with {} \
-             (eclipse-sumo 1.28.0 from PyPI into {})",
+            "SUMO not found: give --sumo PATH or set $SUMO_BINARY, or add --install to let \
+             cavsim install it ({}: eclipse-sumo 1.28.0 from PyPI into {}, about 530 MB; \
+             needs python3 with venv)",
             sumo_dir.join("install.sh").display(),
             sumo_dir.join(".venv").display()
         );
@@ -248,15 +249,29 @@ pub fn find_or_install(explicit: Option<&Path>) -> anyhow::Result<SumoInstall> {
     if !script.is_file() {
         bail!("SUMO not found and {} is missing", script.display());
     }
-    let out = Command::new("sh")
+    let mut child = Command::new("sh")
         .arg(&script)
-        .output()
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
         .with_context(|| format!("cannot run {}", script.display()))?;
-    if !out.status.success() {
+    // pip's progress reaches the user as it comes; the lines are kept for
+    // the error message
+    let mut said = Vec::new();
+    if let Some(err) = child.stderr.take() {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            eprintln!("  {line}");
+            said.push(line);
+        }
+    }
+    let status = child.wait().context("waiting for install.sh")?;
+    if !status.success() {
+        let tail = said.len().saturating_sub(5);
         bail!(
             "SUMO not found and {} could not install it: {}",
             script.display(),
-            String::from_utf8_lossy(&out.stderr).trim()
+            said[tail..].join("\n").trim()
         );
     }
     find(explicit)

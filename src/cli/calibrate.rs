@@ -111,6 +111,9 @@ pub struct CalibrateArgs {
     /// Skip malformed input rows instead of failing.
     #[arg(long)]
     pub skip_bad: bool,
+    /// Print the inventory as JSON on stdout (the report goes to stderr).
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -203,6 +206,7 @@ pub fn settings(args: &CalibrateArgs) -> anyhow::Result<Settings> {
 }
 
 pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
+    let json = super::json::JsonOut::start(args.json)?;
     let settings = settings(args)?;
     let opts = PairOptions {
         format: args.format,
@@ -271,7 +275,7 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
             calibrate::dynamics::compare(&ds, &settings.spectra)
         );
     }
-    Ok(())
+    json.print(&inv)
 }
 
 /// The pairs of every input in order (the first `--limit`); each input needs one.

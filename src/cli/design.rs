@@ -104,6 +104,9 @@ pub struct DesignArgs {
     /// gains recomputed at its equilibrium for each (as --speed does).
     #[arg(long, value_delimiter = ',', conflicts_with_all = ["speed", "headway"])]
     pub speeds: Vec<f64>,
+    /// Print design.json on stdout (the report goes to stderr).
+    #[arg(long)]
+    pub json: bool,
 }
 
 impl DesignArgs {
@@ -203,6 +206,7 @@ impl DesignArgs {
 }
 
 pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
+    let json = super::json::JsonOut::start(args.json)?;
     let settings = args.settings()?;
     if let Some(v) = args.speeds.iter().find(|v| !(**v >= 0.0 && v.is_finite())) {
         anyhow::bail!("--speeds: every speed must be >= 0 m/s, found {v}");
@@ -299,7 +303,7 @@ pub fn execute(args: &DesignArgs) -> anyhow::Result<()> {
         d.draws, d.n_stable.min, d.n_stable.p10, d.n_stable.median, d.n_stable.max, d.n_se.min, d.n_se.p10, d.n_se.median, d.n_se.max
     );
     println!("search {:.2} s; wrote {}", rep.seconds, args.out.display());
-    Ok(())
+    json.print(&rep)
 }
 
 /// Figure 8 (heatmaps over each pair of gains, the third at its optimum)

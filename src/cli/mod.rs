@@ -5,6 +5,7 @@ pub mod app;
 pub mod bench;
 pub mod calibrate;
 pub mod design;
+pub mod json;
 pub mod pairs;
 pub mod progress;
 pub mod run;

@@ -21,6 +21,9 @@ pub struct RunArgs {
     /// Seed of every random draw (default: the scenario's `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Print summary.json on stdout (the rest goes to stderr).
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -32,13 +35,20 @@ pub struct CheckArgs {
 /// The result of one scenario run, as `cavsim run` reports it.
 pub struct RunResult {
     pub summary: crate::sim::metrics::Summary,
+    /// What summary.json holds.
+    pub json: serde_json::Value,
     pub out: PathBuf,
 }
 
 pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
+    let json = super::json::JsonOut::start(args.json)?;
     let sc = match &args.scenario {
         Some(p) => Scenario::load(p)?,
-        None => Scenario::parse(DEFAULT_SCENARIO, Path::new("<embedded>/sugiyama_ring.toml"))?,
+        None => {
+            let name = "<embedded>/sugiyama_ring.toml";
+            crate::data::provenance::record_bytes(name, DEFAULT_SCENARIO.as_bytes());
+            Scenario::parse(DEFAULT_SCENARIO, Path::new(name))?
+        }
     };
     let out = args
         .out
@@ -64,7 +74,7 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(w) = collision_warning(&sc.name, s) {
         eprintln!("{w}");
     }
-    Ok(())
+    json.print(&res.json)
 }
 
 /// The warning `run` prints when its run collided, naming it.
@@ -114,10 +124,11 @@ pub fn run_scenario(
         "cav_indices": b.cav_indices,
         "update": b.sim.rule,
     });
-    write_run(out, &b.sim, &summary, extra, &traj, b.plots)
+    let json = write_run(out, &b.sim, &summary, extra, &traj, b.plots)
         .with_context(|| format!("writing results to {}", out.display()))?;
     Ok(RunResult {
         summary,
+        json,
         out: out.to_path_buf(),
     })
 }

@@ -69,6 +69,10 @@ pub struct SpectraArgs {
     pub no_smooth: bool,
     #[command(flatten)]
     pub read: ReadArgs,
+    /// Print spectra.json (or spectra_inventory.json) on stdout (the report
+    /// goes to stderr).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `LO-HI,LO-HI,...` as bands.
@@ -133,10 +137,11 @@ pub fn read_all(
 }
 
 pub fn execute(a: &SpectraArgs) -> anyhow::Result<()> {
+    let json = super::json::JsonOut::start(a.json)?;
     let s = settings(a)?;
     let pairs = read_all(&a.input, &a.read, a.no_smooth)?;
     if let Some(inv) = &a.inventory {
-        return inventory(inv, &pairs, &s, &a.out, !a.no_plots);
+        return json.print(&inventory(inv, &pairs, &s, &a.out, !a.no_plots)?);
     }
     let sv = survey(&pairs, &s)?;
     if sv.rows.is_empty() {
@@ -155,9 +160,9 @@ pub fn execute(a: &SpectraArgs) -> anyhow::Result<()> {
     );
     emit!("{}", pooled_table(&sv.pooled, Some(&sv.null)));
     emit!("{}", chains_text(&sv));
-    write_outputs(&a.out, &sv, !a.no_plots)?;
+    let doc = write_outputs(&a.out, &sv, !a.no_plots)?;
     emit!("wrote {}", a.out.display());
-    Ok(())
+    json.print(&doc)
 }
 
 /// The pooled table, with the null's gain and ratio beside the data's.
@@ -214,7 +219,9 @@ fn chains_text(sv: &Survey) -> String {
     t
 }
 
-fn write_outputs(dir: &Path, sv: &Survey, plots: bool) -> anyhow::Result<()> {
+/// Write spectra.csv, spectra.json and the plots; returns what spectra.json
+/// holds.
+fn write_outputs(dir: &Path, sv: &Survey, plots: bool) -> anyhow::Result<serde_json::Value> {
     // the JSON keeps everything but the per-pair rows, which the CSV holds
     let json = serde_json::json!({
         "format": "cavsim-spectra/1",
@@ -229,16 +236,17 @@ fn write_outputs(dir: &Path, sv: &Survey, plots: bool) -> anyhow::Result<()> {
     });
     // everything is rendered before the first file is written
     let csv = rows_csv(sv);
-    let json = serde_json::to_string_pretty(&json).context("cannot encode spectra.json")? + "\n";
+    let json = crate::report::with_provenance(&json)?;
+    let text = serde_json::to_string_pretty(&json).context("cannot encode spectra.json")? + "\n";
     crate::report::write_atomic(&dir.join("spectra.csv"), csv.as_bytes())?;
-    crate::report::write_atomic(&dir.join("spectra.json"), json.as_bytes())?;
+    crate::report::write_atomic(&dir.join("spectra.json"), text.as_bytes())?;
     if plots {
         plot_gains(&dir.join("gain_by_band.svg"), &sv.pooled, &sv.null)?;
         if !sv.chains.is_empty() {
             plot_chains(&dir.join("std_along_chains.svg"), sv)?;
         }
     }
-    Ok(())
+    Ok(json)
 }
 
 fn rows_csv(sv: &Survey) -> String {
@@ -353,7 +361,7 @@ fn inventory(
     s: &Settings,
     out: &Path,
     plots: bool,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<serde_json::Value> {
     use crate::calibrate::dynamics::{compare, dynamics};
     let inv = crate::inventory::Inventory::read(path)?;
     let rule: crate::sim::UpdateRule = inv
@@ -406,13 +414,14 @@ fn inventory(
         "comparison": c,
         "drivers": rows.iter().map(|(id, d)| serde_json::json!({"pair_id": id, "dynamics": d})).collect::<Vec<_>>(),
     });
+    let json = crate::report::with_provenance(&json)?;
     let text = serde_json::to_string_pretty(&json).context("cannot encode the comparison")? + "\n";
     crate::report::write_atomic(&out.join("spectra_inventory.json"), text.as_bytes())?;
     if plots {
         plot_data_vs_model(&out.join("data_vs_model.svg"), &c)?;
     }
     emit!("wrote {}", out.join("spectra_inventory.json").display());
-    Ok(())
+    Ok(json)
 }
 
 /// The data's band gains beside the replayed drivers' (results/dynamics.md).

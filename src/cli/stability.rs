@@ -127,6 +127,10 @@ pub struct StabilityArgs {
     /// For `--objective heard`: the keys of a scenario's cav.v_star.
     #[arg(long, value_name = "KEYS")]
     pub v_star: Option<String>,
+    /// Print the drivers, band and CAV measures as JSON on stdout (the
+    /// report goes to stderr).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `--eta`: a positive, finite number.
@@ -138,6 +142,7 @@ pub fn check_eta(eta: f64) -> anyhow::Result<()> {
 }
 
 pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
+    let json = super::json::JsonOut::start(args.json)?;
     check_eta(args.eta)?;
     if args.humans == 0 || args.humans > 100_000 {
         anyhow::bail!("--humans: must be in [1, 100000], found {}", args.humans);
@@ -161,18 +166,30 @@ pub fn execute(args: &StabilityArgs) -> anyhow::Result<()> {
     if !excluded.is_empty() {
         println!("left out as locally unstable: {}", excluded.join(" "));
     }
-    let used = print_drivers(&pool, &seq);
+    let (used, drivers) = print_drivers(&pool, &seq);
     let seq_humans: Vec<Human> = used.iter().map(|&e| pool[e].clone()).collect();
     let eq30 = FreqGrid::band_top(&seq_humans, Band::Eq30);
     let union = FreqGrid::band_top(&seq_humans, Band::Union);
     println!(
         "w0_H (Eq. 30, min over the sequence) = {eq30:.4} rad/s; union band top = {union:.4} rad/s"
     );
-    let Some(g) = gains else {
-        println!("(no --gains or --design: CAV measures skipped)");
-        return Ok(());
+    let cav = match gains {
+        Some(g) => print_cav_measures(args, &pool, &seq, g)?,
+        None => {
+            println!("(no --gains or --design: CAV measures skipped)");
+            serde_json::Value::Null
+        }
     };
-    print_cav_measures(args, &pool, &seq, g)
+    json.print(&serde_json::json!({
+        "inventory": args.humans_from.inventory.display().to_string(),
+        "humans": args.humans,
+        "seed": args.seed,
+        "excluded": excluded,
+        "drivers": drivers,
+        "w0_eq30": eq30,
+        "band_top_union": union,
+        "cav": cav,
+    }))
 }
 
 /// The CAV's gains from --gains or --design, if either is given.
@@ -198,8 +215,8 @@ fn cav_gains(args: &StabilityArgs) -> anyhow::Result<Option<[f64; 3]>> {
 
 /// One line per driver of the drawn sequence `seq` (indices into `pool`):
 /// its gains, critical frequencies, delay margin and count in the
-/// sequence. Returns the drivers used, in pool order.
-fn print_drivers(pool: &[Human], seq: &[usize]) -> Vec<usize> {
+/// sequence. Returns the drivers used, in pool order, and their rows.
+fn print_drivers(pool: &[Human], seq: &[usize]) -> (Vec<usize>, Vec<serde_json::Value>) {
     println!(
         "{:>12} {:>6} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9} {:>7}",
         "driver", "tau", "headway", "k1", "k2", "k3", "w0 Eq.29", "w0 exact", "tau max", "in seq"
@@ -207,9 +224,17 @@ fn print_drivers(pool: &[Human], seq: &[usize]) -> Vec<usize> {
     let mut used: Vec<usize> = seq.to_vec();
     used.sort_unstable();
     used.dedup();
+    let mut rows = Vec::new();
     for &e in &used {
         let h = &pool[e];
         let margin = delay_margin(h.gains);
+        let count = seq.iter().filter(|&&s| s == e).count();
+        rows.push(serde_json::json!({
+            "driver": h.pair_id, "tau": h.tau, "headway": h.headway,
+            "k1": h.gains.k1, "k2": h.gains.k2, "k3": h.gains.k3,
+            "w0_eq29": w0_no_delay(h.gains), "w0_exact": w0_exact(h.gains, h.tau),
+            "delay_margin": margin, "in_sequence": count, "locally_unstable": h.tau >= margin,
+        }));
         println!(
             "{:>12} {:>6.3} {:>8.2} {:>8.4} {:>8.4} {:>8.4} {:>10.4} {:>10.4} {:>9.3} {:>7}{}",
             h.pair_id,
@@ -221,7 +246,7 @@ fn print_drivers(pool: &[Human], seq: &[usize]) -> Vec<usize> {
             w0_no_delay(h.gains),
             w0_exact(h.gains, h.tau),
             margin,
-            seq.iter().filter(|&&s| s == e).count(),
+            count,
             if h.tau >= margin {
                 "  LOCALLY UNSTABLE: tau beyond the delay margin"
             } else {
@@ -229,7 +254,7 @@ fn print_drivers(pool: &[Human], seq: &[usize]) -> Vec<usize> {
             }
         );
     }
-    used
+    (used, rows)
 }
 
 /// The CAV condition (Eq. 33) of gains `g`, then `n*_stable` and `n*_s/e`
@@ -239,7 +264,7 @@ fn print_cav_measures(
     pool: &[Human],
     seq: &[usize],
     g: [f64; 3],
-) -> anyhow::Result<()> {
+) -> anyhow::Result<serde_json::Value> {
     let cav = CavGains::new(g[0], g[1], g[2], args.lambda2);
     let e33 = cav.condition();
     if e33 >= 0.0 {
@@ -282,5 +307,8 @@ fn print_cav_measures(
         args.eta,
         m.w_se
     );
-    Ok(())
+    Ok(serde_json::json!({
+        "gains": g, "lambda2": args.lambda2, "eq33": e33, "eta": args.eta,
+        "n_stable": m.n_stable, "w_stable": m.w_stable, "n_se": m.n_se, "w_se": m.w_se,
+    }))
 }

@@ -41,6 +41,9 @@ pub enum Mode {
         /// SUMO's bounds on the speed change): the runs must then agree.
         #[arg(long)]
         sumo_compat: bool,
+        /// Print comparison.json on stdout (the table goes to stderr).
+        #[arg(long)]
+        json: bool,
     },
     /// SUMO drives the IDM humans, cavsim each CAV (setSpeed every step).
     Couple {
@@ -133,7 +136,8 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
         Mode::Compare {
             common,
             sumo_compat,
-        } => run_compare(common, *sumo_compat),
+            json,
+        } => run_compare(common, *sumo_compat, *json),
         Mode::Couple {
             common,
             sumo_compat,
@@ -167,7 +171,8 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
     }
 }
 
-fn run_compare(common: &Common, sumo_compat: bool) -> anyhow::Result<()> {
+fn run_compare(common: &Common, sumo_compat: bool, json: bool) -> anyhow::Result<()> {
+    let json = super::json::JsonOut::start(json)?;
     let (sc, sumo, out) = start(common, "compare")?;
     let r = compare::compare(&sc, common.seed, sumo_compat, &sumo, &out)?;
     let c = &r.comparison;
@@ -206,7 +211,7 @@ fn run_compare(common: &Common, sumo_compat: bool) -> anyhow::Result<()> {
         c.records, c.vehicles, c.speed_rmse, c.speed_max_abs, c.position_rmse, c.position_max_abs
     );
     println!("wrote {}", r.out.display());
-    Ok(())
+    json.print(&r.comparison)
 }
 
 fn run_couple(

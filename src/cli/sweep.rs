@@ -39,6 +39,10 @@ pub struct SweepArgs {
     /// range = 200' (docs/vstar.md); recorded in sweep.json.
     #[arg(long, value_name = "KEYS")]
     pub v_star: Option<String>,
+    /// Print the per-rate summary (and sweep.json) as JSON on stdout (the
+    /// table goes to stderr).
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -122,8 +126,10 @@ fn check_or_write_manifest(out: &Path, manifest: &Manifest) -> anyhow::Result<()
 }
 
 pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
+    let json = super::json::JsonOut::start(args.json)?;
     let mut text = std::fs::read_to_string(&args.scenario)
         .with_context(|| format!("cannot read {}", args.scenario.display()))?;
+    crate::data::provenance::record_bytes(&args.scenario.display().to_string(), text.as_bytes());
     let v_star = match &args.v_star {
         Some(keys) => Some(override_v_star(&args.scenario, &mut text, keys)?),
         None => None,
@@ -210,7 +216,36 @@ pub fn execute(args: &SweepArgs) -> anyhow::Result<()> {
     if let Some(w) = sweep::collision_warning(&rows) {
         eprintln!("{w}");
     }
-    Ok(())
+    json.print(&summary_json(&manifest, &stats, &rows, &out))
+}
+
+/// The sweep's result for `--json`: the manifest, and per rate the runs,
+/// collisions and each measure's `n, mean, std` and 95 % interval (the
+/// content of sweep_summary.csv).
+fn summary_json(m: &Manifest, stats: &sweep::Stats, rows: &[Row], out: &Path) -> serde_json::Value {
+    let rates: Vec<serde_json::Value> = stats
+        .iter()
+        .map(|(rate, s)| {
+            let (runs, hit, total) = sweep::collision_counts(rows, *rate);
+            let measures: serde_json::Map<String, serde_json::Value> = sweep::METRICS
+                .iter()
+                .zip(s)
+                .map(|(name, &(n, mean, std, lo, hi))| {
+                    let f = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
+                    let v = serde_json::json!({"n": n, "mean": f(mean), "std": f(std), "ci95": [f(lo), f(hi)]});
+                    (name.to_string(), v)
+                })
+                .collect();
+            serde_json::json!({
+                "rate": f64::from_bits(*rate),
+                "runs": runs,
+                "runs_with_collisions": hit,
+                "collisions_total": total,
+                "measures": measures,
+            })
+        })
+        .collect();
+    serde_json::json!({"sweep": m, "out": out.display().to_string(), "rates": rates})
 }
 
 /// Set `cav.v_star` of the scenario `text` to the inline table `keys`
@@ -286,6 +321,7 @@ pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
             );
         }
         let csv = d.join("sweep.csv");
+        crate::data::provenance::record_file(&csv);
         for r in sweep::read_rows(&csv, false)? {
             let at = || {
                 format!(

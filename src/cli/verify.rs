@@ -268,7 +268,9 @@ fn execute_ring(r: &RingArgs) -> anyhow::Result<()> {
             r.threshold
         );
     }
-    let rows = crate::sweep::read_rows(&r.sweep.join("sweep.csv"), false)?;
+    let csv = r.sweep.join("sweep.csv");
+    crate::data::provenance::record_file(&csv);
+    let rows = crate::sweep::read_rows(&csv, false)?;
     if rows.is_empty() {
         bail!("{}: no sweep.csv rows", r.sweep.display());
     }

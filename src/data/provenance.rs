@@ -1,10 +1,50 @@
 //! Where an output came from: the cavsim version and a hash of each input
 //! file, so that a result can be traced to the exact bytes it read
-//! (README, "Penetration-rate sweeps").
+//! (README, "Machine-readable results").
 
 use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::Path;
+use std::sync::Mutex;
+
+/// Every input file this process has read, by the path it was given, with
+/// its hash: the readers record what they open, the JSON writers report it.
+static INPUTS: Mutex<BTreeMap<String, String>> = Mutex::new(BTreeMap::new());
+
+/// Record an input file (hashed once per path; a file that cannot be read
+/// is left to its reader's error).
+pub fn record_file(path: &Path) {
+    let key = path.display().to_string();
+    let mut m = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
+    if let std::collections::btree_map::Entry::Vacant(e) = m.entry(key) {
+        if let Ok(h) = sha256_file(path) {
+            e.insert(h);
+        }
+    }
+}
+
+/// Record an input that is not a file on disk (the embedded scenario, a
+/// scenario text edited by an option), under `name`.
+pub fn record_bytes(name: &str, bytes: &[u8]) {
+    let mut m = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
+    m.insert(name.to_string(), sha256_bytes(bytes));
+}
+
+/// What every JSON output carries: the version that wrote it and the hash
+/// of each input read so far.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct Provenance {
+    pub cavsim_version: String,
+    pub inputs: BTreeMap<String, String>,
+}
+
+pub fn now() -> Provenance {
+    Provenance {
+        cavsim_version: version().to_string(),
+        inputs: INPUTS.lock().unwrap_or_else(|e| e.into_inner()).clone(),
+    }
+}
 
 /// `sha256:` and the lowercase hex SHA-256 of the file's bytes, read in
 /// blocks (inputs may be large trajectory files).

@@ -49,6 +49,7 @@ impl fmt::Display for Format {
 
 /// Buffered reader over a file, with a large buffer: reading is the hot loop.
 pub fn open(path: &Path) -> anyhow::Result<BufReader<std::fs::File>> {
+    super::provenance::record_file(path);
     let f = std::fs::File::open(path)
         .map_err(|e| anyhow::anyhow!("cannot open {}: {e}", path.display()))?;
     Ok(BufReader::with_capacity(1 << 20, f))

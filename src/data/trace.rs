@@ -5,6 +5,7 @@ use std::path::Path;
 
 /// A leader speed trace: CSV with a header and columns `t,v` (s, m/s).
 pub fn read_trace(path: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
+    super::provenance::record_file(path);
     let mut rdr =
         csv::Reader::from_path(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let headers = rdr

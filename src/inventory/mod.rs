@@ -95,6 +95,7 @@ impl Inventory {
     pub fn read(path: &Path) -> anyhow::Result<Inventory> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| anyhow::anyhow!("{}: cannot read inventory: {e}", path.display()))?;
+        crate::data::provenance::record_bytes(&path.display().to_string(), text.as_bytes());
         let inv: Inventory = serde_json::from_str(&text).map_err(|e| {
             anyhow::anyhow!(
                 "{}:{}:{}: not a valid inventory file: {e}",

@@ -66,11 +66,27 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     res.with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// Serialize `value` as pretty JSON to `path`, atomically.
+/// Serialize `value` as pretty JSON to `path`, atomically. An object gets
+/// a last key `provenance`: the cavsim version and the SHA-256 of every
+/// input read so far (`data::provenance`).
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> anyhow::Result<()> {
-    let mut s = serde_json::to_string_pretty(value)?;
+    let mut s = serde_json::to_string_pretty(&with_provenance(value)?)?;
     s.push('\n');
     write_atomic(path, s.as_bytes())
+}
+
+/// `value` as JSON, with `provenance` added to an object that lacks it.
+pub fn with_provenance<T: serde::Serialize>(value: &T) -> anyhow::Result<serde_json::Value> {
+    let mut v = serde_json::to_value(value)?;
+    if let Some(obj) = v.as_object_mut() {
+        if !obj.contains_key("provenance") {
+            obj.insert(
+                "provenance".into(),
+                serde_json::to_value(crate::data::provenance::now())?,
+            );
+        }
+    }
+    Ok(v)
 }
 
 #[cfg(test)]

@@ -42,7 +42,7 @@ pub fn write_run(
     extra: serde_json::Value,
     traj: &Trajectory,
     plots: bool,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<serde_json::Value> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     super::remove_stale_temps(dir);
     let mut json = serde_json::to_value(summary)?;
@@ -64,6 +64,7 @@ pub fn write_run(
             trajectories_csv(traj, &sim.kind).as_bytes(),
         )?;
     }
+    let json = super::with_provenance(&json)?;
     super::write_json(&dir.join("summary.json"), &json)?;
     if plots && !traj.is_empty() {
         write_plots(dir, sim, traj)?;
@@ -72,7 +73,7 @@ pub fn write_run(
     if let (true, Some(stds)) = (plots, &summary.std_along_platoon) {
         std_along_platoon_svg(&dir.join("std_along_platoon.svg"), stds)?;
     }
-    Ok(())
+    Ok(json)
 }
 
 /// Each vehicle's speed std after warm-up against its position behind the

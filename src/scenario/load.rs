@@ -11,11 +11,13 @@ use std::path::Path;
 
 /// The text of a scenario file.
 pub(super) fn read_text(path: &Path) -> Result<String, ScenarioError> {
-    std::fs::read_to_string(path).map_err(|e| ScenarioError {
+    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
         file: path.to_path_buf(),
         at: None,
         msg: format!("cannot read scenario: {e}"),
-    })
+    })?;
+    crate::data::provenance::record_bytes(&path.display().to_string(), text.as_bytes());
+    Ok(text)
 }
 
 /// Scenario text as its schema, a syntax error located by line and column.
@@ -55,6 +57,7 @@ struct DesignFile {
 pub fn read_design(path: &Path) -> Result<Gains, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    crate::data::provenance::record_bytes(&path.display().to_string(), text.as_bytes());
     let design: DesignFile = serde_json::from_str(&text)
         .map_err(|e| format!("{}: no usable `gains` object: {e}", path.display()))?;
     let g = design.gains;

@@ -2,7 +2,7 @@
 
 use crate::scenario::Scenario;
 use crate::sumo::traci::Client;
-use crate::sumo::{bench, compare, compat, couple, locate, mirror};
+use crate::sumo::{bench, compare, compat, couple, export, locate, mirror};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -44,6 +44,12 @@ pub enum Mode {
         /// Print comparison.json on stdout (the table goes to stderr).
         #[arg(long)]
         json: bool,
+    },
+    /// Write the scenario's SUMO files (network, types, routes, .sumocfg)
+    /// without running SUMO, for `sumo-gui -c DIR/NAME.sumocfg`.
+    Export {
+        #[command(flatten)]
+        common: Common,
     },
     /// SUMO drives the IDM humans, cavsim each CAV (setSpeed every step).
     Couple {
@@ -138,6 +144,7 @@ pub fn execute(args: &SumoArgs) -> anyhow::Result<()> {
             sumo_compat,
             json,
         } => run_compare(common, *sumo_compat, *json),
+        Mode::Export { common } => run_export(common),
         Mode::Couple {
             common,
             sumo_compat,
@@ -212,6 +219,28 @@ fn run_compare(common: &Common, sumo_compat: bool, json: bool) -> anyhow::Result
     );
     println!("wrote {}", r.out.display());
     json.print(&r.comparison)
+}
+
+fn run_export(common: &Common) -> anyhow::Result<()> {
+    let sc = Scenario::load(&common.scenario)?;
+    let sumo = find_sumo(common)?;
+    let out = out_dir(common, &sc, "export");
+    let e = export::export(&sc, common.seed.unwrap_or(sc.file().seed), &sumo, &out)?;
+    println!(
+        "{}: {} vehicles, {} driven by SUMO's own model; wrote {} (open with sumo-gui -c {})",
+        sc.name,
+        e.vehicles,
+        e.sumo_driven,
+        out.display(),
+        e.written.cfg.display()
+    );
+    if e.sumo_driven < e.vehicles {
+        println!(
+            "the other {} (CAVs, a straight road's head, humans SUMO has no law for) are driven by cavsim over TraCI in `cavsim sumo couple`/`mirror`; opened alone, SUMO moves them by its default model",
+            e.vehicles - e.sumo_driven
+        );
+    }
+    Ok(())
 }
 
 fn run_couple(

@@ -8,6 +8,7 @@ pub mod compare;
 pub mod compat;
 pub mod couple;
 pub mod drive;
+pub mod export;
 pub mod fcd;
 pub mod files;
 pub mod link;

@@ -42,6 +42,8 @@ pub enum Cmd {
     Sumo(super::sumo::SumoArgs),
     /// Check a CAV design in the nonlinear simulator: recorded-leader platoons, ring sweeps.
     Verify(super::verify::VerifyArgs),
+    /// Write view.html: the run animated (ring or platoon) beside its time-space diagram.
+    View(super::view::ViewArgs),
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
     Completions(CompletionsArgs),
     /// Write the manual pages (roff) of cavsim and each command.
@@ -67,7 +69,8 @@ pub fn dispatch(cli: &Cli) -> anyhow::Result<()> {
     // their rows to resume; SUMO runs keep the trajectories recorded)
     use crate::data::write::staged;
     match &cli.cmd {
-        Cmd::Run(a) => staged(|| super::run::execute(a)),
+        // staged inside: `--view` reads the files the run placed
+        Cmd::Run(a) => super::run::execute(a),
         Cmd::Check(a) => super::run::check(a),
         Cmd::Bench(a) => super::bench::execute(a),
         Cmd::Stability(a) => staged(|| super::stability::execute(a)),
@@ -80,6 +83,7 @@ pub fn dispatch(cli: &Cli) -> anyhow::Result<()> {
         Cmd::Calibrate(a) => staged(|| super::calibrate::execute(a)),
         Cmd::Sumo(a) => super::sumo::execute(a),
         Cmd::Verify(a) => staged(|| super::verify::execute(a)),
+        Cmd::View(a) => staged(|| super::view::execute(a)),
         Cmd::Completions(a) => completions(a),
         Cmd::Man(a) => staged(|| man(a)),
     }

@@ -15,6 +15,7 @@ pub mod stability;
 pub mod sumo;
 pub mod sweep;
 pub mod verify;
+pub mod view;
 
 use crate::model::VStarSource;
 use crate::stability::Hearing;

@@ -24,6 +24,9 @@ pub struct RunArgs {
     /// Print summary.json on stdout (the rest goes to stderr).
     #[arg(long)]
     pub json: bool,
+    /// Also write view.html, the run animated (needs the trajectories).
+    #[arg(long)]
+    pub view: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -41,6 +44,17 @@ pub struct RunResult {
 }
 
 pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
+    let out = crate::data::write::staged(|| execute_run(args))?;
+    if args.view {
+        let page = out.join("view.html");
+        let frames = crate::data::write::staged(|| crate::report::view::write_view(&out, &page))?;
+        eprintln!("wrote {} ({frames} frames)", page.display());
+    }
+    Ok(())
+}
+
+/// The run and its files; returns the output folder.
+fn execute_run(args: &RunArgs) -> anyhow::Result<PathBuf> {
     let json = super::json::JsonOut::start(args.json)?;
     let sc = match &args.scenario {
         Some(p) => Scenario::load(p)?,
@@ -74,7 +88,8 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(w) = collision_warning(&sc.name, s) {
         eprintln!("{w}");
     }
-    json.print(&res.json)
+    json.print(&res.json)?;
+    Ok(res.out)
 }
 
 /// The warning `run` prints when its run collided, naming it.
@@ -118,9 +133,17 @@ pub fn run_scenario(
     if let Some(p) = bar {
         p.finish();
     }
+    let road = match sc.file().road {
+        crate::scenario::Road::Ring { length } => {
+            serde_json::json!({"type": "ring", "length": length})
+        }
+        crate::scenario::Road::Straight => serde_json::json!({"type": "straight"}),
+    };
     let extra = serde_json::json!({
         "scenario": sc.name,
         "scenario_file": sc.path.display().to_string(),
+        "road": road,
+        "vehicle_length": sc.file().vehicles.length,
         "cav_indices": b.cav_indices,
         "update": b.sim.rule,
     });

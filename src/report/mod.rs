@@ -2,6 +2,7 @@
 
 pub mod plot;
 pub mod run_output;
+pub mod view;
 
 use crate::data::write::TEMP_SUFFIX;
 use anyhow::Context;

@@ -1,0 +1,116 @@
+//! `cavsim run --view` / `cavsim view`: the page opens from a file URL in
+//! headless Chromium, plays, draws every vehicle, raises no JavaScript
+//! error, and a screenshot is taken. A page whose script fails is caught.
+//! Chromium (Debian's `chromium`, installed by .ci/run) must be present:
+//! the test fails without it unless CAVSIM_SKIP_BROWSER=1.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn chromium() -> Option<PathBuf> {
+    if std::env::var("CAVSIM_SKIP_BROWSER").as_deref() == Ok("1") {
+        eprintln!("CAVSIM_SKIP_BROWSER=1: skipping the browser test");
+        return None;
+    }
+    if let Some(p) = std::env::var_os("CHROMIUM").filter(|s| !s.is_empty()) {
+        return Some(PathBuf::from(p));
+    }
+    for name in ["chromium", "chromium-browser", "google-chrome"] {
+        for dir in std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()) {
+            let p = dir.join(name);
+            if p.is_file() {
+                return Some(p);
+            }
+        }
+    }
+    panic!(
+        "this test needs Chromium (Debian: apt-get install chromium; or set $CHROMIUM); \
+         set CAVSIM_SKIP_BROWSER=1 to skip it"
+    );
+}
+
+/// The page's status attributes after `ms` of virtual time.
+fn status(browser: &Path, page: &Path, ms: u32) -> std::collections::HashMap<String, String> {
+    let url = format!("file://{}", page.display());
+    let o = Command::new(browser)
+        .args(["--headless", "--no-sandbox", "--disable-gpu"])
+        .arg(format!("--virtual-time-budget={ms}"))
+        .arg("--dump-dom")
+        .arg(&url)
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&o.stdout).into_owned();
+    let at = dom
+        .find("<div id=\"status\"")
+        .unwrap_or_else(|| panic!("no status in\n{dom}"));
+    let tag = &dom[at..at + dom[at..].find('>').unwrap()];
+    tag.split(" data-")
+        .skip(1)
+        .filter_map(|kv| {
+            let (k, v) = kv.split_once('=')?;
+            Some((k.to_string(), v.trim_matches('"').to_string()))
+        })
+        .collect()
+}
+
+#[test]
+fn the_viewer_plays_in_a_real_browser() {
+    let Some(browser) = chromium() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sugiyama_ring.toml");
+    let run = dir.path().join("run");
+    let o = Command::new(env!("CARGO_BIN_EXE_cavsim"))
+        .arg("run")
+        .arg(&sc)
+        .arg("--out")
+        .arg(&run)
+        .arg("--view")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = run.join("view.html");
+    let text = std::fs::read_to_string(&page).unwrap();
+    assert!(
+        !text.contains("http://") && !text.contains("https://"),
+        "no network"
+    );
+
+    let s = status(&browser, &page, 3000);
+    assert_eq!(s["errors"], "0", "JavaScript error: {}", s["error"]);
+    assert_eq!(s["vehicles"], "22", "{s:?}");
+    assert!(s["frames"].parse::<u32>().unwrap() >= 10, "it plays: {s:?}");
+    assert!(
+        s["painted"].parse::<u32>().unwrap() > 22 * 20,
+        "vehicles drawn: {s:?}"
+    );
+
+    let shot = dir.path().join("view.png");
+    let o = Command::new(&browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--window-size=1300,1000",
+        ])
+        .arg("--virtual-time-budget=2000")
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let png = std::fs::read(&shot).unwrap();
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 20_000,
+        "{} bytes",
+        png.len()
+    );
+
+    // the harness sees a failing script: corrupt the embedded data
+    let broken = dir.path().join("broken.html");
+    std::fs::write(&broken, text.replacen("\"x\":\"", "\"x\":\"%%", 1)).unwrap();
+    let s = status(&browser, &broken, 1000);
+    assert_ne!(s["errors"], "0", "{s:?}");
+    assert_eq!(s["frames"], "0");
+}

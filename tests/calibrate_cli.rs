@@ -381,3 +381,62 @@ fn restarts_give_the_same_ensemble_whatever_the_thread_count() {
                 || e.ensemble.windows(2).any(|w| w[0].params != w[1].params))
     );
 }
+
+/// Without --pair the plots show a fit that keeps its delay within its
+/// delay margin (the inventory's own verdict) and say which; a pair forced
+/// with --pair whose fit is beyond its margin is flagged in the legend.
+#[test]
+fn plots_show_a_sound_fit_by_default_and_flag_an_unsound_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ngsim/i80_pairs_a_head8.csv");
+    let inv = dir.path().join("inv.json");
+    let plots = dir.path().join("p");
+    let o = cavsim(&[
+        "calibrate",
+        data.to_str().unwrap(),
+        "--out",
+        inv.to_str().unwrap(),
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let inv = Inventory::read(&inv).unwrap();
+    let within =
+        |e: &cavsim::inventory::InventoryEntry| e.dynamics.as_ref().unwrap().within_delay_margin;
+    let shown = inv
+        .entries
+        .iter()
+        .find(|e| plots.join(format!("headway_{}.svg", e.pair_id)).exists())
+        .expect("a headway plot");
+    assert!(
+        within(shown),
+        "{} is beyond its delay margin",
+        shown.pair_id
+    );
+    assert!(
+        err.contains(&format!("plots: pair {}", shown.pair_id)),
+        "{err}"
+    );
+
+    let Some(bad) = inv.entries.iter().find(|e| !within(e)) else {
+        panic!("the extract's first fit was beyond its margin; the data changed?");
+    };
+    let plots2 = dir.path().join("p2");
+    let o = cavsim(&[
+        "calibrate",
+        data.to_str().unwrap(),
+        "--out",
+        dir.path().join("inv2.json").to_str().unwrap(),
+        "--plots",
+        plots2.to_str().unwrap(),
+        "--pair",
+        &bad.pair_id,
+    ]);
+    assert!(o.status.success());
+    let svg = std::fs::read_to_string(plots2.join(format!("headway_{}.svg", bad.pair_id))).unwrap();
+    assert!(
+        svg.contains("beyond its delay margin"),
+        "no flag in the legend"
+    );
+}

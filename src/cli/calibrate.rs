@@ -226,11 +226,13 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
         .collect::<Vec<_>>()
         .join(", ");
     let plotted = match &args.pair {
-        Some(id) => pairs
-            .iter()
-            .position(|p| &p.pair_id == id)
-            .with_context(|| format!("--pair {id}: no such pair in {inputs}"))?,
-        None => 0,
+        Some(id) => Some(
+            pairs
+                .iter()
+                .position(|p| &p.pair_id == id)
+                .with_context(|| format!("--pair {id}: no such pair in {inputs}"))?,
+        ),
+        None => None,
     };
     let start = Instant::now();
     let outcomes = calibrate_pairs(&pairs, &settings, args.threads)?;
@@ -252,13 +254,8 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
     );
     crate::report::write_json(&args.out, &inv)?;
     if let Some(dir) = &args.plots {
-        plots(
-            dir,
-            &pairs[plotted],
-            &outcomes[plotted],
-            &outcomes,
-            &settings,
-        )?;
+        let k = plotted.unwrap_or_else(|| plotted_by_default(&outcomes));
+        plots(dir, &pairs[k], &outcomes[k], &outcomes, &settings)?;
     }
     println!("{}", summary(&outcomes, &settings, elapsed, &args.out));
     if settings.restarts > 1 {
@@ -400,6 +397,44 @@ fn safe(id: &str) -> String {
         .collect()
 }
 
+/// Whether a fit keeps its delay inside its delay margin and damps long
+/// waves, at the pair's mean headway: a driver the headway plot can show
+/// without misleading.
+fn sound(e: &crate::inventory::InventoryEntry) -> (bool, bool) {
+    (
+        e.tau < e.gains.delay_margin(),
+        !e.gains.long_wave_unstable(),
+    )
+}
+
+/// The pair plotted without `--pair`: the first whose fit is sound, else the
+/// first within its delay margin, else the first; says which and why.
+fn plotted_by_default(all: &[PairOutcome]) -> usize {
+    let first = |f: &dyn Fn(&PairOutcome) -> bool| all.iter().position(f);
+    let (k, why) = match (
+        first(&|o| sound(&o.entry) == (true, true)),
+        first(&|o| sound(&o.entry).0),
+    ) {
+        (Some(k), _) => (
+            k,
+            "the first fit within its delay margin that damps long waves",
+        ),
+        (None, Some(k)) => (
+            k,
+            "the first fit within its delay margin (every fit amplifies long waves)",
+        ),
+        (None, None) => (
+            0,
+            "the first pair: no fit keeps its delay within its delay margin",
+        ),
+    };
+    eprintln!(
+        "plots: pair {} ({why}; --pair picks another)",
+        all[k].entry.pair_id
+    );
+    k
+}
+
 fn plots(
     dir: &Path,
     pair: &crate::data::PairTrace,
@@ -446,9 +481,22 @@ fn plots(
             .filter(|p| p.1.is_finite())
             .collect()
     };
+    let (within, damps) = sound(e);
+    let verdict = match (within, damps) {
+        (true, true) => String::new(),
+        (false, _) => format!(
+            "; tau {:.2} s beyond its delay margin {:.2} s: locally unstable",
+            e.tau,
+            e.gains.delay_margin()
+        ),
+        (true, false) => "; amplifies long waves".to_string(),
+    };
     let mut series = vec![
         Series::new("measured", measured),
-        Series::new(format!("simulated (F_mix {:.3})", e.f_mix), seg(0, n_cal)),
+        Series::new(
+            format!("simulated (F_mix {:.3}{verdict})", e.f_mix),
+            seg(0, n_cal),
+        ),
     ];
     if n_cal < n {
         series.push(Series::new(

@@ -319,6 +319,11 @@ fn plots(dir: &Path, pool: &[Human], p: &Problem, best: [f64; 3]) -> anyhow::Res
 /// counts and of the search's score over the pair's grid.
 fn heatmaps(dir: &Path, p: &Problem, best: [f64; 3]) -> anyhow::Result<()> {
     let names = ["k1", "k2", "k3"];
+    let labels = [
+        "gap gain k1 (1/s^2)",
+        "speed gain k2 (1/s)",
+        "relative-speed gain k3 (1/s)",
+    ];
     for (a, b) in [(0usize, 1usize), (0, 2), (1, 2)] {
         let (xs, ys) = (p.axis(a), p.axis(b));
         let cells: Vec<Vec<design::Score>> = ys
@@ -358,11 +363,16 @@ fn heatmaps(dir: &Path, p: &Problem, best: [f64; 3]) -> anyhow::Result<()> {
             heatmap(
                 &dir.join(format!("heatmap_{what}_{}_{}.svg", names[a], names[b])),
                 &format!(
-                    "{what} at {} = {:.3}; -1 = Eq. 33 violated",
+                    "{what} at {} = {:.3} (-1: Eq. 33 violated)",
                     names[third], best[third]
                 ),
-                names[a],
-                names[b],
+                labels[a],
+                labels[b],
+                &if what == "score" {
+                    "score".to_string()
+                } else {
+                    format!("{what} (humans)")
+                },
                 &xs,
                 &ys,
                 &z,
@@ -378,9 +388,15 @@ fn transfer_plot(dir: &Path, pool: &[Human], p: &Problem, cav: &CavGains) -> any
     let hear = &p.settings.hearing;
     let top = p.grid.top.max(0.1);
     let ws: Vec<f64> = (1..=600).map(|i| 1.5 * top * i as f64 / 600.0).collect();
+    // a log axis drops zeros: a CAV that passes nothing on says so
+    let zero = ws.iter().all(|&w| cav.t_with(w, hear).norm() == 0.0);
     let mut series = vec![
         Series::new(
-            "|T_A|",
+            if zero {
+                "|T_A| = 0 at every w (not drawn)"
+            } else {
+                "|T_A|"
+            },
             ws.iter()
                 .map(|&w| (w, cav.t_with(w, hear).norm()))
                 .collect(),
@@ -399,7 +415,7 @@ fn transfer_plot(dir: &Path, pool: &[Human], p: &Problem, cav: &CavGains) -> any
             shown.push(e);
             let h = &pool[e];
             series.push(Series::new(
-                format!("|T| {} (tau {})", h.pair_id, h.tau),
+                format!("|T| {} (tau {:.2} s)", h.pair_id, h.tau),
                 ws.iter()
                     .map(|&w| (w, hdv_t(h.gains, h.tau, w).norm()))
                     .collect(),
@@ -407,7 +423,9 @@ fn transfer_plot(dir: &Path, pool: &[Human], p: &Problem, cav: &CavGains) -> any
         }
     }
     let m = p.tables[0].measures_heard(cav, p.settings.eta, hear);
-    for n in [m.n_stable, (m.n_stable + 1).min(seq.len())] {
+    let mut counts = vec![m.n_stable, (m.n_stable + 1).min(seq.len())];
+    counts.dedup();
+    for n in counts {
         series.push(Series::new(
             format!("|T_A prod T_i|, {n} humans"),
             ws.iter()
@@ -422,9 +440,9 @@ fn transfer_plot(dir: &Path, pool: &[Human], p: &Problem, cav: &CavGains) -> any
     }
     lines_scaled(
         &dir.join("transfer.svg"),
-        "frequency responses at the designed gains",
-        "w (rad/s)",
-        "|T(jw)|",
+        "Frequency responses at the designed gains",
+        "angular frequency w (rad/s)",
+        "gain |T(jw)|",
         &series,
         true,
     )

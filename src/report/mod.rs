@@ -2,6 +2,7 @@
 
 pub mod plot;
 pub mod run_output;
+pub mod style;
 pub mod view;
 
 use crate::data::write::TEMP_SUFFIX;

@@ -9,6 +9,8 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Optional band `(x, lo, hi)` drawn shaded under the curve.
     pub band: Vec<(f64, f64, f64)>,
+    /// Line width (px); 0: by position (`style::line_width`).
+    pub width: u32,
 }
 
 impl Series {
@@ -17,48 +19,12 @@ impl Series {
             name: name.into(),
             points,
             band: Vec::new(),
+            width: 0,
         }
     }
 }
 
-pub fn palette(i: usize) -> RGBColor {
-    const C: [RGBColor; 10] = [
-        RGBColor(31, 119, 180),
-        RGBColor(255, 127, 14),
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(127, 127, 127),
-        RGBColor(188, 189, 34),
-        RGBColor(23, 190, 207),
-    ];
-    C[i % C.len()]
-}
-
-/// Map `t` in [0, 1] to a colour from dark red (slow) through yellow to
-/// green and blue (fast): the usual time-space diagram colouring.
-pub fn speed_color(t: f64) -> RGBColor {
-    let t = t.clamp(0.0, 1.0);
-    let stops = [
-        (0.0, (128.0, 0.0, 0.0)),
-        (0.25, (230.0, 30.0, 20.0)),
-        (0.5, (250.0, 210.0, 30.0)),
-        (0.75, (60.0, 180.0, 75.0)),
-        (1.0, (30.0, 80.0, 200.0)),
-    ];
-    for w in stops.windows(2) {
-        let (t0, c0) = w[0];
-        let (t1, c1) = w[1];
-        if t <= t1 {
-            let u = (t - t0) / (t1 - t0);
-            let m = |a: f64, b: f64| (a + u * (b - a)) as u8;
-            return RGBColor(m(c0.0, c1.0), m(c0.1, c1.1), m(c0.2, c1.2));
-        }
-    }
-    RGBColor(30, 80, 200)
-}
+use super::style::{self, palette, viridis};
 
 /// Values whose padded range is not a finite span of f64 (about 1e308 and
 /// up): plotters' search for axis ticks never ends on such a range.
@@ -140,7 +106,7 @@ pub fn lines_scaled(
     log_y: bool,
 ) -> anyhow::Result<()> {
     let drawn = render(|svg| {
-        let root = SVGBackend::with_string(svg, (900, 520)).into_drawing_area();
+        let root = SVGBackend::with_string(svg, style::LINES).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         draw_lines(&root, title, xlabel, ylabel, series, log_y)?;
         root.present().map_err(err)?;
@@ -157,8 +123,8 @@ pub fn panels(
     charts: &[(&str, &str, Vec<Series>)],
 ) -> anyhow::Result<()> {
     let drawn = render(|svg| {
-        let h = 320 * charts.len().max(1) as u32;
-        let root = SVGBackend::with_string(svg, (900, h)).into_drawing_area();
+        let h = 340 * charts.len().max(1) as u32;
+        let root = SVGBackend::with_string(svg, (style::LINES.0, h)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         for (area, (title, ylabel, series)) in
             root.split_evenly((charts.len(), 1)).iter().zip(charts)
@@ -194,11 +160,19 @@ fn draw_lines<DB: DrawingBackend>(
             .filter(|y| !log_y || *y > 0.0)
             .map(tr),
     )?;
-    let mut chart = ChartBuilder::on(root)
-        .caption(title, ("sans-serif", 20))
+    let named = series.iter().any(|s| !s.name.is_empty());
+    let (plot_area, legend_area) = if named {
+        let w = root.dim_in_pixel().0;
+        let (a, b) = root.split_horizontally(w * 70 / 100);
+        (a, Some(b))
+    } else {
+        (root.clone(), None)
+    };
+    let mut chart = ChartBuilder::on(&plot_area)
+        .caption(title, ("sans-serif", style::TITLE))
         .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
+        .x_label_area_size(44)
+        .y_label_area_size(66)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err)?;
     let ylab = if log_y {
@@ -210,16 +184,19 @@ fn draw_lines<DB: DrawingBackend>(
         .configure_mesh()
         .x_desc(xlabel)
         .y_desc(ylab)
+        .label_style(("sans-serif", style::FONT - 2))
+        .axis_desc_style(("sans-serif", style::FONT))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(err)?;
+    let mut entries = Vec::new();
     for (k, s) in series.iter().enumerate() {
         let c = palette(k);
         if !s.band.is_empty() {
             let mut poly: Vec<(f64, f64)> = s.band.iter().map(|b| (b.0, tr(b.2))).collect();
             poly.extend(s.band.iter().rev().map(|b| (b.0, tr(b.1))));
             chart
-                .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.2))))
+                .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.3))))
                 .map_err(err)?;
         }
         let pts: Vec<(f64, f64)> = s
@@ -228,22 +205,20 @@ fn draw_lines<DB: DrawingBackend>(
             .filter(|p| p.1.is_finite() && (!log_y || p.1 > 0.0))
             .map(|p| (p.0, tr(p.1)))
             .collect();
-        let drawn = chart
-            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+        let w = if s.width > 0 {
+            s.width
+        } else {
+            style::line_width(k)
+        };
+        chart
+            .draw_series(LineSeries::new(pts, c.stroke_width(w)))
             .map_err(err)?;
         if !s.name.is_empty() {
-            drawn.label(s.name.clone()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-            });
+            entries.push((s.name.clone(), c, w));
         }
     }
-    if series.iter().any(|s| !s.name.is_empty()) {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+    if let Some(area) = legend_area {
+        style::legend(&area, &entries)?;
     }
     Ok(())
 }
@@ -285,45 +260,54 @@ pub fn histogram(
     lines_scaled(path, title, xlabel, "density", &series, log_y)
 }
 
-/// A heat map of `z[iy][ix]` over the grid `xs` by `ys`, with the colour
-/// scale's range in the title.
+/// A heat map of `z[iy][ix]` over the grid `xs` by `ys`, coloured by
+/// viridis with a colour bar labelled `zlabel`.
+#[allow(clippy::too_many_arguments)]
 pub fn heatmap(
     path: &Path,
     title: &str,
     xlabel: &str,
     ylabel: &str,
+    zlabel: &str,
     xs: &[f64],
     ys: &[f64],
     z: &[Vec<f64>],
 ) -> anyhow::Result<()> {
     let drawn = render(|svg| {
-        let (zlo, zhi) = bounds(z.iter().flatten().copied())?;
-        let root = SVGBackend::with_string(svg, (640, 560)).into_drawing_area();
+        // the colour scale spans the values exactly (no axis padding)
+        let (plo, phi) = bounds(z.iter().flatten().copied())?;
+        let finite = || z.iter().flatten().copied().filter(|v| v.is_finite());
+        let (zlo, zhi) = match (finite().reduce(f64::min), finite().reduce(f64::max)) {
+            (Some(a), Some(b)) if b > a => (a, b),
+            _ => (plo, phi),
+        };
+        let root = SVGBackend::with_string(svg, (720, 580)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
+        let (main, bar) = root.split_horizontally(620);
         let step = |v: &[f64]| if v.len() > 1 { v[1] - v[0] } else { 1.0 };
         let (dx, dy) = (step(xs), step(ys));
         let (x0, x1) = (xs[0] - dx / 2.0, xs[xs.len() - 1] + dx / 2.0);
         let (y0, y1) = (ys[0] - dy / 2.0, ys[ys.len() - 1] + dy / 2.0);
-        let cap = format!("{title} (dark red {zlo:.3} .. blue {zhi:.3})");
-        let mut chart = ChartBuilder::on(&root)
-            .caption(cap, ("sans-serif", 16))
+        let mut chart = ChartBuilder::on(&main)
+            .caption(title, ("sans-serif", style::TITLE - 2))
             .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(55)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
         chart
             .configure_mesh()
             .x_desc(xlabel)
             .y_desc(ylabel)
+            .label_style(("sans-serif", style::FONT - 2))
+            .axis_desc_style(("sans-serif", style::FONT))
             .disable_mesh()
             .draw()
             .map_err(err)?;
         let span = (zhi - zlo).max(1e-12);
         let cells = ys.iter().enumerate().flat_map(|(iy, &y)| {
             xs.iter().enumerate().map(move |(ix, &x)| {
-                let v = z[iy][ix];
-                let c = speed_color((v - zlo) / span);
+                let c = viridis((z[iy][ix] - zlo) / span);
                 Rectangle::new(
                     [(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)],
                     c.filled(),
@@ -331,6 +315,7 @@ pub fn heatmap(
             })
         });
         chart.draw_series(cells).map_err(err)?;
+        style::colour_bar(&bar, (zlo, zhi), zlabel)?;
         root.present().map_err(err)?;
         Ok(())
     });
@@ -340,48 +325,45 @@ pub fn heatmap(
 /// A line segment from one point to another, with the value that colours it.
 pub type Segment = ((f64, f64), (f64, f64), f64);
 
-/// Line segments `(from, to, value)` coloured by value (time-space
-/// diagrams: one polyline per vehicle, coloured by speed).
+/// Line segments `(from, to, value)` coloured by value on `vrange`
+/// (time-space diagrams: one polyline per vehicle, coloured by speed), with
+/// a colour bar labelled `zlabel`.
 pub fn colored_segments(
     path: &Path,
     title: &str,
-    xlabel: &str,
-    ylabel: &str,
+    (xlabel, ylabel, zlabel): (&str, &str, &str),
     segs: &[Segment],
     vrange: (f64, f64),
 ) -> anyhow::Result<()> {
     let drawn = render(|svg| {
-        let root = SVGBackend::with_string(svg, (1000, 560)).into_drawing_area();
+        let root = SVGBackend::with_string(svg, (1040, 580)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
+        let (main, bar) = root.split_horizontally(940);
         let (x0, x1) = bounds(segs.iter().flat_map(|s| [s.0 .0, s.1 .0]))?;
         let (y0, y1) = bounds(segs.iter().flat_map(|s| [s.0 .1, s.1 .1]))?;
-        let cap = format!(
-            "{title} (colour: speed, dark red {:.1} .. blue {:.1} m/s)",
-            vrange.0, vrange.1
-        );
-        let mut chart = ChartBuilder::on(&root)
-            .caption(cap, ("sans-serif", 16))
+        let mut chart = ChartBuilder::on(&main)
+            .caption(title, ("sans-serif", style::TITLE))
             .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
+            .x_label_area_size(44)
+            .y_label_area_size(66)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
         chart
             .configure_mesh()
             .x_desc(xlabel)
             .y_desc(ylabel)
+            .label_style(("sans-serif", style::FONT - 2))
+            .axis_desc_style(("sans-serif", style::FONT))
             .disable_mesh()
             .draw()
             .map_err(err)?;
         let span = (vrange.1 - vrange.0).max(1e-9);
         chart
             .draw_series(segs.iter().map(|&(a, b, v)| {
-                PathElement::new(
-                    vec![a, b],
-                    speed_color((v - vrange.0) / span).stroke_width(1),
-                )
+                PathElement::new(vec![a, b], viridis((v - vrange.0) / span).stroke_width(1))
             }))
             .map_err(err)?;
+        style::colour_bar(&bar, vrange, zlabel)?;
         root.present().map_err(err)?;
         Ok(())
     });
@@ -413,6 +395,7 @@ mod tests {
             "t",
             "x",
             "y",
+            "z",
             &[0.0, 1.0],
             &[0.0],
             &[vec![0.0, f64::MAX]],

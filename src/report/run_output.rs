@@ -120,14 +120,13 @@ pub fn write_plots(dir: &Path, sim: &Sim, traj: &Trajectory) -> anyhow::Result<(
         }
     }
     let ylabel = match sim.topology {
-        Topology::Ring { .. } => "position on ring (m)",
-        Topology::Straight { .. } => "position (m)",
+        Topology::Ring { .. } => "position on the ring x (m)",
+        Topology::Straight { .. } => "position x (m)",
     };
     plot::colored_segments(
         &dir.join("time_space.svg"),
         "Time-space diagram",
-        "time (s)",
-        ylabel,
+        ("time t (s)", ylabel, "speed v (m/s)"),
         &segs,
         (0.0, vmax),
     )?;

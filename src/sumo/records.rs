@@ -226,15 +226,19 @@ pub fn overlay_plot(
     };
     let mut series = Vec::new();
     for &i in &show {
-        for (name, r) in [a, b] {
+        // the first run thick, the second thin on top: where they agree
+        // both stay visible
+        for ((name, r), width) in [a, b].into_iter().zip([4, 1]) {
             let stride = (r.len() / 600).max(1);
             let pts = (0..r.len())
                 .step_by(stride)
                 .filter(|&k| r.v[k][i].is_finite())
                 .map(|k| (r.t[k], r.v[k][i]))
                 .collect();
-            series.push(Series::new(format!("{name} v{i}"), pts));
+            let mut s = Series::new(format!("{name}, vehicle {i}"), pts);
+            s.width = width;
+            series.push(s);
         }
     }
-    plot::lines(path, title, "time (s)", "speed (m/s)", &series)
+    plot::lines(path, title, "time t (s)", "speed v (m/s)", &series)
 }

@@ -297,21 +297,33 @@ pub fn finish(dir: &Path, rows: &mut [Row]) -> anyhow::Result<Stats> {
         ttc.points.push((f64::from_bits(rate), mean));
         ttc.band.push((f64::from_bits(rate), lo, hi));
     }
+    let named = |mut s: Series, what: &str| {
+        s.name = format!("{what}: mean over the seeds, 95 % interval shaded");
+        s
+    };
     plot::panels(
         &dir.join("sweep.svg"),
-        "CAV penetration rate",
+        "CAV penetration rate (share of vehicles)",
         &[
             (
-                "Speed standard deviation (95 % interval)",
-                "m/s",
-                vec![series("speed_std")],
+                "Speed standard deviation",
+                "speed std (m/s)",
+                vec![named(series("speed_std"), "speed std")],
             ),
-            ("Minimum time to collision", "s", vec![ttc]),
-            ("Flow", "veh/h", vec![series("flow_veh_h")]),
             (
-                "Collisions per run (95 % interval; any is a failed run)",
-                "collisions",
-                vec![series("collisions")],
+                "Minimum time to collision",
+                "min TTC (s)",
+                vec![named(ttc, &format!("min TTC (capped at {TTC_CAP} s)"))],
+            ),
+            (
+                "Flow",
+                "flow q (veh/h)",
+                vec![named(series("flow_veh_h"), "flow")],
+            ),
+            (
+                "Collisions per run (any is a failed run)",
+                "collisions per run",
+                vec![named(series("collisions"), "collisions")],
             ),
         ],
     )?;

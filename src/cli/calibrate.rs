@@ -1,13 +1,12 @@
 //! `cavsim calibrate`: fit one human-driver model per leader-follower pair
 //! and write the model inventory.
 
-use crate::calibrate::objective::Objective;
+use super::calibrate_plots;
 use crate::calibrate::optim::Optimizer;
 use crate::calibrate::space::{Bound, ModelKind, ParamSpace, Tau};
 use crate::calibrate::{self, ObjectiveKind, PairOutcome, Settings};
 use crate::cli::progress::Progress;
 use crate::data::{load_pairs, Format, PairOptions, Sema};
-use crate::report::plot::{self, Series};
 use crate::sim::UpdateRule;
 use anyhow::{bail, Context};
 use std::path::{Path, PathBuf};
@@ -254,8 +253,8 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
     );
     crate::report::write_json(&args.out, &inv)?;
     if let Some(dir) = &args.plots {
-        let k = plotted.unwrap_or_else(|| plotted_by_default(&outcomes));
-        plots(dir, &pairs[k], &outcomes[k], &outcomes, &settings)?;
+        let k = plotted.unwrap_or_else(|| calibrate_plots::plotted_by_default(&outcomes));
+        calibrate_plots::plots(dir, &pairs[k], &outcomes[k], &outcomes, &settings)?;
     }
     println!("{}", summary(&outcomes, &settings, elapsed, &args.out));
     if settings.restarts > 1 {
@@ -383,165 +382,4 @@ pub fn summary(out: &[PairOutcome], s: &Settings, secs: f64, path: &Path) -> Str
         line += &format!("; {collided} pairs without a collision-free fit");
     }
     line + &format!(" -> {}", path.display())
-}
-
-fn safe(id: &str) -> String {
-    id.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
-/// Whether a fit keeps its delay inside its delay margin and damps long
-/// waves, at the pair's mean headway: a driver the headway plot can show
-/// without misleading.
-fn sound(e: &crate::inventory::InventoryEntry) -> (bool, bool) {
-    (
-        e.tau < e.gains.delay_margin(),
-        !e.gains.long_wave_unstable(),
-    )
-}
-
-/// The pair plotted without `--pair`: the first whose fit is sound, else the
-/// first within its delay margin, else the first; says which and why.
-fn plotted_by_default(all: &[PairOutcome]) -> usize {
-    let first = |f: &dyn Fn(&PairOutcome) -> bool| all.iter().position(f);
-    let (k, why) = match (
-        first(&|o| sound(&o.entry) == (true, true)),
-        first(&|o| sound(&o.entry).0),
-    ) {
-        (Some(k), _) => (
-            k,
-            "the first fit within its delay margin that damps long waves",
-        ),
-        (None, Some(k)) => (
-            k,
-            "the first fit within its delay margin (every fit amplifies long waves)",
-        ),
-        (None, None) => (
-            0,
-            "the first pair: no fit keeps its delay within its delay margin",
-        ),
-    };
-    eprintln!(
-        "plots: pair {} ({why}; --pair picks another)",
-        all[k].entry.pair_id
-    );
-    k
-}
-
-fn plots(
-    dir: &Path,
-    pair: &crate::data::PairTrace,
-    one: &PairOutcome,
-    all: &[PairOutcome],
-    s: &Settings,
-) -> anyhow::Result<()> {
-    let id = safe(&pair.pair_id);
-    let e = &one.entry;
-    let gen = |f: fn(&(f64, f64)) -> f64| -> Vec<(f64, f64)> {
-        one.history
-            .iter()
-            .enumerate()
-            .map(|(g, h)| (g as f64, f(h)))
-            .filter(|p| p.1.is_finite())
-            .collect()
-    };
-    plot::lines_scaled(
-        &dir.join(format!("ga_{id}.svg")),
-        &format!(
-            "{} search, pair {} ({})",
-            s.optimizer.name().to_uppercase(),
-            pair.pair_id,
-            e.params.name()
-        ),
-        "generation",
-        "F_mix",
-        &[
-            Series::new("best", gen(|h| h.0)),
-            Series::new("population mean (collision-free individuals)", gen(|h| h.1)),
-        ],
-        true,
-    )?;
-    let n = pair.len();
-    let n_cal = e.calibration_frames.unwrap_or(n);
-    let t = |k: usize| pair.t[k] - pair.t[0];
-    let measured: Vec<(f64, f64)> = (0..n).map(|k| (t(k), pair.headway(k))).collect();
-    let seg = |a: usize, b: usize| -> Vec<(f64, f64)> {
-        Objective::new(pair, a, b, s.rule)
-            .simulate(&e.params, e.tau)
-            .into_iter()
-            .enumerate()
-            .map(|(k, h)| (t(a + k), h))
-            .filter(|p| p.1.is_finite())
-            .collect()
-    };
-    let (within, damps) = sound(e);
-    let verdict = match (within, damps) {
-        (true, true) => String::new(),
-        (false, _) => format!(
-            "; tau {:.2} s beyond its delay margin {:.2} s: locally unstable",
-            e.tau,
-            e.gains.delay_margin()
-        ),
-        (true, false) => "; amplifies long waves".to_string(),
-    };
-    let mut series = vec![
-        Series::new("measured", measured),
-        Series::new(
-            format!("simulated (F_mix {:.3}{verdict})", e.f_mix),
-            seg(0, n_cal),
-        ),
-    ];
-    if n_cal < n {
-        series.push(Series::new(
-            format!(
-                "validation, from the measured state (F_mix {:.3})",
-                e.f_mix_validation.unwrap_or(f64::NAN)
-            ),
-            seg(n_cal, n),
-        ));
-    }
-    plot::lines(
-        &dir.join(format!("headway_{id}.svg")),
-        &format!(
-            "Headway, pair {} ({}, tau {:.2} s)",
-            pair.pair_id,
-            e.params.name(),
-            e.tau
-        ),
-        "time (s)",
-        "headway, front to front (m)",
-        &series,
-    )?;
-    let f: Vec<f64> = all
-        .iter()
-        .map(|o| o.entry.f_mix)
-        .filter(|f| *f < 1e3)
-        .collect();
-    let v: Vec<f64> = all
-        .iter()
-        .filter_map(|o| o.entry.f_mix_validation)
-        .filter(|f| *f < 1e3)
-        .collect();
-    let hi = f.iter().chain(&v).fold(0.0f64, |a, b| a.max(*b)).max(1e-3) * 1.05;
-    let mut samples: Vec<(&str, &[f64])> = vec![("calibration", &f)];
-    if !v.is_empty() {
-        samples.push(("validation", &v));
-    }
-    plot::histogram(
-        &dir.join("f_mix.svg"),
-        &format!("F_mix over {} pairs ({})", all.len(), s.space.model.name()),
-        "F_mix",
-        &samples,
-        (0.0, hi),
-        30,
-        false,
-    )?;
-    Ok(())
 }

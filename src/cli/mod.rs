@@ -4,6 +4,7 @@
 pub mod app;
 pub mod bench;
 pub mod calibrate;
+pub mod calibrate_plots;
 pub mod design;
 pub mod json;
 pub mod pairs;

@@ -176,18 +176,14 @@ pub fn run_job(base: &Scenario, placement: Placement, job: Job) -> anyhow::Resul
     Ok(run(&mut b.sim, &settings, &mut |_| {}).0)
 }
 
-/// Two-sided 95 % Student-t quantile for `df` degrees of freedom.
+/// Two-sided 95 % Student-t quantile for `df` degrees of freedom, exact
+/// (statrs's inverse CDF): a table with a ramp and 1.96 beyond 60 gave
+/// intervals up to 2 % too narrow. `NaN` for `df = 0`.
 pub fn t95(df: usize) -> f64 {
-    const T: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
-        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
-        2.052, 2.048, 2.045, 2.042,
-    ];
-    match df {
-        0 => f64::NAN,
-        d if d <= 30 => T[d - 1],
-        d if d <= 60 => 2.042 - (d - 30) as f64 * (2.042 - 2.000) / 30.0,
-        _ => 1.96,
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    match StudentsT::new(0.0, 1.0, df as f64) {
+        Ok(t) => t.inverse_cdf(0.975),
+        Err(_) => f64::NAN,
     }
 }
 

@@ -34,13 +34,11 @@ pub fn read(path: &Path, n: usize, layout: &RoadLayout) -> anyhow::Result<Fcd> {
             ),
             Ok(Event::Eof) => break,
             Ok(Event::Start(e)) | Ok(Event::Empty(e)) => match e.name().as_ref() {
-                b"timestep" => {
+                "timestep" => {
                     let mut t = None;
                     for a in e.attributes().flatten() {
-                        if a.key.as_ref() == b"time" {
-                            t = std::str::from_utf8(&a.value)
-                                .ok()
-                                .and_then(|s| s.parse::<f64>().ok());
+                        if a.key.as_ref() == "time" {
+                            t = a.value.parse::<f64>().ok();
                         }
                     }
                     fcd.t
@@ -49,17 +47,17 @@ pub fn read(path: &Path, n: usize, layout: &RoadLayout) -> anyhow::Result<Fcd> {
                     fcd.v.push(vec![f64::NAN; n]);
                     fcd.count.push(0);
                 }
-                b"vehicle" => {
+                "vehicle" => {
                     let (mut id, mut lane, mut pos, mut speed) = (None, None, None, None);
                     for a in e.attributes().flatten() {
-                        let val = std::str::from_utf8(&a.value).unwrap_or("").to_string();
+                        let val = a.value.to_string();
                         match a.key.as_ref() {
-                            b"id" => {
+                            "id" => {
                                 id = val.strip_prefix('v').and_then(|s| s.parse::<usize>().ok())
                             }
-                            b"lane" => lane = layout.edge_index(&val),
-                            b"pos" => pos = val.parse::<f64>().ok(),
-                            b"speed" => speed = val.parse::<f64>().ok(),
+                            "lane" => lane = layout.edge_index(&val),
+                            "pos" => pos = val.parse::<f64>().ok(),
+                            "speed" => speed = val.parse::<f64>().ok(),
                             _ => {}
                         }
                     }

@@ -110,17 +110,17 @@ pub fn read_emissions(path: &Path, n: usize, dt: f64) -> anyhow::Result<Vec<Vehi
         match rd.read_event_into(&mut buf) {
             Err(e) => bail!("{}: XML error: {e}", path.display()),
             Ok(Event::Eof) => break,
-            Ok(Event::Empty(e)) | Ok(Event::Start(e)) if e.name().as_ref() == b"vehicle" => {
+            Ok(Event::Empty(e)) | Ok(Event::Start(e)) if e.name().as_ref() == "vehicle" => {
                 let (mut id, mut fuel, mut co2, mut speed, mut class) =
                     (None, None, None, None, None);
                 for a in e.attributes().flatten() {
-                    let val = std::str::from_utf8(&a.value).unwrap_or("");
+                    let val: &str = &a.value;
                     match a.key.as_ref() {
-                        b"id" => id = val.strip_prefix('v').and_then(|s| s.parse::<usize>().ok()),
-                        b"fuel" => fuel = val.parse::<f64>().ok(),
-                        b"CO2" => co2 = val.parse::<f64>().ok(),
-                        b"speed" => speed = val.parse::<f64>().ok(),
-                        b"eclass" => class = Some(val.to_string()),
+                        "id" => id = val.strip_prefix('v').and_then(|s| s.parse::<usize>().ok()),
+                        "fuel" => fuel = val.parse::<f64>().ok(),
+                        "CO2" => co2 = val.parse::<f64>().ok(),
+                        "speed" => speed = val.parse::<f64>().ok(),
+                        "eclass" => class = Some(val.to_string()),
                         _ => {}
                     }
                 }

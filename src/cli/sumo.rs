@@ -64,9 +64,9 @@ pub enum Mode {
         /// Longest wait for one answer from SUMO (s).
         #[arg(long, default_value_t = 30.0)]
         timeout: f64,
-        /// TraCI client: traci-rs (one round trip per command) or raw (one
-        /// message per step).
-        #[arg(long, value_enum, default_value_t = Client::TraciRs)]
+        /// TraCI client: raw (one message per step) or traci-rs (one round
+        /// trip per command).
+        #[arg(long, value_enum, default_value_t = Client::Raw)]
         client: Client,
     },
     /// cavsim computes every vehicle and pushes the states into SUMO; SUMO
@@ -80,9 +80,9 @@ pub enum Mode {
         /// Longest wait for one answer from SUMO (s).
         #[arg(long, default_value_t = 30.0)]
         timeout: f64,
-        /// TraCI client: traci-rs (one round trip per command) or raw (one
-        /// message per step).
-        #[arg(long, value_enum, default_value_t = Client::TraciRs)]
+        /// TraCI client: raw (one message per step) or traci-rs (one round
+        /// trip per command).
+        #[arg(long, value_enum, default_value_t = Client::Raw)]
         client: Client,
     },
     /// Coupled steps per second beside SUMO alone and Python TraCI.

@@ -138,10 +138,12 @@ impl TraciLink for TraciRs {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Client {
-    /// The `traci-rs` crate: one round trip per command.
-    #[default]
+    /// The `traci-rs` crate: one round trip per command; kept as the
+    /// independent reference the raw client is tested against.
     TraciRs,
-    /// cavsim's own client (`sumo::raw`): the step's commands in one message.
+    /// cavsim's own client (`sumo::raw`): the step's commands in one
+    /// message. The default: faster in every measurement (docs/sumo.md).
+    #[default]
     Raw,
 }
 

@@ -20,7 +20,7 @@ pub use driver::Noise;
 pub use history::{Delay, History};
 pub use integrate::UpdateRule;
 pub use leader::LeaderProfile;
-pub use road::{Collision, RoadLayout, Topology};
+pub use road::{Collision, LaneShapes, RoadLayout, Topology};
 pub use state::State;
 pub use vstar::VStarFeed;
 

@@ -114,6 +114,89 @@ impl RoadLayout {
         }
     }
 
+    /// The layout of a run's road in SUMO, from its initial positions
+    /// `x0`, lengths and steps to `end`: a ring of about 57 m edges with
+    /// every front bumper clear of an edge start, or a straight road long
+    /// enough for the head's whole run. `sumo` writes its network by it and
+    /// `cavsim run --format fcd` its coordinates.
+    pub fn for_run(
+        topology: &Topology,
+        x0: &[f64],
+        lengths: &[f64],
+        dt: f64,
+        end: f64,
+    ) -> RoadLayout {
+        let lmax = lengths.iter().cloned().fold(0.0f64, f64::max);
+        match topology {
+            Topology::Ring { length } => {
+                let mut layout = RoadLayout::new(*length);
+                // keep every front bumper clear of an edge start, where SUMO
+                // would put the rear of a just-inserted car on the previous edge
+                layout.phi = layout.clear_phi(x0, lmax);
+                layout
+            }
+            Topology::Straight { leader } => {
+                // the last car's rear at 10 m; the head's distance over the
+                // run (its profile integrated) plus room
+                let xmin = x0.iter().cloned().fold(f64::INFINITY, f64::min);
+                let phi = 10.0 + lmax - xmin;
+                let steps = (end / dt).ceil() as u64;
+                let travel: f64 = (0..=steps).map(|k| leader.speed(k as f64 * dt) * dt).sum();
+                let xmax = x0.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                RoadLayout::straight(phi + xmax + travel + 200.0, phi)
+            }
+        }
+    }
+
+    /// An offset that keeps every front at least one car length past the
+    /// start of its edge, when there is one (else the best found).
+    fn clear_phi(&self, x0: &[f64], lmax: f64) -> f64 {
+        let mut best = (f64::NEG_INFINITY, 0.0);
+        let tries = 400;
+        for j in 0..tries {
+            let phi = self.edge_len * j as f64 / tries as f64;
+            let l = RoadLayout {
+                phi,
+                ..self.clone()
+            };
+            let worst = x0
+                .iter()
+                .map(|&x| l.place(x).1)
+                .fold(f64::INFINITY, f64::min);
+            if worst > lmax + 0.1 {
+                return phi;
+            }
+            if worst > best.0 {
+                best = (worst, phi);
+            }
+        }
+        best.1
+    }
+
+    /// Points of each edge's shape in the network cavsim writes for SUMO
+    /// (`ring.edg.xml`): the edge runs from `point(k)` to `point(k + 1)`
+    /// through `point(k + j / SHAPE_POINTS)`.
+    pub const SHAPE_POINTS: usize = 16;
+
+    /// The point `u` edges along the road in the coordinates of the node
+    /// and edge files: on a ring the circle of circumference `length` about
+    /// the origin, counter-clockwise from the positive x axis; straight, the
+    /// x axis from 0.
+    pub fn point(&self, u: f64) -> (f64, f64) {
+        if self.ring {
+            let r = self.length / (2.0 * std::f64::consts::PI);
+            let a = 2.0 * std::f64::consts::PI * u / self.edges as f64;
+            (r * a.cos(), r * a.sin())
+        } else {
+            (u * self.edge_len, 0.0)
+        }
+    }
+
+    /// The lanes netconvert builds from the network cavsim writes.
+    pub fn lane_shapes(&self) -> LaneShapes {
+        LaneShapes::new(self)
+    }
+
     /// Edge index and front-bumper lane position of cavsim position `x`.
     pub fn place(&self, x: f64) -> (usize, f64) {
         let s = if self.ring {
@@ -160,5 +243,95 @@ impl RoadLayout {
         } else {
             lead - x
         }
+    }
+}
+
+/// SUMO's lane `e<k>_0` of each edge as netconvert builds it from the edge
+/// shapes cavsim writes (`RoadLayout::point`): the polyline moved half a
+/// default lane width (3.2 m) to the right, each inner vertex along its
+/// bisector and each end square to its segment, in the network's
+/// coordinates (netconvert shifts the shapes' smallest coordinate to 0). A
+/// lane position maps to the same fraction of the polyline's length, as in
+/// SUMO.
+pub struct LaneShapes {
+    layout: RoadLayout,
+    lanes: Vec<Lane>,
+}
+
+/// One lane's vertices and the length along it to each.
+type Lane = (Vec<(f64, f64)>, Vec<f64>);
+
+impl LaneShapes {
+    const HALF_LANE: f64 = 1.6;
+
+    fn new(layout: &RoadLayout) -> LaneShapes {
+        let m = RoadLayout::SHAPE_POINTS;
+        let shift = if layout.ring {
+            layout.length / (2.0 * std::f64::consts::PI)
+        } else {
+            0.0
+        };
+        let lanes = (0..layout.edges)
+            .map(|k| {
+                let p: Vec<(f64, f64)> = (0..=m)
+                    .map(|j| layout.point(k as f64 + j as f64 / m as f64))
+                    .collect();
+                // right-hand unit normal of each segment
+                let normal: Vec<(f64, f64)> = p
+                    .windows(2)
+                    .map(|w| {
+                        let (dx, dy) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
+                        let len = dx.hypot(dy);
+                        (dy / len, -dx / len)
+                    })
+                    .collect();
+                let v: Vec<(f64, f64)> = (0..=m)
+                    .map(|j| {
+                        let (a, b) = (normal[j.saturating_sub(1)], normal[j.min(m - 1)]);
+                        // the miter of two unit normals: (a + b) / (1 + a.b)
+                        let c = 1.0 + a.0 * b.0 + a.1 * b.1;
+                        let o = Self::HALF_LANE / c;
+                        (
+                            p[j].0 + (a.0 + b.0) * o + shift,
+                            p[j].1 + (a.1 + b.1) * o + shift,
+                        )
+                    })
+                    .collect();
+                let mut at = vec![0.0];
+                for w in v.windows(2) {
+                    let d = (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1);
+                    at.push(at.last().unwrap() + d);
+                }
+                (v, at)
+            })
+            .collect();
+        LaneShapes {
+            layout: layout.clone(),
+            lanes,
+        }
+    }
+
+    /// The point at `pos` of edge `k`'s lane (beyond its ends: on the
+    /// first or last segment, extended).
+    pub fn xy(&self, k: usize, pos: f64) -> (f64, f64) {
+        let (v, at) = &self.lanes[k];
+        let total = at[at.len() - 1];
+        let d = pos / self.layout.edge_len * total;
+        let j = at[1..at.len() - 1].partition_point(|&a| a <= d);
+        let t = (d - at[j]) / (at[j + 1] - at[j]);
+        let (p, q) = (v[j], v[j + 1]);
+        (p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1))
+    }
+
+    /// A vehicle at cavsim position `x` of length `len` as SUMO's FCD
+    /// gives it: its front's coordinates and its heading (degrees clockwise
+    /// from north, from its rear to its front, as SUMO measures it).
+    pub fn pose(&self, x: f64, len: f64) -> (f64, f64, f64) {
+        let (k, pos) = self.layout.place(x);
+        let (fx, fy) = self.xy(k, pos);
+        let (kb, pb) = self.layout.place(x - len);
+        let (bx, by) = self.xy(kb, pb);
+        let angle = (90.0 - (fy - by).atan2(fx - bx).to_degrees()).rem_euclid(360.0);
+        (fx, fy, angle)
     }
 }

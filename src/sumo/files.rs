@@ -6,7 +6,7 @@
 //! "Ring construction". A straight road is a line of edges long enough for
 //! the whole run.
 
-use crate::sim::{RoadLayout, Sim, Topology};
+use crate::sim::{RoadLayout, Sim};
 use anyhow::bail;
 use std::path::PathBuf;
 
@@ -63,35 +63,21 @@ pub fn vid(i: usize) -> String {
     format!("v{i}")
 }
 
-/// Where the scenario's road lies in SUMO: a ring of about 57 m edges with
-/// every front bumper clear of an edge start, or a straight road long enough
-/// for the head's whole run.
+/// Where the scenario's road lies in SUMO (`RoadLayout::for_run`, which
+/// `cavsim run --format fcd` shares).
 pub fn layout_for(sim: &Sim, drivers: &[Driver], opt: &Options) -> anyhow::Result<RoadLayout> {
-    Ok(match &sim.topology {
-        Topology::Ring { length } => {
-            let mut layout = RoadLayout::new(*length);
-            // keep every front bumper clear of an edge start, where SUMO
-            // would put the rear of a just-inserted car on the previous edge
-            layout.phi = choose_phi(sim, &layout);
-            layout
-        }
-        Topology::Straight { leader } => {
-            if drivers.first() == Some(&Driver::Sumo) {
-                bail!("on a straight road SUMO cannot drive the platoon's head: it must be moved over TraCI");
-            }
-            // the last car's rear at 10 m; the head's distance over the run
-            // (its profile integrated) plus room
-            let lmax = sim.length.iter().cloned().fold(0.0f64, f64::max);
-            let xmin = sim.x.iter().cloned().fold(f64::INFINITY, f64::min);
-            let phi = 10.0 + lmax - xmin;
-            let steps = (opt.end / sim.dt).ceil() as u64;
-            let travel: f64 = (0..=steps)
-                .map(|k| leader.speed(k as f64 * sim.dt) * sim.dt)
-                .sum();
-            let xmax = sim.x.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            RoadLayout::straight(phi + xmax + travel + 200.0, phi)
-        }
-    })
+    if !sim.topology.is_ring() && drivers.first() == Some(&Driver::Sumo) {
+        bail!(
+            "on a straight road SUMO cannot drive the platoon's head: it must be moved over TraCI"
+        );
+    }
+    Ok(RoadLayout::for_run(
+        &sim.topology,
+        &sim.x,
+        &sim.length,
+        sim.dt,
+        opt.end,
+    ))
 }
 
 /// The emergency deceleration of each vehicle: minus its lower acceleration
@@ -105,31 +91,6 @@ pub fn emergency_decels(sim: &Sim) -> Vec<f64> {
         }
     };
     (0..sim.n).map(|i| pick(sim.bounds(i).0)).collect()
-}
-
-/// An offset that keeps every vehicle's front at least one car length past
-/// the start of its edge, when there is one (else the best found).
-fn choose_phi(sim: &Sim, layout: &RoadLayout) -> f64 {
-    let lmax = sim.length.iter().cloned().fold(0.0f64, f64::max);
-    let mut best = (f64::NEG_INFINITY, 0.0);
-    let tries = 400;
-    for j in 0..tries {
-        let phi = layout.edge_len * j as f64 / tries as f64;
-        let l = RoadLayout {
-            phi,
-            ..layout.clone()
-        };
-        let worst = (0..sim.n)
-            .map(|i| l.place(sim.x[i]).1)
-            .fold(f64::INFINITY, f64::min);
-        if worst > lmax + 0.1 {
-            return phi;
-        }
-        if worst > best.0 {
-            best = (worst, phi);
-        }
-    }
-    best.1
 }
 
 #[cfg(test)]

@@ -91,19 +91,11 @@ pub(super) fn write_network(
     lane_speed: f64,
     sumo: &SumoInstall,
 ) -> anyhow::Result<()> {
-    let (ring, length) = (layout.ring, layout.length);
+    let ring = layout.ring;
     // ring: nodes on a circle, arcs between them with exact lengths;
     // straight: nodes on a line
-    let r = length / (2.0 * std::f64::consts::PI);
     let e = layout.edges;
-    let angle = |u: f64| 2.0 * std::f64::consts::PI * u / e as f64;
-    let point = |u: f64| -> (f64, f64) {
-        if ring {
-            (r * angle(u).cos(), r * angle(u).sin())
-        } else {
-            (u * layout.edge_len, 0.0)
-        }
-    };
+    let point = |u: f64| layout.point(u);
     let nodes = if ring { e } else { e + 1 };
     let mut w = Writer::new_with_indent(Vec::new(), b' ', 4);
     w.create_element("nodes")
@@ -128,9 +120,10 @@ pub(super) fn write_network(
     w.create_element("edges")
         .write_inner_content(|w| {
             for k in 0..e {
-                let shape = (0..=16)
+                let m = RoadLayout::SHAPE_POINTS;
+                let shape = (0..=m)
                     .map(|j| {
-                        let (x, y) = point(k as f64 + j as f64 / 16.0);
+                        let (x, y) = point(k as f64 + j as f64 / m as f64);
                         format!("{x:.6},{y:.6}")
                     })
                     .collect::<Vec<_>>()

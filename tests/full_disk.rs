@@ -93,3 +93,20 @@ fn spectra_that_cannot_write_leave_no_partial_set() {
     let p = p.to_str().unwrap();
     all_or_nothing(&["spectra", p], &[1_000, 4_000, 30_000, 100_000]);
 }
+
+#[test]
+fn a_run_in_fcd_or_parquet_that_cannot_write_leaves_no_partial_set() {
+    let sc = repo().join("scenarios/sugiyama_ring.toml");
+    let sc = sc.to_str().unwrap();
+    // the FCD file is streamed: limits below and within its size
+    all_or_nothing(
+        &["run", sc, "--format", "fcd"],
+        &[1_000, 200_000, 2_000_000],
+    );
+    if cfg!(feature = "parquet") {
+        all_or_nothing(
+            &["run", sc, "--format", "parquet"],
+            &[1_000, 100_000, 1_000_000],
+        );
+    }
+}

@@ -1,6 +1,7 @@
 //! `cavsim run` and `cavsim check`.
 
 use super::progress::Progress;
+use crate::report::formats::TrajectoryFormat;
 use crate::report::run_output::write_run;
 use crate::scenario::Scenario;
 use crate::sim::run::{run, RunSettings};
@@ -27,6 +28,11 @@ pub struct RunArgs {
     /// Also write view.html, the run animated (needs the trajectories).
     #[arg(long)]
     pub view: bool,
+    /// Trajectory file: csv (trajectories.csv), fcd (SUMO's FCD XML,
+    /// trajectories.fcd.xml) or parquet (trajectories.parquet; needs the
+    /// `parquet` feature).
+    #[arg(long, default_value = "csv", value_parser = TrajectoryFormat::parser())]
+    pub format: TrajectoryFormat,
 }
 
 #[derive(clap::Args, Debug)]
@@ -44,6 +50,9 @@ pub struct RunResult {
 }
 
 pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
+    if args.view && args.format != TrajectoryFormat::Csv {
+        anyhow::bail!("--view reads trajectories.csv: it needs --format csv");
+    }
     let out = crate::data::write::staged(|| execute_run(args))?;
     if args.view {
         let page = out.join("view.html");
@@ -68,7 +77,7 @@ fn execute_run(args: &RunArgs) -> anyhow::Result<PathBuf> {
         .out
         .clone()
         .unwrap_or_else(|| super::default_out(&sc.name));
-    let res = run_scenario(&sc, args.seed, &out, true)?;
+    let res = run_scenario(&sc, args.seed, &out, true, args.format)?;
     let s = &res.summary;
     println!(
         "{}: {} vehicles ({} CAV), {} s: mean speed {:.3} m/s, speed std {:.3} m/s, min headway {:.2} m, collisions {}, stops {}{}{}",
@@ -114,6 +123,7 @@ pub fn run_scenario(
     seed: Option<u64>,
     out: &Path,
     show_progress: bool,
+    format: TrajectoryFormat,
 ) -> anyhow::Result<RunResult> {
     let seed = seed.unwrap_or(sc.file().seed);
     let mut b = sc.build(seed)?;
@@ -147,7 +157,7 @@ pub fn run_scenario(
         "cav_indices": b.cav_indices,
         "update": b.sim.rule,
     });
-    let json = write_run(out, &b.sim, &summary, extra, &traj, b.plots)
+    let json = write_run(out, &b.sim, &summary, extra, &traj, b.plots, format)
         .with_context(|| format!("writing results to {}", out.display()))?;
     Ok(RunResult {
         summary,

@@ -116,6 +116,21 @@ impl AtomicWriter {
     }
 }
 
+/// For writers that take a byte sink (Parquet's); the file still appears
+/// only on `finish`.
+impl Write for AtomicWriter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.out
+            .as_mut()
+            .expect("writer used after finish")
+            .write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.out.as_mut().expect("writer used after finish").flush()
+    }
+}
+
 impl Drop for AtomicWriter {
     fn drop(&mut self) {
         if self.out.is_some() {

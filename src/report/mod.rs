@@ -1,5 +1,6 @@
 //! Outputs: atomic file writes, CSV, JSON, and SVG plots.
 
+pub mod formats;
 pub mod plot;
 pub mod run_output;
 pub mod style;

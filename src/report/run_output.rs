@@ -1,38 +1,13 @@
-//! The files of `cavsim run`: trajectories.csv, summary.json, time_space.svg,
+//! The files of `cavsim run`: its trajectories (`formats`), summary.json, time_space.svg,
 //! speeds.svg and, on a straight road, std_along_platoon.svg.
 
+use super::formats::TrajectoryFormat;
 use super::plot::{self, Series};
 use crate::sim::metrics::Summary;
 use crate::sim::run::Trajectory;
-use crate::sim::{Kind, Sim, Topology};
+use crate::sim::{Sim, Topology};
 use anyhow::Context;
-use std::fmt::Write as _;
 use std::path::Path;
-
-/// `t,id,kind,x,v,a,headway` in SI units; the head of a straight platoon
-/// has no headway (empty field).
-pub fn trajectories_csv(traj: &Trajectory, kinds: &[Kind]) -> String {
-    let mut s = String::with_capacity(traj.len() * 48 + 32);
-    s.push_str("t,id,kind,x,v,a,headway\n");
-    for k in 0..traj.len() {
-        let id = traj.id[k] as usize;
-        let _ = write!(
-            s,
-            "{:.3},{},{},{:.6},{:.6},{:.6},",
-            traj.t[k],
-            id,
-            kinds[id].as_str(),
-            traj.x[k],
-            traj.v[k],
-            traj.a[k]
-        );
-        if traj.h[k].is_finite() {
-            let _ = write!(s, "{:.6}", traj.h[k]);
-        }
-        s.push('\n');
-    }
-    s
-}
 
 /// Everything `cavsim run` writes into `dir`.
 pub fn write_run(
@@ -42,6 +17,7 @@ pub fn write_run(
     extra: serde_json::Value,
     traj: &Trajectory,
     plots: bool,
+    format: TrajectoryFormat,
 ) -> anyhow::Result<serde_json::Value> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     super::remove_stale_temps(dir);
@@ -59,10 +35,7 @@ pub fn write_run(
         obj.insert("collision_events".into(), col.into());
     }
     if !traj.is_empty() {
-        super::write_atomic(
-            &dir.join("trajectories.csv"),
-            trajectories_csv(traj, &sim.kind).as_bytes(),
-        )?;
+        super::formats::write_trajectories(dir, format, traj, sim, summary.duration)?;
     }
     let json = super::with_provenance(&json)?;
     super::write_json(&dir.join("summary.json"), &json)?;

@@ -94,7 +94,7 @@ fn search_plot(
             e.params.name()
         ),
         "generation",
-        "F_mix",
+        "mixed headway error F_mix (-)",
         &[
             Series::new("best", gen(|h| h.0)),
             Series::new("population mean (collision-free individuals)", gen(|h| h.1)),
@@ -159,8 +159,8 @@ fn headway_plot(
             e.params.name(),
             e.tau
         ),
-        "time (s)",
-        "headway, front to front (m)",
+        "time t (s)",
+        "headway h, front to front (m)",
         &series,
     )?;
     Ok(())
@@ -186,7 +186,7 @@ fn f_mix_plot(dir: &Path, all: &[PairOutcome], s: &Settings) -> anyhow::Result<(
     plot::histogram(
         &dir.join("f_mix.svg"),
         &format!("F_mix over {} pairs ({})", all.len(), s.space.model.name()),
-        "F_mix",
+        "mixed headway error F_mix (-)",
         &samples,
         (0.0, hi),
         30,

@@ -462,8 +462,8 @@ fn counts_plot(dir: &Path, pool: &[Human], p: &Problem, cav: &CavGains) -> anyho
     lines(
         &dir.join("counts.svg"),
         "counts per frequency at the designed gains (first draw)",
-        "w (rad/s)",
-        "humans",
+        "angular frequency w (rad/s)",
+        "humans counted (n)",
         &[
             Series::new(
                 "n_stable(w)",

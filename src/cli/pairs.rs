@@ -202,15 +202,15 @@ fn plot_pair(
     plot::lines(
         &dir.join(format!("{stem}_speed.svg")),
         &format!("Pair {f} behind {l}: speed, raw against smoothed"),
-        "time (s)",
-        "speed (m/s)",
+        "time t (s)",
+        "speed v (m/s)",
         &speed,
     )?;
     plot::lines(
         &dir.join(format!("{stem}_accel.svg")),
         &format!("Pair {f} behind {l}: acceleration, raw against smoothed"),
-        "time (s)",
-        "acceleration (m/s^2)",
+        "time t (s)",
+        "acceleration a (m/s^2)",
         &accel,
     )?;
     emit!(

@@ -115,7 +115,7 @@ pub fn execute(args: &SmoothArgs) -> anyhow::Result<()> {
         plot::histogram(
             &dir.join("speed_hist.svg"),
             "Speed: raw against sEMA-smoothed",
-            "speed (m/s)",
+            "speed v (m/s)",
             &[
                 ("raw (v_Vel column)", &samples.v_column),
                 ("raw (from positions)", &samples.v_positions),
@@ -128,7 +128,7 @@ pub fn execute(args: &SmoothArgs) -> anyhow::Result<()> {
         plot::histogram(
             &dir.join("accel_hist.svg"),
             "Acceleration: raw against sEMA-smoothed",
-            "acceleration (m/s^2)",
+            "acceleration a (m/s^2)",
             &[
                 ("raw (v_Acc column)", &samples.a_column),
                 ("raw (from positions)", &samples.a_positions),
@@ -234,15 +234,15 @@ pub fn plot_vehicle(
     plot::lines(
         &dir.join(format!("vehicle_{id}_speed.svg")),
         &format!("Vehicle {id}: speed, raw against smoothed"),
-        "time (s)",
-        "speed (m/s)",
+        "time t (s)",
+        "speed v (m/s)",
         &speed,
     )?;
     plot::lines(
         &dir.join(format!("vehicle_{id}_accel.svg")),
         &format!("Vehicle {id}: acceleration, raw against smoothed"),
-        "time (s)",
-        "acceleration (m/s^2)",
+        "time t (s)",
+        "acceleration a (m/s^2)",
         &accel,
     )?;
     Ok(())

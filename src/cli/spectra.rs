@@ -309,8 +309,8 @@ fn plot_gains(path: &Path, data: &[Pooled], null: &[Pooled]) -> anyhow::Result<(
     plot::lines(
         path,
         "Follower over leader speed, per band (95 % intervals over pairs)",
-        "band centre (rad/s)",
-        "gain",
+        "band centre, angular frequency w (rad/s)",
+        "follower over leader (-)",
         &[
             with_band("coherent gain H1", data, |p| p.gain),
             with_band("std ratio R", data, |p| p.ratio),
@@ -348,8 +348,8 @@ fn plot_chains(path: &Path, sv: &Survey) -> anyhow::Result<()> {
     plot::lines(
         path,
         "Band speed std along recorded platoons, over the head's (95 % intervals over chains)",
-        "position behind the head",
-        "std ratio",
+        "position behind the head (vehicles)",
+        "band speed std over the head's (-)",
         &series,
     )
 }
@@ -432,8 +432,8 @@ fn plot_data_vs_model(
     plot::lines(
         path,
         "Followers over leaders per band: data and calibrated drivers (95 % intervals)",
-        "band centre (rad/s)",
-        "coherent gain H1",
+        "band centre, angular frequency w (rad/s)",
+        "coherent gain H1 (-)",
         &[
             with_band("data", &c.data, |p| p.gain),
             with_band("calibrated drivers, replayed", &c.model, |p| p.gain),

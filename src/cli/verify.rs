@@ -252,8 +252,8 @@ fn write_platoon(
     lines(
         &out.join("along_platoon.svg"),
         &format!("Recorded leaders, band {}-{} rad/s", s.band.lo, s.band.hi),
-        "human behind the head (the CAV, when there is one)",
-        "band speed std / head's",
+        "position behind the head (vehicles; the CAV included when there is one)",
+        "band speed std over the head's (-)",
         &[
             series("with the CAV", |q| &q.with_cav),
             series("without", |q| &q.without_cav),

@@ -125,8 +125,8 @@ pub fn write_plots(dir: &Path, sim: &Sim, traj: &Trajectory) -> anyhow::Result<(
     plot::lines(
         &dir.join("speeds.svg"),
         "Speeds",
-        "time (s)",
-        "speed (m/s)",
+        "time t (s)",
+        "speed v (m/s)",
         &series,
     )
 }

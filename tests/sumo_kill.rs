@@ -20,8 +20,9 @@ fn alive(pid: u32) -> bool {
     }
 }
 
-/// The SUMO child of `parent`, waited for up to 30 s.
-fn sumo_child(parent: u32) -> u32 {
+/// The first child of `parent` whose name (`comm`) and command line pass
+/// `ok`, waited for up to 30 s; `what` names it in the panic.
+fn child_where(parent: u32, what: &str, ok: impl Fn(&str, &str) -> bool) -> u32 {
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(30) {
         for e in std::fs::read_dir("/proc").unwrap().flatten() {
@@ -39,15 +40,26 @@ fn sumo_child(parent: u32) -> u32 {
                 .parse()
                 .unwrap();
             let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
-            // the TraCI server, not the `sumo --version` probe before it
-            let traci = String::from_utf8_lossy(&cmd).contains("--remote-port");
-            if ppid == parent && head.contains("(sumo") && traci {
+            if ppid == parent && ok(head, &String::from_utf8_lossy(&cmd)) {
                 return pid;
             }
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    panic!("no SUMO child of {parent} appeared");
+    panic!("no {what} child of {parent} appeared");
+}
+
+/// The SUMO child of `parent`: the TraCI server, not the `sumo --version`
+/// probe before it.
+fn sumo_child(parent: u32) -> u32 {
+    child_where(parent, "SUMO", |comm, cmd| {
+        comm.contains("(sumo") && cmd.contains("--remote-port")
+    })
+}
+
+/// The first child of `parent` whose command line contains `arg`.
+fn child_with(parent: u32, arg: &str) -> u32 {
+    child_where(parent, arg, |_, cmd| cmd.contains(arg))
 }
 
 fn signal(pid: u32, sig: i32) {
@@ -251,29 +263,6 @@ fn wrapper_install(dir: &Path) -> std::path::PathBuf {
     std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
     std::os::unix::fs::symlink(&real.netconvert, bin.join("netconvert")).unwrap();
     p
-}
-
-/// The pid of the first child of `parent` whose command line contains `arg`.
-fn child_with(parent: u32, arg: &str) -> u32 {
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_secs(30) {
-        for e in std::fs::read_dir("/proc").unwrap().flatten() {
-            let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
-                continue;
-            };
-            let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
-                continue;
-            };
-            let rest = &stat[stat.rfind(')').unwrap() + 2..];
-            let ppid: u32 = rest.split_whitespace().nth(1).unwrap().parse().unwrap();
-            let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
-            if ppid == parent && String::from_utf8_lossy(&cmd).contains(arg) {
-                return pid;
-            }
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    panic!("no child of {parent} with {arg} appeared");
 }
 
 #[test]

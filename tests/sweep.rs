@@ -22,7 +22,14 @@ fn short_scenario(dir: &Path) -> PathBuf {
 }
 
 fn sweep(sc: &Path, out: &Path, extra: &[&str]) -> String {
-    let o = cavsim()
+    let o = sweep_output(sc, out, extra);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The test grid's sweep of `sc` into `out`, whatever its outcome.
+fn sweep_output(sc: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    cavsim()
         .arg("sweep")
         .arg(sc)
         .args([
@@ -37,9 +44,7 @@ fn sweep(sc: &Path, out: &Path, extra: &[&str]) -> String {
         .arg(out)
         .args(extra)
         .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stderr).into_owned()
+        .unwrap()
 }
 
 fn read(p: &Path) -> String {
@@ -437,21 +442,7 @@ fn resume_refuses_an_edited_inventory() {
     let mut bytes = std::fs::read(&inv).unwrap();
     bytes.extend_from_slice(b"\n");
     std::fs::write(&inv, bytes).unwrap();
-    let o = cavsim()
-        .arg("sweep")
-        .arg(&sc)
-        .args([
-            "--penetration",
-            "0,0.1,0.5",
-            "--seeds",
-            "3",
-            "--placement",
-            "random",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = sweep_output(&sc, &out, &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(

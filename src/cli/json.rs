@@ -24,10 +24,6 @@ impl JsonOut {
         })
     }
 
-    pub fn on(&self) -> bool {
-        self.saved.is_some()
-    }
-
     /// Print `value` (with `provenance`) on the real stdout; nothing
     /// without `--json`.
     pub fn print<T: Serialize>(self, value: &T) -> anyhow::Result<()> {

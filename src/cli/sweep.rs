@@ -73,12 +73,13 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
-/// The hash of each side file, by scenario key.
+/// The hash of each side file, by scenario key (those the scenario's
+/// readers recorded).
 fn input_hashes(sc: &Scenario) -> anyhow::Result<std::collections::BTreeMap<String, String>> {
     sc.side_files()
         .into_iter()
         .map(|(key, p)| {
-            let h = crate::data::provenance::sha256_file(&p).map_err(|m| anyhow::anyhow!(m))?;
+            let h = crate::data::provenance::hash_of(&p).map_err(|m| anyhow::anyhow!(m))?;
             Ok((key.to_string(), h))
         })
         .collect()
@@ -231,8 +232,8 @@ fn summary_json(m: &Manifest, stats: &sweep::Stats, rows: &[Row], out: &Path) ->
                 .iter()
                 .zip(s)
                 .map(|(name, &(n, mean, std, lo, hi))| {
-                    let f = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
-                    let v = serde_json::json!({"n": n, "mean": f(mean), "std": f(std), "ci95": [f(lo), f(hi)]});
+                    // serde_json writes a non-finite number as null
+                    let v = serde_json::json!({"n": n, "mean": mean, "std": std, "ci95": [lo, hi]});
                     (name.to_string(), v)
                 })
                 .collect();
@@ -355,13 +356,7 @@ pub fn merge(args: &MergeArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let _lock = sweep::lock::FolderLock::take(&args.out, "merge")?;
-    if args.out.join("sweep.json").exists() && sweep::read_manifest(&args.out)? != first {
-        bail!(
-            "{}: holds a different sweep (scenario, grid or placement differ); use another --out",
-            args.out.display()
-        );
-    }
-    crate::report::write_json(&args.out.join("sweep.json"), &first)?;
+    check_or_write_manifest(&args.out, &first)?;
     let stats = sweep::finish(&args.out, &mut rows)?;
     print_table(&stats, &rows);
     let total = first.rates.len() * first.seeds.len();

@@ -15,13 +15,19 @@ static INPUTS: Mutex<BTreeMap<String, String>> = Mutex::new(BTreeMap::new());
 /// Record an input file (hashed once per path; a file that cannot be read
 /// is left to its reader's error).
 pub fn record_file(path: &Path) {
+    let _ = hash_of(path);
+}
+
+/// The hash of an input file, as recorded when it was read (or now).
+pub fn hash_of(path: &Path) -> Result<String, String> {
     let key = path.display().to_string();
     let mut m = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
-    if let std::collections::btree_map::Entry::Vacant(e) = m.entry(key) {
-        if let Ok(h) = sha256_file(path) {
-            e.insert(h);
-        }
+    if let Some(h) = m.get(&key) {
+        return Ok(h.clone());
     }
+    let h = sha256_file(path)?;
+    m.insert(key, h.clone());
+    Ok(h)
 }
 
 /// Record an input that is not a file on disk (the embedded scenario, a

@@ -115,8 +115,7 @@ fn encode(rows: &Rows, n: usize, stride: usize, x0: f64, span: f64, vmax: f64) -
     (b.encode(xs), b.encode(vs))
 }
 
-/// Write `out` (default `dir/view.html`) for the run in `dir`; returns the
-/// path and the frames embedded.
+/// Write the page `out` for the run in `dir`; returns the frames embedded.
 pub fn write_view(dir: &Path, out: &Path) -> anyhow::Result<usize> {
     let sp = dir.join("summary.json");
     let summary: serde_json::Value = serde_json::from_str(

@@ -79,7 +79,7 @@ pub struct SumoProcess {
     epoch: Instant,
     pub log: PathBuf,
     /// Dropped with the process: its watcher then ends SUMO's group.
-    _lifeline: Option<Lifeline>,
+    lifeline: Option<Lifeline>,
 }
 
 fn free_port() -> anyhow::Result<u16> {
@@ -287,7 +287,7 @@ impl SumoProcess {
             stop,
             epoch,
             log: log_path,
-            _lifeline: Some(lifeline),
+            lifeline: Some(lifeline),
         })
     }
 
@@ -372,7 +372,7 @@ impl SumoProcess {
             kill_pid(self.pid);
         }
         let _ = self.child.wait();
-        if let Some(line) = self._lifeline.take() {
+        if let Some(line) = self.lifeline.take() {
             line.release(self.pid);
         }
         self.stop.store(true, Ordering::SeqCst);

@@ -74,7 +74,7 @@ impl SafeSpeed {
     /// The room `R = s - s0 + vl^2 / (2 b_l)` minus the distance covered
     /// during the reaction from the perceived speed, `v tau / 2`.
     #[inline(always)]
-    fn room(&self, s: f64, v: f64, vl: f64) -> f64 {
+    pub fn room(&self, s: f64, v: f64, vl: f64) -> f64 {
         s - self.min_gap + vl * vl * self.k[1] - v * self.k[3]
     }
 
@@ -87,7 +87,7 @@ impl SafeSpeed {
 
     /// [`SafeSpeed::allows`] given the room `r`.
     #[inline(always)]
-    fn allows_in(&self, u: f64, r: f64) -> bool {
+    pub fn allows_in(&self, u: f64, r: f64) -> bool {
         u * (self.k[2] + u * self.k[0]) <= r
     }
 
@@ -123,20 +123,18 @@ impl SafeSpeed {
     pub fn cap(&self, a: f64, s: f64, v: f64, vl: f64, dt: f64) -> f64 {
         // a negative u may fail the test; the safe speed, >= 0, then
         // leaves `a` as it is
-        let u = v + a * dt;
-        let r = self.room(s, v, vl);
+        self.cap_in(a, v + a * dt, self.room(s, v, vl), v, dt)
+    }
+
+    /// [`SafeSpeed::cap`] given the unclamped new speed `u = v + a dt` and
+    /// the room `r`, for a caller that has formed them already (the same
+    /// bits as `cap`).
+    #[inline(always)]
+    pub fn cap_in(&self, a: f64, u: f64, r: f64, v: f64, dt: f64) -> f64 {
         if self.allows_in(u, r) {
             return a;
         }
-        self.bind(a, r, v, dt)
-    }
-
-    /// The binding cap given the room `r`, out of line: rare in flow, and
-    /// the test above then reads the constants straight from memory.
-    #[cold]
-    #[inline(never)]
-    fn bind(&self, a: f64, r: f64, v_now: f64, dt: f64) -> f64 {
-        a.min((self.speed_in(r) - v_now) / dt)
+        a.min((self.speed_in(r) - v) / dt)
     }
 }
 

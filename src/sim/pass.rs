@@ -101,8 +101,12 @@ impl Pass<'_> {
         let vl = v + self.dv[i];
         let (lo, hi) = (self.a_lo[i], self.a_hi[i]);
         let u = v + a * dt;
-        if !(self.safety[i].allows(u, s, v, vl) && a >= lo && a <= hi) {
-            self.a[i] = bound(self.safety[i].cap(a, s, v, vl, dt), lo, hi);
+        let rule = &self.safety[i];
+        let r = rule.room(s, v, vl);
+        // the room formed once, for the test and, in the quarter of a jam's
+        // vehicle-steps where the rule binds, for the cap
+        if !(rule.allows_in(u, r) && a >= lo && a <= hi) {
+            self.a[i] = bound(rule.cap_in(a, u, r, v, dt), lo, hi);
             return self.update::<BALLISTIC>(i);
         }
         self.update_to::<BALLISTIC>(i, u);

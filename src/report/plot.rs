@@ -180,8 +180,14 @@ fn draw_lines<DB: DrawingBackend>(
     } else {
         ylabel.to_string()
     };
+    let (fx, fy) = (
+        |v: &f64| style::tick(*v, x1 - x0),
+        |v: &f64| style::tick(*v, y1 - y0),
+    );
     chart
         .configure_mesh()
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
         .x_desc(xlabel)
         .y_desc(ylab)
         .label_style(("sans-serif", style::FONT - 2))

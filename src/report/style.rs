@@ -107,12 +107,22 @@ pub fn colour_bar<DB: DrawingBackend>(
     Ok(())
 }
 
-/// A tick value rounded to what the span resolves.
+/// A tick value rounded to what the span resolves: a decimal more than the
+/// span's first digit needs, and powers of ten below 1e-4 (the residual of
+/// two runs that agree to 1e-9 is not "0.00").
 pub fn tick(v: f64, span: f64) -> String {
-    let d = if span.abs() >= 20.0 {
-        0
-    } else if span.abs() >= 2.0 {
-        1
+    let span = span.abs();
+    if span >= 20.0 || !span.is_finite() {
+        return format!("{v:.0}");
+    }
+    if span > 0.0 && span < 1e-4 {
+        if v.abs() < span * 1e-6 {
+            return "0".to_string();
+        }
+        return format!("{v:.1e}");
+    }
+    let d = if span > 0.0 {
+        (1.0 - span.log10().floor()).max(1.0) as usize
     } else {
         2
     };
@@ -183,7 +193,10 @@ mod tests {
             wrap("population mean (collision-free individuals)", 20),
             ["population mean", "(collision-free", "individuals)"]
         );
-        assert_eq!(tick(0.000289, 0.001), "0.00");
+        assert_eq!(tick(0.000289, 0.001), "0.0003");
+        assert_eq!(tick(0.25, 0.6), "0.25");
+        assert_eq!(tick(2.5e-9, 4e-9), "2.5e-9");
+        assert_eq!(tick(1e-25, 4e-9), "0");
         assert_eq!(tick(12.345, 12.3), "12.3");
         assert_eq!(tick(1234.5, 3000.0), "1234");
     }

@@ -159,6 +159,18 @@ pub struct VehicleAgreement {
     pub position_rmse: f64,
 }
 
+/// The record pairs `(k, j)` with `a.t[k]` and `b.t[j]` the same time
+/// (to 1e-6 s), in time order: where two runs can be compared.
+fn matched<'a>(a: &'a Records, b: &'a Records) -> impl Iterator<Item = (usize, usize)> + 'a {
+    let mut j = 0;
+    (0..a.len()).filter_map(move |k| {
+        while j < b.len() && b.t[j] < a.t[k] - 1e-6 {
+            j += 1;
+        }
+        (j < b.len() && (b.t[j] - a.t[k]).abs() <= 1e-6).then_some((k, j))
+    })
+}
+
 /// Compare `a` and `b` at the times both recorded (matched to 1e-6 s).
 /// Positions are compared along the ring (a lap apart is no difference).
 pub fn agreement(a: &Records, b: &Records, layout: &RoadLayout) -> Agreement {
@@ -167,14 +179,7 @@ pub fn agreement(a: &Records, b: &Records, layout: &RoadLayout) -> Agreement {
     let mut sx = vec![0.0; n];
     let (mut mv, mut mx) = (0.0f64, 0.0f64);
     let mut count = 0usize;
-    let mut j = 0;
-    for k in 0..a.len() {
-        while j < b.len() && b.t[j] < a.t[k] - 1e-6 {
-            j += 1;
-        }
-        if j >= b.len() || (b.t[j] - a.t[k]).abs() > 1e-6 {
-            continue;
-        }
+    for (k, j) in matched(a, b) {
         for i in 0..n {
             let dv = a.v[k][i] - b.v[j][i];
             let dx = layout.diff(a.x[k][i], b.x[j][i]);
@@ -210,8 +215,10 @@ pub fn agreement(a: &Records, b: &Records, layout: &RoadLayout) -> Agreement {
     }
 }
 
-/// Speeds of a few vehicles from two runs in one plot (`a` solid, `b`
-/// marked by its label), thinned to about 600 points per line.
+/// Speeds of a few vehicles from two runs (`a` thick, `b` thin on top), and
+/// below them the difference `b - a` at the common times: where the runs
+/// agree to far below a line's width the lower panel is what shows it.
+/// Lines are thinned to about 600 points.
 pub fn overlay_plot(
     path: &Path,
     title: &str,
@@ -224,10 +231,11 @@ pub fn overlay_plot(
     } else {
         vec![0, n / 3, 2 * n / 3]
     };
-    let mut series = Vec::new();
+    let mut speeds = Vec::new();
+    let mut diffs = Vec::new();
+    let pairs: Vec<(usize, usize)> = matched(a.1, b.1).collect();
+    let stride = (pairs.len() / 600).max(1);
     for &i in &show {
-        // the first run thick, the second thin on top: where they agree
-        // both stay visible
         for ((name, r), width) in [a, b].into_iter().zip([4, 1]) {
             let stride = (r.len() / 600).max(1);
             let pts = (0..r.len())
@@ -237,8 +245,57 @@ pub fn overlay_plot(
                 .collect();
             let mut s = Series::new(format!("{name}, vehicle {i}"), pts);
             s.width = width;
-            series.push(s);
+            speeds.push(s);
+        }
+        let d = pairs
+            .iter()
+            .step_by(stride)
+            .map(|&(k, j)| (a.1.t[k], b.1.v[j][i] - a.1.v[k][i]))
+            .filter(|p| p.1.is_finite())
+            .collect();
+        let mut s = Series::new(format!("vehicle {i}"), d);
+        s.width = 2;
+        diffs.push(s);
+    }
+    let dlabel = format!("speed difference {} - {} (m/s)", b.0, a.0);
+    plot::panels(
+        path,
+        "time t (s)",
+        &[
+            (title, "speed v (m/s)", speeds),
+            ("difference", dlabel.as_str(), diffs),
+        ],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn records(t: &[f64], v: impl Fn(f64) -> f64) -> Records {
+        Records {
+            t: t.to_vec(),
+            x: t.iter().map(|_| vec![0.0; 2]).collect(),
+            v: t.iter().map(|&t| vec![v(t), 2.0 * v(t)]).collect(),
         }
     }
-    plot::lines(path, title, "time t (s)", "speed v (m/s)", &series)
+
+    #[test]
+    fn overlay_shows_the_difference_at_the_common_times() {
+        // b is a shifted by 1e-9 m/s and recorded at every other time only
+        let a = records(&[0.0, 0.1, 0.2, 0.3, 0.4], |t| 5.0 + t);
+        let b = records(&[0.0, 0.2, 0.4], |t| 5.0 + t + 1e-9);
+        let pairs: Vec<_> = matched(&a, &b).collect();
+        assert_eq!(pairs, [(0, 0), (2, 1), (4, 2)]);
+        let d = tempfile::tempdir().unwrap();
+        let path = d.path().join("o.svg");
+        overlay_plot(&path, "t", ("cavsim", &a), ("SUMO", &b)).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            svg.contains("speed difference SUMO - cavsim (m/s)"),
+            "{svg}"
+        );
+        // the difference panel's axis resolves the 1e-9 offset
+        assert!(svg.contains("e-9") || svg.contains("0.000000001"), "{svg}");
+    }
 }

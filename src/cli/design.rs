@@ -356,14 +356,14 @@ fn heatmaps(dir: &Path, p: &Problem, best: [f64; 3]) -> anyhow::Result<()> {
                 .iter()
                 .map(|row| {
                     row.iter()
-                        .map(|s| if s.feasible { f(s) } else { -1.0 })
+                        .map(|s| if s.feasible { f(s) } else { f64::NAN })
                         .collect()
                 })
                 .collect();
             heatmap(
                 &dir.join(format!("heatmap_{what}_{}_{}.svg", names[a], names[b])),
                 &format!(
-                    "{what} at {} = {:.3} (-1: Eq. 33 violated)",
+                    "{what} at {} = {:.2} (grey: Eq. 33 violated)",
                     names[third], best[third]
                 ),
                 labels[a],

@@ -1,5 +1,6 @@
 //! SVG plots with plotters, rendered to a string and written atomically.
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -180,21 +181,7 @@ fn draw_lines<DB: DrawingBackend>(
     } else {
         ylabel.to_string()
     };
-    let (fx, fy) = (
-        |v: &f64| style::tick(*v, x1 - x0),
-        |v: &f64| style::tick(*v, y1 - y0),
-    );
-    chart
-        .configure_mesh()
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .x_desc(xlabel)
-        .y_desc(ylab)
-        .label_style(("sans-serif", style::FONT - 2))
-        .axis_desc_style(("sans-serif", style::FONT))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err)?;
+    axes(&mut chart, (xlabel, &ylab), true)?;
     let mut entries = Vec::new();
     for (k, s) in series.iter().enumerate() {
         let c = palette(k);
@@ -227,6 +214,30 @@ fn draw_lines<DB: DrawingBackend>(
         style::legend(&area, &entries)?;
     }
     Ok(())
+}
+
+/// The axes of every chart: labels with quantity and unit, ticks rounded
+/// to what the axis spans (`style::tick`), and a light grid if `grid`.
+fn axes<DB: DrawingBackend>(
+    chart: &mut ChartContext<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    (xlabel, ylabel): (&str, &str),
+    grid: bool,
+) -> anyhow::Result<()> {
+    let (xr, yr) = (chart.x_range(), chart.y_range());
+    let fx = |v: &f64| style::tick(*v, xr.end - xr.start);
+    let fy = |v: &f64| style::tick(*v, yr.end - yr.start);
+    let mut mesh = chart.configure_mesh();
+    mesh.x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .x_desc(xlabel)
+        .y_desc(ylabel)
+        .label_style(("sans-serif", style::FONT - 2))
+        .axis_desc_style(("sans-serif", style::FONT))
+        .light_line_style(RGBColor(235, 235, 235));
+    if !grid {
+        mesh.disable_mesh();
+    }
+    mesh.draw().map_err(err)
 }
 
 /// Normalised histograms of several samples over common bins, as step
@@ -267,7 +278,10 @@ pub fn histogram(
 }
 
 /// A heat map of `z[iy][ix]` over the grid `xs` by `ys`, coloured by
-/// viridis with a colour bar labelled `zlabel`.
+/// viridis with a colour bar labelled `zlabel`. Values of at least 1 that
+/// span a decade or more (counts of humans, 1 to a cap of 100) are coloured
+/// on a logarithmic scale, so that 1 to 10 is not one flat colour beside the
+/// cap; cells without a value (NaN) are light grey.
 #[allow(clippy::too_many_arguments)]
 pub fn heatmap(
     path: &Path,
@@ -301,19 +315,16 @@ pub fn heatmap(
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(xlabel)
-            .y_desc(ylabel)
-            .label_style(("sans-serif", style::FONT - 2))
-            .axis_desc_style(("sans-serif", style::FONT))
-            .disable_mesh()
-            .draw()
-            .map_err(err)?;
-        let span = (zhi - zlo).max(1e-12);
+        axes(&mut chart, (xlabel, ylabel), false)?;
+        let scale = style::Scale::fit(zlo, zhi);
         let cells = ys.iter().enumerate().flat_map(|(iy, &y)| {
             xs.iter().enumerate().map(move |(ix, &x)| {
-                let c = viridis((z[iy][ix] - zlo) / span);
+                let v = z[iy][ix];
+                let c = if v.is_finite() {
+                    viridis(scale.unit(v, (zlo, zhi)))
+                } else {
+                    RGBColor(215, 215, 215)
+                };
                 Rectangle::new(
                     [(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)],
                     c.filled(),
@@ -321,7 +332,7 @@ pub fn heatmap(
             })
         });
         chart.draw_series(cells).map_err(err)?;
-        style::colour_bar(&bar, (zlo, zhi), zlabel)?;
+        style::colour_bar_scaled(&bar, (zlo, zhi), zlabel, scale)?;
         root.present().map_err(err)?;
         Ok(())
     });
@@ -354,15 +365,7 @@ pub fn colored_segments(
             .y_label_area_size(66)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(xlabel)
-            .y_desc(ylabel)
-            .label_style(("sans-serif", style::FONT - 2))
-            .axis_desc_style(("sans-serif", style::FONT))
-            .disable_mesh()
-            .draw()
-            .map_err(err)?;
+        axes(&mut chart, (xlabel, ylabel), false)?;
         let span = (vrange.1 - vrange.0).max(1e-9);
         chart
             .draw_series(segs.iter().map(|&(a, b, v)| {

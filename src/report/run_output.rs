@@ -5,7 +5,7 @@ use super::formats::TrajectoryFormat;
 use super::plot::{self, Series};
 use crate::sim::metrics::Summary;
 use crate::sim::run::Trajectory;
-use crate::sim::{Sim, Topology};
+use crate::sim::{Kind, Sim, Topology};
 use anyhow::Context;
 use std::path::Path;
 
@@ -103,30 +103,57 @@ pub fn write_plots(dir: &Path, sim: &Sim, traj: &Trajectory) -> anyhow::Result<(
         &segs,
         (0.0, vmax),
     )?;
-    // speeds over time: every vehicle when few, else an even selection
-    let n = sim.n;
-    let show: Vec<usize> = if n <= 12 {
-        (0..n).collect()
-    } else {
-        (0..12).map(|k| k * n / 12).collect()
-    };
-    let mut series: Vec<Series> = show
-        .iter()
-        .map(|&i| {
-            let name = format!("{} {}", sim.kind[i].as_str(), i);
-            Series::new(name, Vec::new())
-        })
-        .collect();
-    for k in 0..traj.len() {
-        if let Some(j) = show.iter().position(|&i| i == traj.id[k] as usize) {
-            series[j].points.push((traj.t[k], traj.v[k]));
-        }
-    }
     plot::lines(
         &dir.join("speeds.svg"),
         "Speeds",
         "time t (s)",
         "speed v (m/s)",
-        &series,
+        &speed_series(sim, traj),
     )
+}
+
+/// The mean speed of all vehicles with their range shaded, and three of
+/// them (the CAVs first) drawn alone: a dozen overlaid oscillations read as
+/// noise.
+fn speed_series(sim: &Sim, traj: &Trajectory) -> Vec<Series> {
+    let n = sim.n;
+    let mut show: Vec<usize> = (0..n)
+        .filter(|&i| sim.kind[i] == Kind::Cav)
+        .take(2)
+        .collect();
+    for i in [0, n / 3, 2 * n / 3] {
+        if show.len() < 3 && !show.contains(&i) && i < n {
+            show.push(i);
+        }
+    }
+    let mut all = Series::new(format!("mean of all {n} (shaded: min to max)"), Vec::new());
+    let mut one: Vec<Series> = show
+        .iter()
+        .map(|&i| {
+            let who = match sim.kind[i] {
+                Kind::Cav => "CAV",
+                Kind::Hdv => "human",
+            };
+            Series::new(format!("vehicle {i} ({who})"), Vec::new())
+        })
+        .collect();
+    let mut k = 0;
+    while k < traj.len() {
+        // the rows of one time
+        let t = traj.t[k];
+        let (mut lo, mut hi, mut sum, mut m) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0);
+        while k < traj.len() && traj.t[k] == t {
+            let v = traj.v[k];
+            (lo, hi, sum, m) = (lo.min(v), hi.max(v), sum + v, m + 1);
+            if let Some(j) = show.iter().position(|&i| i == traj.id[k] as usize) {
+                one[j].points.push((t, v));
+            }
+            k += 1;
+        }
+        all.points.push((t, sum / m as f64));
+        all.band.push((t, lo, hi));
+    }
+    let mut series = vec![all];
+    series.append(&mut one);
+    series
 }

@@ -68,12 +68,88 @@ fn font(size: u32) -> TextStyle<'static> {
     ("sans-serif", size).into_font().color(&BLACK)
 }
 
-/// A vertical colour bar for `lo..hi` with five ticks and `label`
+/// How values map onto the colour map.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scale {
+    Linear,
+    /// By log10: for values of at least 1 spanning a decade or more.
+    Log,
+}
+
+impl Scale {
+    /// Log for `lo >= 1` and `hi >= 10 lo`, else linear.
+    pub fn fit(lo: f64, hi: f64) -> Scale {
+        if lo >= 1.0 && hi >= 10.0 * lo {
+            Scale::Log
+        } else {
+            Scale::Linear
+        }
+    }
+
+    /// Where `v` lies on `lo..hi`, from 0 to 1.
+    pub fn unit(self, v: f64, (lo, hi): (f64, f64)) -> f64 {
+        let t = match self {
+            Scale::Linear => (v - lo) / (hi - lo).max(1e-12),
+            Scale::Log => (v / lo).ln() / (hi / lo).ln(),
+        };
+        t.clamp(0.0, 1.0)
+    }
+
+    /// Tick values on `lo..hi`: five even ones, or on a log scale the
+    /// ends and the 1-2-5 values between them.
+    fn ticks(self, (lo, hi): (f64, f64)) -> Vec<f64> {
+        match self {
+            Scale::Linear => {
+                // a 1-2-5 step giving three to ten ticks
+                let raw = (hi - lo) / 5.0;
+                if !(raw > 0.0 && raw.is_finite()) {
+                    return vec![lo, hi];
+                }
+                let p = 10f64.powf(raw.log10().floor());
+                let step = [1.0, 2.0, 5.0, 10.0]
+                    .into_iter()
+                    .map(|m| m * p)
+                    .find(|&s| s >= raw * 0.75)
+                    .unwrap_or(10.0 * p);
+                let first = (lo / step).ceil() as i64;
+                let last = (hi / step + 1e-9).floor() as i64;
+                (first..=last).map(|k| k as f64 * step).collect()
+            }
+            Scale::Log => {
+                let mut t = vec![lo];
+                let mut p = 10f64.powf(lo.log10().floor());
+                while p < hi {
+                    for m in [1.0, 2.0, 5.0] {
+                        let v = m * p;
+                        if v > lo * 1.15 && v < hi / 1.15 {
+                            t.push(v);
+                        }
+                    }
+                    p *= 10.0;
+                }
+                t.push(hi);
+                t
+            }
+        }
+    }
+}
+
+/// A vertical colour bar for `lo..hi` with 1-2-5 ticks and `label`
 /// (quantity and unit) beside it, in `area`.
 pub fn colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
+    range: (f64, f64),
+    label: &str,
+) -> anyhow::Result<()> {
+    colour_bar_scaled(area, range, label, Scale::Linear)
+}
+
+/// [`colour_bar`] on the given scale.
+pub fn colour_bar_scaled<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
     (lo, hi): (f64, f64),
     label: &str,
+    scale: Scale,
 ) -> anyhow::Result<()> {
     let (w, h) = area.dim_in_pixel();
     let (x0, x1, top, bottom) = (8i32, 26i32, 50i32, h as i32 - 60);
@@ -88,11 +164,21 @@ pub fn colour_bar<DB: DrawingBackend>(
         BLACK.stroke_width(1),
     ))
     .map_err(err)?;
-    for k in 0..=4 {
-        let y = bottom - span * k / 4;
-        let v = lo + (hi - lo) * k as f64 / 4.0;
+    let ticks = scale.ticks((lo, hi));
+    // decimals as the tick step needs them: 2, 4, 6 and not 2.0, 4.0, 6.0
+    let step = match ticks[..] {
+        [a, b, ..] => 10.0 * (b - a),
+        _ => hi - lo,
+    };
+    for v in ticks {
+        let y = bottom - (span as f64 * scale.unit(v, (lo, hi))).round() as i32;
+        let text = match scale {
+            Scale::Log if v.fract() == 0.0 => format!("{v:.0}"),
+            Scale::Log => tick(v, v),
+            Scale::Linear => tick(v, step),
+        };
         let style = font(FONT - 2).pos(Pos::new(HPos::Left, VPos::Center));
-        area.draw(&Text::new(tick(v, hi - lo), (x1 + 5, y), style))
+        area.draw(&Text::new(text, (x1 + 5, y), style))
             .map_err(err)?;
     }
     let rotated = font(FONT - 1)
@@ -185,6 +271,25 @@ mod tests {
         let l: Vec<f64> = (0..=100).map(|k| luma(viridis(k as f64 / 100.0))).collect();
         assert!(l.windows(2).all(|w| w[1] >= w[0] - 1e-9), "{l:?}");
         assert_eq!(viridis(f64::NAN), viridis(0.0));
+    }
+
+    #[test]
+    fn counts_over_a_decade_get_a_log_scale() {
+        assert_eq!(Scale::fit(1.0, 100.0), Scale::Log);
+        assert_eq!(Scale::fit(1.0, 9.0), Scale::Linear);
+        assert_eq!(Scale::fit(-1.0, 100.0), Scale::Linear);
+        // 10 lies half-way between 1 and 100
+        assert!((Scale::Log.unit(10.0, (1.0, 100.0)) - 0.5).abs() < 1e-12);
+        assert_eq!(
+            Scale::Log.ticks((1.0, 100.0)),
+            [1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0]
+        );
+        assert_eq!(Scale::Linear.ticks((0.0, 4.0)), [0.0, 1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(Scale::Linear.ticks((1.0, 8.0)), [2.0, 4.0, 6.0, 8.0]);
+        assert_eq!(
+            Scale::Linear.ticks((0.3, 12.4)),
+            [2.0, 4.0, 6.0, 8.0, 10.0, 12.0]
+        );
     }
 
     #[test]

@@ -3,7 +3,9 @@
 
 use crate::calibrate::objective::Objective;
 use crate::calibrate::{PairOutcome, Settings};
+use crate::data::PairTrace;
 use crate::report::plot::{self, Series};
+use crate::sim::local::step_radius;
 use std::path::Path;
 
 fn safe(id: &str) -> String {
@@ -18,31 +20,70 @@ fn safe(id: &str) -> String {
         .collect()
 }
 
-/// Whether a fit keeps its delay inside its delay margin and damps long
-/// waves, at the pair's mean headway: a driver the headway plot can show
-/// without misleading.
-fn sound(e: &crate::inventory::InventoryEntry) -> (bool, bool) {
-    (
-        e.tau < e.gains.delay_margin(),
-        !e.gains.long_wave_unstable(),
-    )
+/// What the linear checks say of a fit at the pair's mean headway: whether
+/// its delay is inside its delay margin, whether it damps long waves, and
+/// its growth factor per step as the calibration steps it (below 1: it
+/// settles; `sim::local`). A driver the headway plot can show without
+/// misleading passes all three.
+pub struct Verdict {
+    pub within: bool,
+    pub damps: bool,
+    pub radius: f64,
+}
+
+impl Verdict {
+    pub fn of(e: &crate::inventory::InventoryEntry, dt: f64, s: &Settings) -> Verdict {
+        Verdict {
+            within: e.tau < e.gains.delay_margin(),
+            damps: !e.gains.long_wave_unstable(),
+            radius: step_radius(e.gains, e.tau, dt, s.rule),
+        }
+    }
+
+    fn sound(&self) -> bool {
+        self.within && self.damps && self.radius < 1.0
+    }
+
+    /// The legend's note: empty for a sound fit.
+    fn note(&self, e: &crate::inventory::InventoryEntry, dt: f64) -> String {
+        if !self.within {
+            return format!(
+                "; tau {:.2} s beyond its delay margin {:.2} s: locally unstable",
+                e.tau,
+                e.gains.delay_margin()
+            );
+        }
+        let mut note = String::new();
+        if self.radius >= 1.0 {
+            note += &format!(
+                "; unstable at the {dt} s step (x{:.3} a step), though within its delay margin",
+                self.radius
+            );
+        }
+        if !self.damps {
+            note += "; amplifies long waves";
+        }
+        note
+    }
 }
 
 /// The pair plotted without `--pair`: the first whose fit is sound, else the
 /// first within its delay margin, else the first; says which and why.
-pub fn plotted_by_default(all: &[PairOutcome]) -> usize {
-    let first = |f: &dyn Fn(&PairOutcome) -> bool| all.iter().position(f);
-    let (k, why) = match (
-        first(&|o| sound(&o.entry) == (true, true)),
-        first(&|o| sound(&o.entry).0),
-    ) {
+pub fn plotted_by_default(all: &[PairOutcome], pairs: &[PairTrace], s: &Settings) -> usize {
+    let v: Vec<Verdict> = all
+        .iter()
+        .zip(pairs)
+        .map(|(o, p)| Verdict::of(&o.entry, p.dt, s))
+        .collect();
+    let first = |f: &dyn Fn(&Verdict) -> bool| v.iter().position(f);
+    let (k, why) = match (first(&|v| v.sound()), first(&|v| v.within)) {
         (Some(k), _) => (
             k,
-            "the first fit within its delay margin that damps long waves",
+            "the first fit within its delay margin, stable at the simulation step and damping long waves",
         ),
         (None, Some(k)) => (
             k,
-            "the first fit within its delay margin (every fit amplifies long waves)",
+            "the first fit within its delay margin (none is also stable at the step and damps long waves)",
         ),
         (None, None) => (
             0,
@@ -125,16 +166,7 @@ fn headway_plot(
             .filter(|p| p.1.is_finite())
             .collect()
     };
-    let (within, damps) = sound(e);
-    let verdict = match (within, damps) {
-        (true, true) => String::new(),
-        (false, _) => format!(
-            "; tau {:.2} s beyond its delay margin {:.2} s: locally unstable",
-            e.tau,
-            e.gains.delay_margin()
-        ),
-        (true, false) => "; amplifies long waves".to_string(),
-    };
+    let verdict = Verdict::of(e, pair.dt, s).note(e, pair.dt);
     let mut series = vec![
         Series::new("measured", measured),
         Series::new(

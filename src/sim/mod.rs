@@ -9,6 +9,7 @@ mod history;
 pub mod integrate;
 mod lanes;
 pub mod leader;
+pub mod local;
 pub mod metrics;
 mod pass;
 pub mod road;

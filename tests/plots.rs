@@ -101,7 +101,7 @@ fn each_plot_carries_its_labels_legend_and_colour_bar() {
     )
     .unwrap();
     let t = svg(&p);
-    for s in ["time t (s)", "x (m)", "speed v (m/s)", "10.0"] {
+    for s in ["time t (s)", "x (m)", "speed v (m/s)", ">\n10\n<"] {
         assert!(t.contains(s), "time-space: no {s}");
     }
 }

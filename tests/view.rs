@@ -1,21 +1,25 @@
 //! `cavsim run --view` / `cavsim view`: the page opens from a file URL in
-//! headless Chromium, plays, draws every vehicle, raises no JavaScript
-//! error, and a screenshot is taken. A page whose script fails is caught.
-//! Chromium (Debian's `chromium`, installed by .ci/run) must be present:
-//! the test fails without it unless CAVSIM_SKIP_BROWSER=1.
+//! headless Chromium and headless Firefox, plays, draws every vehicle,
+//! raises no JavaScript error, and a screenshot is taken. A page whose
+//! script fails is caught. Chromium and Firefox (Debian's `chromium` and
+//! `firefox-esr`, installed by .ci/run) must be present: the tests fail
+//! without them unless CAVSIM_SKIP_BROWSER=1.
+
+mod marionette;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn chromium() -> Option<PathBuf> {
+/// The browser named by `$var` or found on PATH under one of `names`.
+fn browser(var: &str, names: &[&str], debian: &str) -> Option<PathBuf> {
     if std::env::var("CAVSIM_SKIP_BROWSER").as_deref() == Ok("1") {
         eprintln!("CAVSIM_SKIP_BROWSER=1: skipping the browser test");
         return None;
     }
-    if let Some(p) = std::env::var_os("CHROMIUM").filter(|s| !s.is_empty()) {
+    if let Some(p) = std::env::var_os(var).filter(|s| !s.is_empty()) {
         return Some(PathBuf::from(p));
     }
-    for name in ["chromium", "chromium-browser", "google-chrome"] {
+    for name in names {
         for dir in std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()) {
             let p = dir.join(name);
             if p.is_file() {
@@ -24,9 +28,36 @@ fn chromium() -> Option<PathBuf> {
         }
     }
     panic!(
-        "this test needs Chromium (Debian: apt-get install chromium; or set $CHROMIUM); \
-         set CAVSIM_SKIP_BROWSER=1 to skip it"
+        "this test needs {} (Debian: apt-get install {debian}; or set ${var}); \
+         set CAVSIM_SKIP_BROWSER=1 to skip it",
+        names[0]
     );
+}
+
+fn chromium() -> Option<PathBuf> {
+    browser(
+        "CHROMIUM",
+        &["chromium", "chromium-browser", "google-chrome"],
+        "chromium",
+    )
+}
+
+/// The Sugiyama ring run with `--view` into `dir/run`: its page and text.
+fn viewed_run(dir: &Path) -> (PathBuf, String) {
+    let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sugiyama_ring.toml");
+    let run = dir.join("run");
+    let o = Command::new(env!("CARGO_BIN_EXE_cavsim"))
+        .arg("run")
+        .arg(&sc)
+        .arg("--out")
+        .arg(&run)
+        .arg("--view")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = run.join("view.html");
+    let text = std::fs::read_to_string(&page).unwrap();
+    (page, text)
 }
 
 /// The page's status attributes after `ms` of virtual time.
@@ -59,19 +90,7 @@ fn the_viewer_plays_in_a_real_browser() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sugiyama_ring.toml");
-    let run = dir.path().join("run");
-    let o = Command::new(env!("CARGO_BIN_EXE_cavsim"))
-        .arg("run")
-        .arg(&sc)
-        .arg("--out")
-        .arg(&run)
-        .arg("--view")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let page = run.join("view.html");
-    let text = std::fs::read_to_string(&page).unwrap();
+    let (page, text) = viewed_run(dir.path());
     assert!(
         !text.contains("http://") && !text.contains("https://"),
         "no network"
@@ -113,4 +132,44 @@ fn the_viewer_plays_in_a_real_browser() {
     let s = status(&browser, &broken, 1000);
     assert_ne!(s["errors"], "0", "{s:?}");
     assert_eq!(s["frames"], "0");
+}
+
+#[test]
+fn the_viewer_plays_in_firefox() {
+    let Some(firefox) = browser("FIREFOX", &["firefox-esr", "firefox"], "firefox-esr") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (page, text) = viewed_run(dir.path());
+    let mut ff = marionette::Firefox::start(&firefox, &dir.path().join("profile"));
+    ff.open(&format!("file://{}", page.display()));
+    // real time: Firefox has no virtual clock; the page asks for 30+ frames/s
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let s = ff.script("return Object.assign({}, document.getElementById('status').dataset);");
+    let get = |k: &str| {
+        s[k].as_str()
+            .unwrap_or_else(|| panic!("no {k} in {s}"))
+            .to_string()
+    };
+    assert_eq!(get("errors"), "0", "JavaScript error: {}", get("error"));
+    assert_eq!(get("vehicles"), "22", "{s}");
+    assert!(get("frames").parse::<u32>().unwrap() >= 10, "it plays: {s}");
+    assert!(
+        get("painted").parse::<u32>().unwrap() > 22 * 10,
+        "vehicles drawn: {s}"
+    );
+    let png = ff.screenshot();
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 20_000,
+        "{} bytes",
+        png.len()
+    );
+    // a failing script is seen here too
+    let broken = dir.path().join("broken.html");
+    std::fs::write(&broken, text.replacen("\"x\":\"", "\"x\":\"%%", 1)).unwrap();
+    ff.open(&format!("file://{}", broken.display()));
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let s = ff.script("return Object.assign({}, document.getElementById('status').dataset);");
+    assert_ne!(s["errors"], "0", "{s}");
+    assert_eq!(s["frames"], "0", "{s}");
 }

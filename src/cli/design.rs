@@ -461,7 +461,7 @@ fn counts_plot(dir: &Path, pool: &[Human], p: &Problem, cav: &CavGains) -> anyho
         .collect();
     lines(
         &dir.join("counts.svg"),
-        "counts per frequency at the designed gains (first draw)",
+        "Counts per frequency at the designed gains (first draw)",
         "angular frequency w (rad/s)",
         "humans counted (n)",
         &[

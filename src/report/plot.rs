@@ -49,6 +49,10 @@ fn bounds(it: impl Iterator<Item = f64>) -> anyhow::Result<(f64, f64)> {
     if !lo.is_finite() {
         return Ok((0.0, 1.0));
     }
+    if hi - lo < 1e-12 && lo == 0.0 {
+        // all zero (no collisions): from 0 up, not a band of negative counts
+        return Ok((-0.03, 1.0));
+    }
     if hi - lo < 1e-12 {
         let d = lo.abs().max(1.0) * 0.05;
         return Ok((lo - d, hi + d));

@@ -263,7 +263,7 @@ pub fn overlay_plot(
         "time t (s)",
         &[
             (title, "speed v (m/s)", speeds),
-            ("difference", dlabel.as_str(), diffs),
+            ("Difference", dlabel.as_str(), diffs),
         ],
     )
 }

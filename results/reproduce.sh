@@ -9,7 +9,7 @@
 # us101_0750-0805_raw_head.csv (default: $CAVSIM_DATA, else ../shared/data/ngsim).
 # SUMO comes from sumo/install.sh (run here when missing). Every run is seeded
 # (seed 1 unless stated), so a second run writes the same figures; only the
-# timings differ. About 9 minutes on two cores (the timings are in
+# timings differ. About 4 minutes on two cores (the timings are in
 # OUT/logs/timings.txt). The fits that match the data's band gains take 8
 # minutes more to calibrate (`--objective mix+gain` replays every candidate):
 # by default their inventory is copied from results/dynamics/, which the
@@ -69,10 +69,11 @@ run smooth "$C" smooth "$D/us101_0750-0805_raw_head.csv" --out "$OUT/tmp/us101_s
 rm -rf "$OUT/tmp"
 
 # 2. Calibration: the paper's GA and bounds (its GA trace and a headway fit,
-# Fig. 7, on a pair within its delay margin), and DE with wide bounds matching
-# the data's band gains
+# Fig. 7, on calibrate's default pair: the first whose fit is within its delay
+# margin, stable at the step and damps long waves), and DE with wide bounds
+# matching the data's band gains
 run calibrate_paper "$C" calibrate "${P[@]}" "${BOX[@]}" --paper --out "$OUT/inventory_i80.json" \
-    --plots "$OUT/calibration" --pair 0500pm-0515pm_f1525_l1520_00030
+    --plots "$OUT/calibration"
 mkdir -p "$OUT/dynamics"
 if [ "$FULL" = 1 ]; then
     run calibrate_gain "$C" calibrate "${P[@]}" "${BOX[@]}" "${WIDE[@]}" --objective mix+gain \

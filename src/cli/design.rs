@@ -427,7 +427,11 @@ fn transfer_plot(dir: &Path, pool: &[Human], p: &Problem, cav: &CavGains) -> any
     counts.dedup();
     for n in counts {
         series.push(Series::new(
-            format!("|T_A prod T_i|, {n} humans"),
+            if zero {
+                format!("|T_A prod T_i|, {n} humans: 0 with T_A (not drawn)")
+            } else {
+                format!("|T_A prod T_i|, {n} humans")
+            },
             ws.iter()
                 .map(|&w| {
                     let prod = seq[..n].iter().fold(cav.t_with(w, hear), |acc, &e| {

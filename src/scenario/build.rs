@@ -4,6 +4,7 @@
 //! seed in a fixed order (placement, then the humans front to back), so a
 //! seed gives the same vehicles on every run.
 
+use super::equilibria::{solve_speed, Equilibria};
 use super::schema::*;
 use super::{draw, realism};
 use super::{Instance, Scenario, ScenarioError};
@@ -185,11 +186,7 @@ impl Scenario {
     ) -> Result<(), ScenarioError> {
         let n = specs.len();
         let ring = matches!(topology, Topology::Ring { .. });
-        let eq = Equilibria {
-            specs: &*specs,
-            ring,
-            fixed_vstar: vsrc.fixed(),
-        };
+        let eq = Equilibria::new(&*specs, ring, vsrc.fixed());
         let (v_common, heads) = match topology {
             Topology::Ring { length } => self.ring_start(&eq, *length),
             Topology::Straight { leader } => self.straight_start(&eq, leader)?,
@@ -330,73 +327,4 @@ impl Scenario {
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         draw::model(name, &central, &mut rng).equilibrium_speed(h, l, 0.0)
     }
-}
-
-/// The vehicles' equilibrium headways at a common speed, before their
-/// placement.
-struct Equilibria<'a> {
-    specs: &'a [VehicleSpec],
-    ring: bool,
-    /// A fixed `v*` is the CAVs' target speed whatever the common speed.
-    fixed_vstar: Option<f64>,
-}
-
-impl Equilibria<'_> {
-    /// Equilibrium headway of vehicle `i` at common speed `v`, if it has
-    /// one: not the head of a straight platoon, nor a CAV without a target
-    /// headway or a gap term.
-    fn headway(&self, i: usize, v: f64) -> Option<f64> {
-        let lead = leader(i, self.specs.len(), self.ring)?;
-        match &self.specs[i].model {
-            Model::Cav(c) if c.lambda3.is_nan() || c.k1 == 0.0 => None,
-            m => m.equilibrium_headway(v, self.specs[lead].length, self.fixed_vstar.unwrap_or(v)),
-        }
-    }
-
-    /// The mean equilibrium headway at `v` over the vehicles that have one.
-    fn mean(&self, v: f64) -> Option<f64> {
-        let mut s = 0.0;
-        let mut c = 0;
-        for i in 0..self.specs.len() {
-            if let Some(h) = self.headway(i, v) {
-                s += h;
-                c += 1;
-            }
-        }
-        (c > 0).then(|| s / c as f64)
-    }
-}
-
-/// The common speed at which the mean equilibrium headway equals `target`,
-/// by bisection (the headway grows with speed for every law here). Falls
-/// back to the ends of the speed range when no such speed exists.
-fn solve_speed(mean_eq: impl Fn(f64) -> Option<f64>, target: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0f64, 0.0f64);
-    // largest speed with a defined mean headway
-    let mut probe = 1.0;
-    while probe < 200.0 && mean_eq(probe).is_some() {
-        hi = probe;
-        probe *= 1.5;
-    }
-    let mut step = probe - hi;
-    for _ in 0..60 {
-        step *= 0.5;
-        if mean_eq(hi + step).is_some() {
-            hi += step;
-        }
-    }
-    match (mean_eq(lo), mean_eq(hi)) {
-        (Some(h0), _) if h0 >= target => return 0.0,
-        (_, Some(h1)) if h1 <= target => return hi,
-        (None, _) => return 0.0,
-        _ => {}
-    }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        match mean_eq(mid) {
-            Some(h) if h < target => lo = mid,
-            _ => hi = mid,
-        }
-    }
-    0.5 * (lo + hi)
 }

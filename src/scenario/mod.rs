@@ -9,6 +9,7 @@
 
 mod build;
 mod draw;
+mod equilibria;
 mod load;
 mod realism;
 pub mod schema;

@@ -236,10 +236,14 @@ impl Scenario {
             _ => solve_speed(|v| eq.mean(v), target),
         };
         let equilibrium = init.spacing == Some(Spacing::Named(SpacingRule::Equilibrium));
+        // the mean, for vehicles without an equilibrium of their own: once
+        let mean = std::cell::OnceCell::new();
         let heads = (0..n)
             .map(|i| {
                 if equilibrium {
-                    eq.headway(i, v).or_else(|| eq.mean(v)).unwrap_or(target)
+                    eq.headway(i, v)
+                        .or_else(|| *mean.get_or_init(|| eq.mean(v)))
+                        .unwrap_or(target)
                 } else {
                     target
                 }
@@ -262,13 +266,14 @@ impl Scenario {
             Some(SpeedInit::Value(v)) => *v,
             _ => profile.initial_speed(),
         };
+        let mean = std::cell::OnceCell::new();
         let heads = (0..eq.specs.len())
             .map(|i| match init.spacing {
                 Some(Spacing::Headway(h)) => Ok(h),
                 _ if i == 0 => Ok(f64::INFINITY),
                 _ => eq
                     .headway(i, v)
-                    .or_else(|| eq.mean(v))
+                    .or_else(|| *mean.get_or_init(|| eq.mean(v)))
                     .map(|h| h.max(self.start_floor(eq.specs, i, v)))
                     .ok_or_else(|| {
                         self.err(

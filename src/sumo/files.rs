@@ -10,17 +10,60 @@ use crate::sim::{RoadLayout, Sim};
 use anyhow::bail;
 use std::path::PathBuf;
 
-/// A lap from edge `k` (ring), or the rest of the road from it.
-pub(super) fn lap_from(layout: &RoadLayout, k: usize) -> String {
-    let n = if layout.ring {
-        layout.edges
-    } else {
-        layout.edges - k
-    };
-    (0..n)
-        .map(|j| format!("e{}", (k + j) % layout.edges))
-        .collect::<Vec<_>>()
-        .join(" ")
+/// The routes vehicles drive, and which one a vehicle on an edge starts on
+/// (docs/sumo.md, "Routes"). On a ring, route `j` runs `2M` edges from edge
+/// `jM` (wrapping) and a rerouter on edge `jM` gives it to every vehicle
+/// entering there, so a vehicle always has at least `M` edges of route ahead
+/// (SUMO looks ahead along the route and brakes for its end): `M` is the
+/// whole ring when it is shorter than 3 km, else 3 km of edges. The files and
+/// SUMO's insertion grow linearly with the ring; one lap from every edge
+/// grew as its square. On a straight road one route, the road once.
+pub(super) struct Routes {
+    edges: usize,
+    ring: bool,
+    /// Edges from one route's start to the next's (`M`).
+    stride: usize,
+}
+
+impl Routes {
+    pub(super) fn new(layout: &RoadLayout) -> Routes {
+        let three_km = (3000.0 / layout.edge_len).ceil() as usize;
+        Routes {
+            edges: layout.edges,
+            ring: layout.ring,
+            stride: if layout.ring {
+                three_km.clamp(1, layout.edges)
+            } else {
+                layout.edges
+            },
+        }
+    }
+
+    pub(super) fn count(&self) -> usize {
+        self.edges.div_ceil(self.stride)
+    }
+
+    /// Route `j`'s id, first edge (where its rerouter sits) and edges.
+    pub(super) fn route(&self, j: usize) -> (String, usize, String) {
+        let first = j * self.stride;
+        let len = if self.ring {
+            2 * self.stride
+        } else {
+            self.edges
+        };
+        let edges = (0..len)
+            .map(|i| format!("e{}", (first + i) % self.edges))
+            .collect::<Vec<_>>()
+            .join(" ");
+        (format!("r{j}"), first, edges)
+    }
+
+    /// The route a vehicle on edge `k` departs on, and `k`'s index in it
+    /// (`departEdge`).
+    pub(super) fn start(&self, k: usize) -> (String, usize) {
+        let j = k / self.stride;
+        (format!("r{j}"), k - j * self.stride)
+    }
 }
 
 /// Who moves a vehicle in SUMO.
@@ -114,8 +157,43 @@ mod tests {
         assert_eq!(l.edge_index(":n1_0"), None);
         // the shorter way round
         assert!((l.diff(1.0, l.length - 1.0) - 2.0).abs() < 1e-12);
-        assert_eq!(lap_from(&l, 35).split(' ').next(), Some("e35"));
-        assert_eq!(lap_from(&l, 35).split(' ').nth(1), Some("e0"));
+        // a short ring: one route of two laps
+        let r = Routes::new(&l);
+        assert_eq!(r.count(), 1);
+        let (id, first, edges) = r.route(0);
+        let edges: Vec<&str> = edges.split(' ').collect();
+        assert_eq!((id.as_str(), first, edges.len()), ("r0", 0, 72));
+        assert_eq!((edges[35], edges[36], edges[71]), ("e35", "e0", "e35"));
+        assert_eq!(r.start(35), ("r0".to_string(), 35));
+    }
+
+    #[test]
+    fn long_rings_get_routes_of_three_km_with_a_lap_ahead() {
+        // 20,000 vehicles at the Sugiyama density: 3,636 edges of 57.5 m
+        let l = RoadLayout::new(209_090.9);
+        let r = Routes::new(&l);
+        let m = (3000.0 / l.edge_len).ceil() as usize;
+        assert_eq!(r.count(), l.edges.div_ceil(m));
+        let mut total = 0;
+        for j in 0..r.count() {
+            let (_, first, edges) = r.route(j);
+            let edges: Vec<&str> = edges.split(' ').collect();
+            assert_eq!(edges[0], format!("e{first}"));
+            total += edges.len();
+        }
+        // linear: two edges of route per edge of road
+        assert!(total <= 2 * (l.edges + m), "{total}");
+        // every vehicle departs with at least m edges of its route ahead,
+        // and its route's successor starts where the rerouter sits
+        for k in 0..l.edges {
+            let (id, at) = r.start(k);
+            let j: usize = id[1..].parse().unwrap();
+            let (_, first, edges) = r.route(j);
+            assert_eq!((first + at) % l.edges, k);
+            assert!(edges.split(' ').count() - at >= m);
+            let next_first = ((j + 1) % r.count()) * m;
+            assert!(edges.split(' ').any(|e| e == format!("e{next_first}")));
+        }
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! construction"), one function per file, written with quick-xml; the
 //! network goes through netconvert.
 
-use super::files::{lap_from, layout_for, vid, Driver, Options, Written};
+use super::files::{layout_for, vid, Driver, Options, Routes, Written};
 use super::locate::SumoInstall;
 use crate::model::Model;
 use crate::sim::{Kind, RoadLayout, Sim};
@@ -177,36 +177,32 @@ pub(super) fn write_network(
     Ok(())
 }
 
-/// `ring.add.xml`: one lap from every edge, and on a ring a rerouter per
-/// edge that gives a vehicle entering edge k the route `loop_k`.
+/// `ring.add.xml`: the routes (`files::Routes`), and on a ring a rerouter
+/// on each route's first edge that gives it to every vehicle entering there.
 pub(super) fn write_additional(dir: &Path, layout: &RoadLayout) -> anyhow::Result<()> {
-    let (ring, e) = (layout.ring, layout.edges);
+    let routes = Routes::new(layout);
     let mut w = Writer::new_with_indent(Vec::new(), b' ', 4);
     w.create_element("additional")
         .write_inner_content(|w| {
-            for k in 0..e {
+            for j in 0..routes.count() {
+                let (id, _, edges) = routes.route(j);
                 w.create_element("route")
-                    .with_attributes([
-                        ("id", format!("loop_{k}").as_str()),
-                        ("edges", lap_from(layout, k).as_str()),
-                    ])
+                    .with_attributes([("id", id.as_str()), ("edges", edges.as_str())])
                     .write_empty()?;
             }
-            for k in (0..e).filter(|_| ring) {
+            for j in (0..routes.count()).filter(|_| layout.ring) {
+                let (id, first, _) = routes.route(j);
                 w.create_element("rerouter")
                     .with_attributes([
-                        ("id", format!("rr_{k}").as_str()),
-                        ("edges", format!("e{k}").as_str()),
+                        ("id", format!("rr_{j}").as_str()),
+                        ("edges", format!("e{first}").as_str()),
                     ])
                     .write_inner_content(|w| {
                         w.create_element("interval")
                             .with_attributes([("begin", "0"), ("end", "1e9")])
                             .write_inner_content(|w| {
                                 w.create_element("routeProbReroute")
-                                    .with_attributes([
-                                        ("id", format!("loop_{k}").as_str()),
-                                        ("probability", "1"),
-                                    ])
+                                    .with_attributes([("id", id.as_str()), ("probability", "1")])
                                     .write_empty()?;
                                 Ok(())
                             })?;
@@ -348,13 +344,16 @@ pub(super) fn write_routes(
                     .with_attributes(attrs.iter().map(|(a, b)| (a.as_str(), b.as_str())))
                     .write_empty()?;
             }
+            let routes = Routes::new(layout);
             for (i, ty) in type_of.iter().enumerate() {
                 let (k, pos) = layout.place(sim.x[i]);
+                let (route, at) = routes.start(k);
                 w.create_element("vehicle")
                     .with_attributes([
                         ("id", vid(i).as_str()),
                         ("type", format!("t{ty}").as_str()),
-                        ("route", format!("loop_{k}").as_str()),
+                        ("route", route.as_str()),
+                        ("departEdge", at.to_string().as_str()),
                         ("depart", "0"),
                         ("departLane", "0"),
                         ("departPos", num(pos).as_str()),

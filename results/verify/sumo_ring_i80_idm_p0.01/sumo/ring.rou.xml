@@ -74,104 +74,104 @@
     <vType id="t71" length="4.5" sigma="0" speedFactor="1" speedDev="0" emergencyDecel="9" color="1,1,0" carFollowModel="IDM" accel="0.6452462750938817" decel="0.10000000000000227" tau="1.1817279984876108" minGap="2.921078872167901" maxSpeed="69.99999999096983" delta="4" stepping="0.1"/>
     <vType id="t72" length="4.5" sigma="0" speedFactor="1" speedDev="0" emergencyDecel="9" color="1,1,0" carFollowModel="IDM" accel="2.9780727057892085" decel="4.999999999999605" tau="0.10000000000000546" minGap="5.524980403122107" maxSpeed="9.356313178028213" delta="4" stepping="0.1"/>
     <vType id="t73" length="4.5" sigma="0" speedFactor="1" speedDev="0" emergencyDecel="9" color="1,1,0" carFollowModel="IDM" accel="1.0334048871769352" decel="0.10000000000001176" tau="0.5205514857586648" minGap="7.999999999999111" maxSpeed="69.99999999949873" delta="4" stepping="0.1"/>
-    <vehicle id="v0" type="t0" route="loop_0" depart="0" departLane="0" departPos="9.161999999999999" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v1" type="t1" route="loop_24" depart="0" departLane="0" departPos="51.075973385591396" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v2" type="t2" route="loop_24" depart="0" departLane="0" departPos="35.84280629080945" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v3" type="t3" route="loop_24" depart="0" departLane="0" departPos="24.830719739016786" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v4" type="t4" route="loop_24" depart="0" departLane="0" departPos="10.725188562429139" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v5" type="t5" route="loop_23" depart="0" departLane="0" departPos="56.72236235488822" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v6" type="t6" route="loop_23" depart="0" departLane="0" departPos="41.14812189470945" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v7" type="t7" route="loop_23" depart="0" departLane="0" departPos="29.96527078410304" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v8" type="t8" route="loop_23" depart="0" departLane="0" departPos="20.487443621800367" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v9" type="t9" route="loop_23" depart="0" departLane="0" departPos="8.938744674020427" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v10" type="t10" route="loop_22" depart="0" departLane="0" departPos="54.90960558684537" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v11" type="t11" route="loop_22" depart="0" departLane="0" departPos="38.98952067997379" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v12" type="t12" route="loop_22" depart="0" departLane="0" departPos="26.47599470410296" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v13" type="t13" route="loop_22" depart="0" departLane="0" departPos="6.854829344682685" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v14" type="t14" route="loop_21" depart="0" departLane="0" departPos="44.31785620183632" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v15" type="t12" route="loop_21" depart="0" departLane="0" departPos="31.804330225965487" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v16" type="t15" route="loop_21" depart="0" departLane="0" departPos="20.188235654479286" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v17" type="t16" route="loop_21" depart="0" departLane="0" departPos="8.650998418454037" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v18" type="t17" route="loop_20" depart="0" departLane="0" departPos="51.416230257760844" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v19" type="t18" route="loop_20" depart="0" departLane="0" departPos="34.89048265578822" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v20" type="t19" route="loop_20" depart="0" departLane="0" departPos="14.764206509851647" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v21" type="t20" route="loop_20" depart="0" departLane="0" departPos="2.3264742360347554" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v22" type="t21" route="loop_19" depart="0" departLane="0" departPos="46.976837217705" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v23" type="t22" route="loop_19" depart="0" departLane="0" departPos="34.32453605489786" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v24" type="t23" route="loop_19" depart="0" departLane="0" departPos="23.075695139377558" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v25" type="t9" route="loop_19" depart="0" departLane="0" departPos="11.526996191597846" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v26" type="t24" route="loop_18" depart="0" departLane="0" departPos="47.4936846880488" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v27" type="t25" route="loop_18" depart="0" departLane="0" departPos="20.69191742740452" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v28" type="t26" route="loop_18" depart="0" departLane="0" departPos="7.757035404707153" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v29" type="t27" route="loop_17" depart="0" departLane="0" departPos="54.57265540197204" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v30" type="t27" route="loop_17" depart="0" departLane="0" departPos="44.58827539923675" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v31" type="t27" route="loop_17" depart="0" departLane="0" departPos="34.60389539650146" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v32" type="t10" route="loop_17" depart="0" departLane="0" departPos="23.774756309326335" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v33" type="t28" route="loop_17" depart="0" departLane="0" departPos="4.513889663542045" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v34" type="t29" route="loop_16" depart="0" departLane="0" departPos="54.28065460264418" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v35" type="t12" route="loop_16" depart="0" departLane="0" departPos="41.76712862677323" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v36" type="t30" route="loop_16" depart="0" departLane="0" departPos="27.81863884637073" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v37" type="t31" route="loop_16" depart="0" departLane="0" departPos="18.87646404092243" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v38" type="t32" route="loop_16" depart="0" departLane="0" departPos="7.255836970783093" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v39" type="t33" route="loop_15" depart="0" departLane="0" departPos="50.913638691477104" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v40" type="t34" route="loop_15" depart="0" departLane="0" departPos="40.43335879943686" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v41" type="t35" route="loop_15" depart="0" departLane="0" departPos="28.154248114249754" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v42" type="t36" route="loop_15" depart="0" departLane="0" departPos="12.559972175210078" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v43" type="t37" route="loop_14" depart="0" departLane="0" departPos="51.07179793732587" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v44" type="t38" route="loop_14" depart="0" departLane="0" departPos="36.74876158411962" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v45" type="t39" route="loop_14" depart="0" departLane="0" departPos="21.7717151110661" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v46" type="t40" route="loop_14" depart="0" departLane="0" departPos="4.324261539250301" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v47" type="t41" route="loop_13" depart="0" departLane="0" departPos="43.44545521514465" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v48" type="t42" route="loop_13" depart="0" departLane="0" departPos="29.044880165018526" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v49" type="t43" route="loop_13" depart="0" departLane="0" departPos="3.7195154747453216" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v50" type="t44" route="loop_12" depart="0" departLane="0" departPos="40.62876512217622" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v51" type="t33" route="loop_12" depart="0" departLane="0" departPos="27.486566842870275" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v52" type="t45" route="loop_12" depart="0" departLane="0" departPos="10.217533507245435" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v53" type="t46" route="loop_11" depart="0" departLane="0" departPos="52.82034671048484" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v54" type="t47" route="loop_11" depart="0" departLane="0" departPos="32.13361792541002" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v55" type="t48" route="loop_11" depart="0" departLane="0" departPos="17.223998203385804" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v56" type="t49" route="loop_11" depart="0" departLane="0" departPos="5.589142894740576" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v57" type="t8" route="loop_10" depart="0" departLane="0" departPos="52.91131573243774" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v58" type="t50" route="loop_10" depart="0" departLane="0" departPos="38.692786192465746" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v59" type="t51" route="loop_10" depart="0" departLane="0" departPos="26.08296265383899" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v60" type="t24" route="loop_10" depart="0" departLane="0" departPos="5.249651150289992" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v61" type="t20" route="loop_9" depart="0" departLane="0" departPos="49.61191887647311" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v62" type="t29" route="loop_9" depart="0" departLane="0" departPos="42.57868381557529" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v63" type="t5" route="loop_9" depart="0" departLane="0" departPos="31.7758576080343" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v64" type="t52" route="loop_9" depart="0" departLane="0" departPos="15.963429712372147" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v65" type="t53" route="loop_8" depart="0" departLane="0" departPos="51.35739105196615" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v66" type="t54" route="loop_8" depart="0" departLane="0" departPos="35.486758869866094" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v67" type="t50" route="loop_8" depart="0" departLane="0" departPos="21.268229329894098" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v68" type="t23" route="loop_8" depart="0" departLane="0" departPos="10.019388414373793" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v69" type="t50" route="loop_7" depart="0" departLane="0" departPos="52.60085887440181" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v70" type="t55" route="loop_7" depart="0" departLane="0" departPos="38.412687828142396" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v71" type="t47" route="loop_7" depart="0" departLane="0" departPos="17.725959043067576" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v72" type="t19" route="loop_6" depart="0" departLane="0" departPos="54.39968289713079" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v73" type="t56" route="loop_6" depart="0" departLane="0" departPos="46.076246092315614" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v74" type="t57" route="loop_6" depart="0" departLane="0" departPos="33.08710455251526" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v75" type="t58" route="loop_6" depart="0" departLane="0" departPos="22.58723109765924" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v76" type="t59" route="loop_6" depart="0" departLane="0" departPos="9.05865311470825" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v77" type="t3" route="loop_5" depart="0" departLane="0" departPos="54.84656656291554" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v78" type="t34" route="loop_5" depart="0" departLane="0" departPos="44.3662866708753" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v79" type="t15" route="loop_5" depart="0" departLane="0" departPos="32.750192099389096" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v80" type="t60" route="loop_5" depart="0" departLane="0" departPos="21.036996357241605" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v81" type="t1" route="loop_5" depart="0" departLane="0" departPos="6.650969742832785" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v82" type="t61" route="loop_4" depart="0" departLane="0" departPos="46.61403347094853" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v83" type="t62" route="loop_4" depart="0" departLane="0" departPos="29.772493351567448" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v84" type="t23" route="loop_4" depart="0" departLane="0" departPos="18.523652436047144" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v85" type="t63" route="loop_4" depart="0" departLane="0" departPos="6.389109218462238" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v86" type="t64" route="loop_3" depart="0" departLane="0" departPos="44.411382963852816" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v87" type="t65" route="loop_3" depart="0" departLane="0" departPos="34.33361328872877" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v88" type="t66" route="loop_3" depart="0" departLane="0" departPos="15.941514870284323" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v89" type="t67" route="loop_3" depart="0" departLane="0" departPos="5.416717550157841" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v90" type="t38" route="loop_2" depart="0" departLane="0" departPos="47.89368119695169" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v91" type="t68" route="loop_2" depart="0" departLane="0" departPos="36.32893763252301" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v92" type="t69" route="loop_2" depart="0" departLane="0" departPos="5.72912490652439" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v93" type="t35" route="loop_1" depart="0" departLane="0" departPos="50.25001422133728" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v94" type="t70" route="loop_1" depart="0" departLane="0" departPos="31.466737253833074" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v95" type="t55" route="loop_1" depart="0" departLane="0" departPos="17.27856620757366" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v96" type="t71" route="loop_1" depart="0" departLane="0" departPos="3.286048687408268" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v97" type="t72" route="loop_0" depart="0" departLane="0" departPos="49.08599316716641" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v98" type="t10" route="loop_0" depart="0" departLane="0" departPos="38.2568540799914" departSpeed="5.560712487277355" insertionChecks="none"/>
-    <vehicle id="v99" type="t73" route="loop_0" depart="0" departLane="0" departPos="22.861999999999853" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v0" type="t0" route="r0" departEdge="0" depart="0" departLane="0" departPos="9.161999999999999" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v1" type="t1" route="r0" departEdge="24" depart="0" departLane="0" departPos="51.075973385591396" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v2" type="t2" route="r0" departEdge="24" depart="0" departLane="0" departPos="35.84280629080945" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v3" type="t3" route="r0" departEdge="24" depart="0" departLane="0" departPos="24.830719739016786" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v4" type="t4" route="r0" departEdge="24" depart="0" departLane="0" departPos="10.725188562429139" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v5" type="t5" route="r0" departEdge="23" depart="0" departLane="0" departPos="56.72236235488822" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v6" type="t6" route="r0" departEdge="23" depart="0" departLane="0" departPos="41.14812189470945" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v7" type="t7" route="r0" departEdge="23" depart="0" departLane="0" departPos="29.96527078410304" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v8" type="t8" route="r0" departEdge="23" depart="0" departLane="0" departPos="20.487443621800367" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v9" type="t9" route="r0" departEdge="23" depart="0" departLane="0" departPos="8.938744674020427" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v10" type="t10" route="r0" departEdge="22" depart="0" departLane="0" departPos="54.90960558684537" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v11" type="t11" route="r0" departEdge="22" depart="0" departLane="0" departPos="38.98952067997379" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v12" type="t12" route="r0" departEdge="22" depart="0" departLane="0" departPos="26.47599470410296" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v13" type="t13" route="r0" departEdge="22" depart="0" departLane="0" departPos="6.854829344682685" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v14" type="t14" route="r0" departEdge="21" depart="0" departLane="0" departPos="44.31785620183632" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v15" type="t12" route="r0" departEdge="21" depart="0" departLane="0" departPos="31.804330225965487" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v16" type="t15" route="r0" departEdge="21" depart="0" departLane="0" departPos="20.188235654479286" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v17" type="t16" route="r0" departEdge="21" depart="0" departLane="0" departPos="8.650998418454037" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v18" type="t17" route="r0" departEdge="20" depart="0" departLane="0" departPos="51.416230257760844" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v19" type="t18" route="r0" departEdge="20" depart="0" departLane="0" departPos="34.89048265578822" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v20" type="t19" route="r0" departEdge="20" depart="0" departLane="0" departPos="14.764206509851647" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v21" type="t20" route="r0" departEdge="20" depart="0" departLane="0" departPos="2.3264742360347554" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v22" type="t21" route="r0" departEdge="19" depart="0" departLane="0" departPos="46.976837217705" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v23" type="t22" route="r0" departEdge="19" depart="0" departLane="0" departPos="34.32453605489786" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v24" type="t23" route="r0" departEdge="19" depart="0" departLane="0" departPos="23.075695139377558" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v25" type="t9" route="r0" departEdge="19" depart="0" departLane="0" departPos="11.526996191597846" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v26" type="t24" route="r0" departEdge="18" depart="0" departLane="0" departPos="47.4936846880488" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v27" type="t25" route="r0" departEdge="18" depart="0" departLane="0" departPos="20.69191742740452" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v28" type="t26" route="r0" departEdge="18" depart="0" departLane="0" departPos="7.757035404707153" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v29" type="t27" route="r0" departEdge="17" depart="0" departLane="0" departPos="54.57265540197204" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v30" type="t27" route="r0" departEdge="17" depart="0" departLane="0" departPos="44.58827539923675" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v31" type="t27" route="r0" departEdge="17" depart="0" departLane="0" departPos="34.60389539650146" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v32" type="t10" route="r0" departEdge="17" depart="0" departLane="0" departPos="23.774756309326335" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v33" type="t28" route="r0" departEdge="17" depart="0" departLane="0" departPos="4.513889663542045" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v34" type="t29" route="r0" departEdge="16" depart="0" departLane="0" departPos="54.28065460264418" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v35" type="t12" route="r0" departEdge="16" depart="0" departLane="0" departPos="41.76712862677323" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v36" type="t30" route="r0" departEdge="16" depart="0" departLane="0" departPos="27.81863884637073" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v37" type="t31" route="r0" departEdge="16" depart="0" departLane="0" departPos="18.87646404092243" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v38" type="t32" route="r0" departEdge="16" depart="0" departLane="0" departPos="7.255836970783093" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v39" type="t33" route="r0" departEdge="15" depart="0" departLane="0" departPos="50.913638691477104" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v40" type="t34" route="r0" departEdge="15" depart="0" departLane="0" departPos="40.43335879943686" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v41" type="t35" route="r0" departEdge="15" depart="0" departLane="0" departPos="28.154248114249754" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v42" type="t36" route="r0" departEdge="15" depart="0" departLane="0" departPos="12.559972175210078" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v43" type="t37" route="r0" departEdge="14" depart="0" departLane="0" departPos="51.07179793732587" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v44" type="t38" route="r0" departEdge="14" depart="0" departLane="0" departPos="36.74876158411962" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v45" type="t39" route="r0" departEdge="14" depart="0" departLane="0" departPos="21.7717151110661" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v46" type="t40" route="r0" departEdge="14" depart="0" departLane="0" departPos="4.324261539250301" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v47" type="t41" route="r0" departEdge="13" depart="0" departLane="0" departPos="43.44545521514465" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v48" type="t42" route="r0" departEdge="13" depart="0" departLane="0" departPos="29.044880165018526" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v49" type="t43" route="r0" departEdge="13" depart="0" departLane="0" departPos="3.7195154747453216" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v50" type="t44" route="r0" departEdge="12" depart="0" departLane="0" departPos="40.62876512217622" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v51" type="t33" route="r0" departEdge="12" depart="0" departLane="0" departPos="27.486566842870275" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v52" type="t45" route="r0" departEdge="12" depart="0" departLane="0" departPos="10.217533507245435" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v53" type="t46" route="r0" departEdge="11" depart="0" departLane="0" departPos="52.82034671048484" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v54" type="t47" route="r0" departEdge="11" depart="0" departLane="0" departPos="32.13361792541002" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v55" type="t48" route="r0" departEdge="11" depart="0" departLane="0" departPos="17.223998203385804" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v56" type="t49" route="r0" departEdge="11" depart="0" departLane="0" departPos="5.589142894740576" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v57" type="t8" route="r0" departEdge="10" depart="0" departLane="0" departPos="52.91131573243774" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v58" type="t50" route="r0" departEdge="10" depart="0" departLane="0" departPos="38.692786192465746" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v59" type="t51" route="r0" departEdge="10" depart="0" departLane="0" departPos="26.08296265383899" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v60" type="t24" route="r0" departEdge="10" depart="0" departLane="0" departPos="5.249651150289992" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v61" type="t20" route="r0" departEdge="9" depart="0" departLane="0" departPos="49.61191887647311" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v62" type="t29" route="r0" departEdge="9" depart="0" departLane="0" departPos="42.57868381557529" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v63" type="t5" route="r0" departEdge="9" depart="0" departLane="0" departPos="31.7758576080343" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v64" type="t52" route="r0" departEdge="9" depart="0" departLane="0" departPos="15.963429712372147" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v65" type="t53" route="r0" departEdge="8" depart="0" departLane="0" departPos="51.35739105196615" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v66" type="t54" route="r0" departEdge="8" depart="0" departLane="0" departPos="35.486758869866094" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v67" type="t50" route="r0" departEdge="8" depart="0" departLane="0" departPos="21.268229329894098" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v68" type="t23" route="r0" departEdge="8" depart="0" departLane="0" departPos="10.019388414373793" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v69" type="t50" route="r0" departEdge="7" depart="0" departLane="0" departPos="52.60085887440181" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v70" type="t55" route="r0" departEdge="7" depart="0" departLane="0" departPos="38.412687828142396" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v71" type="t47" route="r0" departEdge="7" depart="0" departLane="0" departPos="17.725959043067576" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v72" type="t19" route="r0" departEdge="6" depart="0" departLane="0" departPos="54.39968289713079" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v73" type="t56" route="r0" departEdge="6" depart="0" departLane="0" departPos="46.076246092315614" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v74" type="t57" route="r0" departEdge="6" depart="0" departLane="0" departPos="33.08710455251526" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v75" type="t58" route="r0" departEdge="6" depart="0" departLane="0" departPos="22.58723109765924" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v76" type="t59" route="r0" departEdge="6" depart="0" departLane="0" departPos="9.05865311470825" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v77" type="t3" route="r0" departEdge="5" depart="0" departLane="0" departPos="54.84656656291554" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v78" type="t34" route="r0" departEdge="5" depart="0" departLane="0" departPos="44.3662866708753" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v79" type="t15" route="r0" departEdge="5" depart="0" departLane="0" departPos="32.750192099389096" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v80" type="t60" route="r0" departEdge="5" depart="0" departLane="0" departPos="21.036996357241605" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v81" type="t1" route="r0" departEdge="5" depart="0" departLane="0" departPos="6.650969742832785" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v82" type="t61" route="r0" departEdge="4" depart="0" departLane="0" departPos="46.61403347094853" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v83" type="t62" route="r0" departEdge="4" depart="0" departLane="0" departPos="29.772493351567448" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v84" type="t23" route="r0" departEdge="4" depart="0" departLane="0" departPos="18.523652436047144" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v85" type="t63" route="r0" departEdge="4" depart="0" departLane="0" departPos="6.389109218462238" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v86" type="t64" route="r0" departEdge="3" depart="0" departLane="0" departPos="44.411382963852816" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v87" type="t65" route="r0" departEdge="3" depart="0" departLane="0" departPos="34.33361328872877" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v88" type="t66" route="r0" departEdge="3" depart="0" departLane="0" departPos="15.941514870284323" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v89" type="t67" route="r0" departEdge="3" depart="0" departLane="0" departPos="5.416717550157841" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v90" type="t38" route="r0" departEdge="2" depart="0" departLane="0" departPos="47.89368119695169" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v91" type="t68" route="r0" departEdge="2" depart="0" departLane="0" departPos="36.32893763252301" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v92" type="t69" route="r0" departEdge="2" depart="0" departLane="0" departPos="5.72912490652439" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v93" type="t35" route="r0" departEdge="1" depart="0" departLane="0" departPos="50.25001422133728" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v94" type="t70" route="r0" departEdge="1" depart="0" departLane="0" departPos="31.466737253833074" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v95" type="t55" route="r0" departEdge="1" depart="0" departLane="0" departPos="17.27856620757366" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v96" type="t71" route="r0" departEdge="1" depart="0" departLane="0" departPos="3.286048687408268" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v97" type="t72" route="r0" departEdge="0" depart="0" departLane="0" departPos="49.08599316716641" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v98" type="t10" route="r0" departEdge="0" depart="0" departLane="0" departPos="38.2568540799914" departSpeed="5.560712487277355" insertionChecks="none"/>
+    <vehicle id="v99" type="t73" route="r0" departEdge="0" depart="0" departLane="0" departPos="22.861999999999853" departSpeed="5.560712487277355" insertionChecks="none"/>
 </routes>

@@ -61,104 +61,104 @@
     <vType id="t58" length="4.5" sigma="0" speedFactor="1" speedDev="0" emergencyDecel="9" color="1,1,0" carFollowModel="IDM" accel="4.99999999999992" decel="0.6191265280232741" tau="0.6057773842187121" minGap="2.631200123453419" maxSpeed="69.99999999977445" delta="4" stepping="0.1"/>
     <vType id="t59" length="4.5" sigma="0" speedFactor="1" speedDev="0" emergencyDecel="9" color="1,1,0" carFollowModel="IDM" accel="1.0538410111478655" decel="4.999999999999346" tau="0.2401589235956865" minGap="7.381773863464027" maxSpeed="10.898184988509351" delta="4" stepping="0.1"/>
     <vType id="t60" length="4.5" sigma="0" speedFactor="1" speedDev="0" emergencyDecel="9" color="1,1,0" carFollowModel="IDM" accel="0.29741857371809577" decel="0.10000000000007163" tau="0.9432429536519312" minGap="1.5053904129890356" maxSpeed="9.367394396817598" delta="4" stepping="0.1"/>
-    <vehicle id="v0" type="t0" route="loop_0" depart="0" departLane="0" departPos="8.309999999999999" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v1" type="t1" route="loop_24" depart="0" departLane="0" departPos="50.10652682277282" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v2" type="t2" route="loop_24" depart="0" departLane="0" departPos="34.78778525682401" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v3" type="t3" route="loop_24" depart="0" departLane="0" departPos="23.722621753960766" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v4" type="t4" route="loop_24" depart="0" departLane="0" departPos="9.504315321490367" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v5" type="t0" route="loop_23" depart="0" departLane="0" departPos="52.104315321490276" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v6" type="t5" route="loop_23" depart="0" departLane="0" departPos="41.19829793753047" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v7" type="t6" route="loop_23" depart="0" departLane="0" departPos="25.46458309669879" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v8" type="t7" route="loop_23" depart="0" departLane="0" departPos="14.222664764506362" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v9" type="t8" route="loop_23" depart="0" departLane="0" departPos="4.4946174179578975" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v10" type="t0" route="loop_22" depart="0" departLane="0" departPos="47.09461741795781" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v11" type="t9" route="loop_22" depart="0" departLane="0" departPos="35.48100621106505" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v12" type="t10" route="loop_22" depart="0" departLane="0" departPos="24.591961349345866" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v13" type="t11" route="loop_22" depart="0" departLane="0" departPos="8.48846923604492" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v14" type="t12" route="loop_21" depart="0" departLane="0" departPos="52.67804501188289" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v15" type="t0" route="loop_21" depart="0" departLane="0" departPos="38.47804501188284" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v16" type="t13" route="loop_21" depart="0" departLane="0" departPos="18.74567728964189" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v17" type="t14" route="loop_20" depart="0" departLane="0" departPos="56.02523580815614" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v18" type="t12" route="loop_20" depart="0" departLane="0" departPos="43.414811583993924" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v19" type="t15" route="loop_20" depart="0" departLane="0" departPos="31.726780386051814" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v20" type="t0" route="loop_20" depart="0" departLane="0" departPos="17.526780386051996" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v21" type="t16" route="loop_20" depart="0" departLane="0" departPos="5.888492627794221" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v22" type="t17" route="loop_19" depart="0" departLane="0" departPos="48.51194752944184" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v23" type="t18" route="loop_19" depart="0" departLane="0" departPos="31.824509558238105" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v24" type="t19" route="loop_19" depart="0" departLane="0" departPos="11.440665984353018" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v25" type="t0" route="loop_18" depart="0" departLane="0" departPos="54.04066598435304" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v26" type="t20" route="loop_18" depart="0" departLane="0" departPos="41.540657062230025" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v27" type="t21" route="loop_18" depart="0" departLane="0" departPos="29.31289798610021" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v28" type="t22" route="loop_18" depart="0" departLane="0" departPos="16.53955282816753" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v29" type="t23" route="loop_18" depart="0" departLane="0" departPos="5.198763401944348" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v30" type="t0" route="loop_17" depart="0" departLane="0" departPos="47.79876340194437" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v31" type="t9" route="loop_17" depart="0" departLane="0" departPos="36.1851521950515" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v32" type="t24" route="loop_17" depart="0" departLane="0" departPos="15.19438489626316" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v33" type="t25" route="loop_16" depart="0" departLane="0" departPos="44.47807168465101" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v34" type="t26" route="loop_16" depart="0" departLane="0" departPos="31.4400453853101" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v35" type="t0" route="loop_16" depart="0" departLane="0" departPos="17.240045385310168" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v36" type="t27" route="loop_16" depart="0" departLane="0" departPos="7.204664935763617" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v37" type="t27" route="loop_15" depart="0" departLane="0" departPos="53.96928448621702" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v38" type="t27" route="loop_15" depart="0" departLane="0" departPos="43.93390403667047" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v39" type="t10" route="loop_15" depart="0" departLane="0" departPos="33.044859174951284" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v40" type="t0" route="loop_15" depart="0" departLane="0" departPos="18.84485917495124" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v41" type="t28" route="loop_14" depart="0" departLane="0" departPos="56.13456173340319" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v42" type="t29" route="loop_14" depart="0" departLane="0" departPos="49.061346531797085" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v43" type="t12" route="loop_14" depart="0" departLane="0" departPos="36.45092230763487" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v44" type="t30" route="loop_14" depart="0" departLane="0" departPos="22.420320574889388" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v45" type="t0" route="loop_14" depart="0" departLane="0" departPos="8.220320574889342" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v46" type="t31" route="loop_13" depart="0" departLane="0" departPos="56.031032544288564" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v47" type="t32" route="loop_13" depart="0" departLane="0" departPos="44.34842158461208" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v48" type="t33" route="loop_13" depart="0" departLane="0" departPos="31.116555781691773" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v49" type="t34" route="loop_13" depart="0" departLane="0" departPos="20.58157384169158" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v50" type="t0" route="loop_13" depart="0" departLane="0" departPos="6.381573841691534" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v51" type="t35" route="loop_12" depart="0" departLane="0" departPos="50.881540003473106" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v52" type="t36" route="loop_12" depart="0" departLane="0" departPos="35.16545001408201" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v53" type="t37" route="loop_12" depart="0" departLane="0" departPos="16.66962766272343" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v54" type="t38" route="loop_12" depart="0" departLane="0" departPos="2.2609830343394606" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v55" type="t0" route="loop_11" depart="0" departLane="0" departPos="44.86098303433937" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v56" type="t39" route="loop_11" depart="0" departLane="0" departPos="29.71827538613752" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v57" type="t40" route="loop_11" depart="0" departLane="0" departPos="12.197762796803204" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v58" type="t41" route="loop_10" depart="0" departLane="0" departPos="51.111730629759336" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v59" type="t42" route="loop_10" depart="0" departLane="0" departPos="36.625186188397606" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v60" type="t0" route="loop_10" depart="0" departLane="0" departPos="22.42518618839756" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v61" type="t43" route="loop_9" depart="0" departLane="0" departPos="50.797372629466224" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v62" type="t44" route="loop_9" depart="0" departLane="0" departPos="30.701035180209544" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v63" type="t33" route="loop_9" depart="0" departLane="0" departPos="17.469169377289234" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v64" type="t45" route="loop_8" depart="0" departLane="0" departPos="56.73940059679353" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v65" type="t0" route="loop_8" depart="0" departLane="0" departPos="42.539400596793485" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v66" type="t46" route="loop_8" depart="0" departLane="0" departPos="28.237106788035703" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v67" type="t47" route="loop_8" depart="0" departLane="0" departPos="7.378643880051186" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v68" type="t48" route="loop_7" depart="0" departLane="0" departPos="49.116297577196804" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v69" type="t49" route="loop_7" depart="0" departLane="0" departPos="37.41742534624012" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v70" type="t0" route="loop_7" depart="0" departLane="0" departPos="23.217425346240077" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v71" type="t8" route="loop_7" depart="0" departLane="0" departPos="13.489377999691612" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v72" type="t50" route="loop_6" depart="0" departLane="0" departPos="55.997908046105294" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v73" type="t51" route="loop_6" depart="0" departLane="0" departPos="43.30933759604795" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v74" type="t24" route="loop_6" depart="0" departLane="0" departPos="22.318570297259612" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v75" type="t0" route="loop_6" depart="0" departLane="0" departPos="8.118570297259566" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v76" type="t20" route="loop_5" depart="0" departLane="0" departPos="52.418561375136505" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v77" type="t29" route="loop_5" depart="0" departLane="0" departPos="45.34534617353029" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v78" type="t5" route="loop_5" depart="0" departLane="0" departPos="34.43932878957048" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v79" type="t52" route="loop_5" depart="0" departLane="0" departPos="18.50643734161008" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v80" type="t0" route="loop_5" depart="0" departLane="0" departPos="4.306437341610035" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v81" type="t53" route="loop_4" depart="0" departLane="0" departPos="39.465068411580035" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v82" type="t54" route="loop_4" depart="0" departLane="0" departPos="23.469922587638678" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v83" type="t50" route="loop_4" depart="0" departLane="0" departPos="9.178452634052348" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v84" type="t23" route="loop_3" depart="0" departLane="0" departPos="54.63766320782895" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v85" type="t0" route="loop_3" depart="0" departLane="0" departPos="40.437663207828905" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v86" type="t50" route="loop_3" depart="0" departLane="0" departPos="26.146193254242576" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v87" type="t55" route="loop_3" depart="0" departLane="0" departPos="11.898999884299997" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v88" type="t47" route="loop_2" depart="0" departLane="0" departPos="47.84053697631535" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v89" type="t19" route="loop_2" depart="0" departLane="0" departPos="27.45669340243026" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v90" type="t0" route="loop_2" depart="0" departLane="0" departPos="13.256693402430216" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v91" type="t56" route="loop_2" depart="0" departLane="0" departPos="4.911780491081942" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v92" type="t57" route="loop_1" depart="0" departLane="0" departPos="48.644095517044846" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v93" type="t58" route="loop_1" depart="0" departLane="0" departPos="38.094479440723674" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v94" type="t59" route="loop_1" depart="0" departLane="0" departPos="24.525551912188078" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v95" type="t0" route="loop_1" depart="0" departLane="0" departPos="10.325551912188033" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v96" type="t3" route="loop_0" depart="0" departLane="0" departPos="56.06038840932479" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v97" type="t34" route="loop_0" depart="0" departLane="0" departPos="45.52540646932471" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v98" type="t15" route="loop_0" depart="0" departLane="0" departPos="33.8373752713826" departSpeed="5.642812544625077" insertionChecks="none"/>
-    <vehicle id="v99" type="t60" route="loop_0" depart="0" departLane="0" departPos="22.009999999999536" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v0" type="t0" route="r0" departEdge="0" depart="0" departLane="0" departPos="8.309999999999999" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v1" type="t1" route="r0" departEdge="24" depart="0" departLane="0" departPos="50.10652682277282" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v2" type="t2" route="r0" departEdge="24" depart="0" departLane="0" departPos="34.78778525682401" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v3" type="t3" route="r0" departEdge="24" depart="0" departLane="0" departPos="23.722621753960766" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v4" type="t4" route="r0" departEdge="24" depart="0" departLane="0" departPos="9.504315321490367" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v5" type="t0" route="r0" departEdge="23" depart="0" departLane="0" departPos="52.104315321490276" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v6" type="t5" route="r0" departEdge="23" depart="0" departLane="0" departPos="41.19829793753047" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v7" type="t6" route="r0" departEdge="23" depart="0" departLane="0" departPos="25.46458309669879" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v8" type="t7" route="r0" departEdge="23" depart="0" departLane="0" departPos="14.222664764506362" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v9" type="t8" route="r0" departEdge="23" depart="0" departLane="0" departPos="4.4946174179578975" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v10" type="t0" route="r0" departEdge="22" depart="0" departLane="0" departPos="47.09461741795781" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v11" type="t9" route="r0" departEdge="22" depart="0" departLane="0" departPos="35.48100621106505" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v12" type="t10" route="r0" departEdge="22" depart="0" departLane="0" departPos="24.591961349345866" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v13" type="t11" route="r0" departEdge="22" depart="0" departLane="0" departPos="8.48846923604492" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v14" type="t12" route="r0" departEdge="21" depart="0" departLane="0" departPos="52.67804501188289" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v15" type="t0" route="r0" departEdge="21" depart="0" departLane="0" departPos="38.47804501188284" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v16" type="t13" route="r0" departEdge="21" depart="0" departLane="0" departPos="18.74567728964189" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v17" type="t14" route="r0" departEdge="20" depart="0" departLane="0" departPos="56.02523580815614" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v18" type="t12" route="r0" departEdge="20" depart="0" departLane="0" departPos="43.414811583993924" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v19" type="t15" route="r0" departEdge="20" depart="0" departLane="0" departPos="31.726780386051814" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v20" type="t0" route="r0" departEdge="20" depart="0" departLane="0" departPos="17.526780386051996" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v21" type="t16" route="r0" departEdge="20" depart="0" departLane="0" departPos="5.888492627794221" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v22" type="t17" route="r0" departEdge="19" depart="0" departLane="0" departPos="48.51194752944184" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v23" type="t18" route="r0" departEdge="19" depart="0" departLane="0" departPos="31.824509558238105" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v24" type="t19" route="r0" departEdge="19" depart="0" departLane="0" departPos="11.440665984353018" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v25" type="t0" route="r0" departEdge="18" depart="0" departLane="0" departPos="54.04066598435304" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v26" type="t20" route="r0" departEdge="18" depart="0" departLane="0" departPos="41.540657062230025" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v27" type="t21" route="r0" departEdge="18" depart="0" departLane="0" departPos="29.31289798610021" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v28" type="t22" route="r0" departEdge="18" depart="0" departLane="0" departPos="16.53955282816753" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v29" type="t23" route="r0" departEdge="18" depart="0" departLane="0" departPos="5.198763401944348" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v30" type="t0" route="r0" departEdge="17" depart="0" departLane="0" departPos="47.79876340194437" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v31" type="t9" route="r0" departEdge="17" depart="0" departLane="0" departPos="36.1851521950515" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v32" type="t24" route="r0" departEdge="17" depart="0" departLane="0" departPos="15.19438489626316" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v33" type="t25" route="r0" departEdge="16" depart="0" departLane="0" departPos="44.47807168465101" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v34" type="t26" route="r0" departEdge="16" depart="0" departLane="0" departPos="31.4400453853101" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v35" type="t0" route="r0" departEdge="16" depart="0" departLane="0" departPos="17.240045385310168" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v36" type="t27" route="r0" departEdge="16" depart="0" departLane="0" departPos="7.204664935763617" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v37" type="t27" route="r0" departEdge="15" depart="0" departLane="0" departPos="53.96928448621702" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v38" type="t27" route="r0" departEdge="15" depart="0" departLane="0" departPos="43.93390403667047" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v39" type="t10" route="r0" departEdge="15" depart="0" departLane="0" departPos="33.044859174951284" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v40" type="t0" route="r0" departEdge="15" depart="0" departLane="0" departPos="18.84485917495124" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v41" type="t28" route="r0" departEdge="14" depart="0" departLane="0" departPos="56.13456173340319" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v42" type="t29" route="r0" departEdge="14" depart="0" departLane="0" departPos="49.061346531797085" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v43" type="t12" route="r0" departEdge="14" depart="0" departLane="0" departPos="36.45092230763487" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v44" type="t30" route="r0" departEdge="14" depart="0" departLane="0" departPos="22.420320574889388" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v45" type="t0" route="r0" departEdge="14" depart="0" departLane="0" departPos="8.220320574889342" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v46" type="t31" route="r0" departEdge="13" depart="0" departLane="0" departPos="56.031032544288564" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v47" type="t32" route="r0" departEdge="13" depart="0" departLane="0" departPos="44.34842158461208" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v48" type="t33" route="r0" departEdge="13" depart="0" departLane="0" departPos="31.116555781691773" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v49" type="t34" route="r0" departEdge="13" depart="0" departLane="0" departPos="20.58157384169158" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v50" type="t0" route="r0" departEdge="13" depart="0" departLane="0" departPos="6.381573841691534" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v51" type="t35" route="r0" departEdge="12" depart="0" departLane="0" departPos="50.881540003473106" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v52" type="t36" route="r0" departEdge="12" depart="0" departLane="0" departPos="35.16545001408201" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v53" type="t37" route="r0" departEdge="12" depart="0" departLane="0" departPos="16.66962766272343" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v54" type="t38" route="r0" departEdge="12" depart="0" departLane="0" departPos="2.2609830343394606" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v55" type="t0" route="r0" departEdge="11" depart="0" departLane="0" departPos="44.86098303433937" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v56" type="t39" route="r0" departEdge="11" depart="0" departLane="0" departPos="29.71827538613752" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v57" type="t40" route="r0" departEdge="11" depart="0" departLane="0" departPos="12.197762796803204" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v58" type="t41" route="r0" departEdge="10" depart="0" departLane="0" departPos="51.111730629759336" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v59" type="t42" route="r0" departEdge="10" depart="0" departLane="0" departPos="36.625186188397606" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v60" type="t0" route="r0" departEdge="10" depart="0" departLane="0" departPos="22.42518618839756" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v61" type="t43" route="r0" departEdge="9" depart="0" departLane="0" departPos="50.797372629466224" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v62" type="t44" route="r0" departEdge="9" depart="0" departLane="0" departPos="30.701035180209544" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v63" type="t33" route="r0" departEdge="9" depart="0" departLane="0" departPos="17.469169377289234" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v64" type="t45" route="r0" departEdge="8" depart="0" departLane="0" departPos="56.73940059679353" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v65" type="t0" route="r0" departEdge="8" depart="0" departLane="0" departPos="42.539400596793485" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v66" type="t46" route="r0" departEdge="8" depart="0" departLane="0" departPos="28.237106788035703" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v67" type="t47" route="r0" departEdge="8" depart="0" departLane="0" departPos="7.378643880051186" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v68" type="t48" route="r0" departEdge="7" depart="0" departLane="0" departPos="49.116297577196804" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v69" type="t49" route="r0" departEdge="7" depart="0" departLane="0" departPos="37.41742534624012" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v70" type="t0" route="r0" departEdge="7" depart="0" departLane="0" departPos="23.217425346240077" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v71" type="t8" route="r0" departEdge="7" depart="0" departLane="0" departPos="13.489377999691612" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v72" type="t50" route="r0" departEdge="6" depart="0" departLane="0" departPos="55.997908046105294" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v73" type="t51" route="r0" departEdge="6" depart="0" departLane="0" departPos="43.30933759604795" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v74" type="t24" route="r0" departEdge="6" depart="0" departLane="0" departPos="22.318570297259612" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v75" type="t0" route="r0" departEdge="6" depart="0" departLane="0" departPos="8.118570297259566" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v76" type="t20" route="r0" departEdge="5" depart="0" departLane="0" departPos="52.418561375136505" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v77" type="t29" route="r0" departEdge="5" depart="0" departLane="0" departPos="45.34534617353029" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v78" type="t5" route="r0" departEdge="5" depart="0" departLane="0" departPos="34.43932878957048" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v79" type="t52" route="r0" departEdge="5" depart="0" departLane="0" departPos="18.50643734161008" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v80" type="t0" route="r0" departEdge="5" depart="0" departLane="0" departPos="4.306437341610035" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v81" type="t53" route="r0" departEdge="4" depart="0" departLane="0" departPos="39.465068411580035" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v82" type="t54" route="r0" departEdge="4" depart="0" departLane="0" departPos="23.469922587638678" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v83" type="t50" route="r0" departEdge="4" depart="0" departLane="0" departPos="9.178452634052348" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v84" type="t23" route="r0" departEdge="3" depart="0" departLane="0" departPos="54.63766320782895" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v85" type="t0" route="r0" departEdge="3" depart="0" departLane="0" departPos="40.437663207828905" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v86" type="t50" route="r0" departEdge="3" depart="0" departLane="0" departPos="26.146193254242576" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v87" type="t55" route="r0" departEdge="3" depart="0" departLane="0" departPos="11.898999884299997" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v88" type="t47" route="r0" departEdge="2" depart="0" departLane="0" departPos="47.84053697631535" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v89" type="t19" route="r0" departEdge="2" depart="0" departLane="0" departPos="27.45669340243026" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v90" type="t0" route="r0" departEdge="2" depart="0" departLane="0" departPos="13.256693402430216" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v91" type="t56" route="r0" departEdge="2" depart="0" departLane="0" departPos="4.911780491081942" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v92" type="t57" route="r0" departEdge="1" depart="0" departLane="0" departPos="48.644095517044846" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v93" type="t58" route="r0" departEdge="1" depart="0" departLane="0" departPos="38.094479440723674" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v94" type="t59" route="r0" departEdge="1" depart="0" departLane="0" departPos="24.525551912188078" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v95" type="t0" route="r0" departEdge="1" depart="0" departLane="0" departPos="10.325551912188033" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v96" type="t3" route="r0" departEdge="0" depart="0" departLane="0" departPos="56.06038840932479" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v97" type="t34" route="r0" departEdge="0" depart="0" departLane="0" departPos="45.52540646932471" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v98" type="t15" route="r0" departEdge="0" depart="0" departLane="0" departPos="33.8373752713826" departSpeed="5.642812544625077" insertionChecks="none"/>
+    <vehicle id="v99" type="t60" route="r0" departEdge="0" depart="0" departLane="0" departPos="22.009999999999536" departSpeed="5.642812544625077" insertionChecks="none"/>
 </routes>

@@ -5,6 +5,7 @@
 //! headways stay exact for any number of laps.
 
 mod driver;
+mod external;
 mod history;
 pub mod integrate;
 mod lanes;
@@ -97,6 +98,8 @@ pub struct Sim {
     view: Option<RoadLayout>,
     /// Safety rules and driver noise (off unless set).
     extras: driver::Extras,
+    /// The CAVs' accelerations imposed for the next step (off unless set).
+    external: external::External,
 }
 
 impl Sim {
@@ -160,6 +163,7 @@ impl Sim {
             collisions: Vec::with_capacity(64),
             view: None,
             extras: driver::Extras::off(n),
+            external: external::External::new(&vehicles),
             topology,
         };
         sim.perceive();
@@ -274,6 +278,7 @@ impl Sim {
             kind,
             view,
             extras,
+            external,
             ..
         } = self;
         let (x, v, a, h, dv) = (
@@ -315,46 +320,20 @@ impl Sim {
             dt,
             t_new,
         };
-        // monomorphised per delay presence, update rule, safety rule, noise
-        // and SUMO view, so the loop carries no per-vehicle branch on any;
-        // without a view the hook is an empty closure and the code that of an
-        // engine without views. Noise runs cap too (some drivers may have a
-        // rule); rules without noise skip the noise term.
-        use UpdateRule::{Ballistic, Euler};
-        let none = |_: lanes::ViewIn<'_>| {};
+        // SUMO's look-ahead or the CAVs' imposed accelerations act between
+        // the laws and the updates; without either the hook is an empty
+        // closure and the code that of an engine without hooks
         let (cap, noisy) = (extras.on, extras.noisy());
-        match (hist.as_mut(), rule, view.as_ref()) {
-            (Some(hs), Ballistic, None) if noisy => {
-                pass.run::<true, true, true, true>(first, Some(hs), none)
-            }
-            (Some(hs), Euler, None) if noisy => {
-                pass.run::<true, false, true, true>(first, Some(hs), none)
-            }
-            (None, Ballistic, None) if noisy => {
-                pass.run::<false, true, true, true>(first, None, none)
-            }
-            (None, Euler, None) if noisy => pass.run::<false, false, true, true>(first, None, none),
-            (Some(hs), Ballistic, None) if cap => {
-                pass.run::<true, true, true, false>(first, Some(hs), none)
-            }
-            (Some(hs), Euler, None) if cap => {
-                pass.run::<true, false, true, false>(first, Some(hs), none)
-            }
-            (None, Ballistic, None) if cap => {
-                pass.run::<false, true, true, false>(first, None, none)
-            }
-            (None, Euler, None) if cap => pass.run::<false, false, true, false>(first, None, none),
-            (Some(hs), Ballistic, None) => {
-                pass.run::<true, true, false, false>(first, Some(hs), none)
-            }
-            (Some(hs), Euler, None) => pass.run::<true, false, false, false>(first, Some(hs), none),
-            (None, Ballistic, None) => pass.run::<false, true, false, false>(first, None, none),
-            (None, Euler, None) => pass.run::<false, false, false, false>(first, None, none),
-            (hs, rule, Some(view)) => {
-                pass = pass.run_viewed(first, hs, rule, |st| {
+        match view.as_ref() {
+            Some(view) => {
+                pass = pass.run_viewed(first, hist.as_mut(), rule, |st| {
                     view.constrain(st, length, kind, first)
                 })
             }
+            None if external.on => pass.run_any(first, hist.as_mut(), rule, (cap, noisy), |st| {
+                external.impose(st)
+            }),
+            None => pass.run_any(first, hist.as_mut(), rule, (cap, noisy), |_| {}),
         }
         let Pass {
             x,
@@ -374,6 +353,8 @@ impl Sim {
         }
         // the noise terms advance after every law read them
         self.extras.advance_noise();
+        // imposed for one step only
+        self.external.on = false;
         self.steps += 1;
         self.t = t_new;
     }

@@ -56,6 +56,44 @@ impl Pass<'_> {
         self
     }
 
+    /// [`Pass::run`] monomorphised per delay presence, update rule, safety
+    /// rule (`cap`) and noise (`noisy`), so the loop carries no per-vehicle
+    /// branch on any. Noise runs cap too (some drivers may have a rule);
+    /// rules without noise skip the noise term.
+    #[inline(always)]
+    pub(super) fn run_any(
+        &mut self,
+        first: usize,
+        hist: Option<&mut History>,
+        rule: UpdateRule,
+        (cap, noisy): (bool, bool),
+        between: impl FnOnce(lanes::ViewIn<'_>),
+    ) {
+        use UpdateRule::{Ballistic, Euler};
+        match (hist, rule) {
+            (Some(hs), Ballistic) if noisy => {
+                self.run::<true, true, true, true>(first, Some(hs), between)
+            }
+            (Some(hs), Euler) if noisy => {
+                self.run::<true, false, true, true>(first, Some(hs), between)
+            }
+            (None, Ballistic) if noisy => self.run::<false, true, true, true>(first, None, between),
+            (None, Euler) if noisy => self.run::<false, false, true, true>(first, None, between),
+            (Some(hs), Ballistic) if cap => {
+                self.run::<true, true, true, false>(first, Some(hs), between)
+            }
+            (Some(hs), Euler) if cap => {
+                self.run::<true, false, true, false>(first, Some(hs), between)
+            }
+            (None, Ballistic) if cap => self.run::<false, true, true, false>(first, None, between),
+            (None, Euler) if cap => self.run::<false, false, true, false>(first, None, between),
+            (Some(hs), Ballistic) => self.run::<true, true, false, false>(first, Some(hs), between),
+            (Some(hs), Euler) => self.run::<true, false, false, false>(first, Some(hs), between),
+            (None, Ballistic) => self.run::<false, true, false, false>(first, None, between),
+            (None, Euler) => self.run::<false, false, false, false>(first, None, between),
+        }
+    }
+
     /// The law of vehicle `i` from its (delayed) inputs; with `NOISE`, plus
     /// its noise; with `CAP`, capped by its safety rule.
     #[inline(always)]

@@ -143,26 +143,32 @@ pub fn run_scenario(
     if let Some(p) = bar {
         p.finish();
     }
-    let road = match sc.file().road {
-        crate::scenario::Road::Ring { length } => {
-            serde_json::json!({"type": "ring", "length": length})
-        }
-        crate::scenario::Road::Straight => serde_json::json!({"type": "straight"}),
-    };
-    let extra = serde_json::json!({
-        "scenario": sc.name,
-        "scenario_file": sc.path.display().to_string(),
-        "road": road,
-        "vehicle_length": sc.file().vehicles.length,
-        "cav_indices": b.cav_indices,
-        "update": b.sim.rule,
-    });
+    let extra = run_extra(sc, &b);
     let json = write_run(out, &b.sim, &summary, extra, &traj, b.plots, format)
         .with_context(|| format!("writing results to {}", out.display()))?;
     Ok(RunResult {
         summary,
         json,
         out: out.to_path_buf(),
+    })
+}
+
+/// The keys summary.json adds to the run's summary: the scenario, its road
+/// and the CAVs' places.
+pub fn run_extra(sc: &Scenario, b: &crate::scenario::Instance) -> serde_json::Value {
+    let road = match sc.file().road {
+        crate::scenario::Road::Ring { length } => {
+            serde_json::json!({"type": "ring", "length": length})
+        }
+        crate::scenario::Road::Straight => serde_json::json!({"type": "straight"}),
+    };
+    serde_json::json!({
+        "scenario": sc.name,
+        "scenario_file": sc.path.display().to_string(),
+        "road": road,
+        "vehicle_length": sc.file().vehicles.length,
+        "cav_indices": b.cav_indices,
+        "update": b.sim.rule,
     })
 }
 

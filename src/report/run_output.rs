@@ -21,6 +21,30 @@ pub fn write_run(
 ) -> anyhow::Result<serde_json::Value> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     super::remove_stale_temps(dir);
+    let json = summary_json(sim, summary, extra)?;
+    if !traj.is_empty() {
+        super::formats::write_trajectories(dir, format, traj, sim, summary.duration)?;
+    }
+    let json = super::with_provenance(&json)?;
+    super::write_json(&dir.join("summary.json"), &json)?;
+    if plots && !traj.is_empty() {
+        write_plots(dir, sim, traj)?;
+    }
+    // from the summary, so written without trajectories too
+    if let (true, Some(stds)) = (plots, &summary.std_along_platoon) {
+        std_along_platoon_svg(&dir.join("std_along_platoon.svg"), stds)?;
+    }
+    Ok(json)
+}
+
+/// What summary.json holds before its provenance: the summary, `extra`'s
+/// keys and the first 1000 collisions (also the Python package's
+/// `cavsim.run`, so that both report the same figures).
+pub fn summary_json(
+    sim: &Sim,
+    summary: &Summary,
+    extra: serde_json::Value,
+) -> anyhow::Result<serde_json::Value> {
     let mut json = serde_json::to_value(summary)?;
     if let (Some(obj), serde_json::Value::Object(more)) = (json.as_object_mut(), extra) {
         for (k, v) in more {
@@ -33,18 +57,6 @@ pub fn write_run(
             .map(|c| serde_json::json!({"t": c.t, "follower": c.follower, "leader": c.leader}))
             .collect();
         obj.insert("collision_events".into(), col.into());
-    }
-    if !traj.is_empty() {
-        super::formats::write_trajectories(dir, format, traj, sim, summary.duration)?;
-    }
-    let json = super::with_provenance(&json)?;
-    super::write_json(&dir.join("summary.json"), &json)?;
-    if plots && !traj.is_empty() {
-        write_plots(dir, sim, traj)?;
-    }
-    // from the summary, so written without trajectories too
-    if let (true, Some(stds)) = (plots, &summary.std_along_platoon) {
-        std_along_platoon_svg(&dir.join("std_along_platoon.svg"), stds)?;
     }
     Ok(json)
 }

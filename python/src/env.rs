@@ -1,0 +1,335 @@
+//! The Rust side of the Gymnasium environments (python/cavsim/envs.py):
+//! `num_envs` independent episodes of one scenario, stepped in one call and
+//! across cores (rayon), each observing its CAVs and imposing their
+//! accelerations. A single environment is the same core with one episode,
+//! so a vectorised run and single runs share every line that computes.
+
+use crate::{scenario_err, scenario_from};
+use cavsim::scenario::Scenario;
+use cavsim::sim::Sim;
+use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use rayon::prelude::*;
+
+/// Per CAV: own speed, headway (front to front), leader speed, `v*`.
+const OBS: usize = 4;
+
+/// The reward's weights: `mean_speed - speed_std - fuel - collision`
+/// terms, each times its weight (python/cavsim/envs.py documents them).
+#[derive(Clone, Copy)]
+struct Weights {
+    mean_speed: f64,
+    speed_std: f64,
+    fuel: f64,
+    collision: f64,
+}
+
+struct Episode {
+    sim: Sim,
+    seed: u64,
+    steps: u64,
+    collisions: usize,
+    done: bool,
+}
+
+/// SplitMix64: the next episode's seed from the last one's, when a reset
+/// names none (the same rule in single and vectorised environments).
+fn next_seed(seed: u64) -> u64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+#[pyclass(module = "cavsim._cavsim")]
+pub struct EnvCore {
+    sc: Scenario,
+    eps: Vec<Episode>,
+    warmup: u64,
+    length: u64,
+    substeps: u32,
+    weights: Weights,
+    stop_on_collision: bool,
+    cavs: Vec<usize>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl EnvCore {
+    /// A new episode for `seed`: drawn, then driven by the scenario's own
+    /// laws through the warm-up.
+    fn episode(&self, seed: u64) -> Result<Episode, cavsim::scenario::ScenarioError> {
+        let mut sim = self.sc.build(seed)?.sim;
+        for _ in 0..self.warmup {
+            sim.step();
+        }
+        let collisions = sim.collisions.len();
+        Ok(Episode {
+            sim,
+            seed,
+            steps: 0,
+            collisions,
+            done: false,
+        })
+    }
+
+    fn observe(cavs: &[usize], sim: &Sim, out: &mut [f32]) {
+        for (k, &i) in cavs.iter().enumerate() {
+            let lead = sim.leader_of(i).unwrap_or(i);
+            let o = &mut out[k * OBS..(k + 1) * OBS];
+            o[0] = sim.v[i] as f32;
+            o[1] = sim.h[i] as f32;
+            o[2] = sim.v[lead] as f32;
+            o[3] = sim.v_star_of(i) as f32;
+        }
+    }
+
+    /// One environment step of episode `e`: `substeps` engine steps with
+    /// `accel` imposed; returns (reward, terminated, truncated).
+    fn advance(&self, e: &mut Episode, accel: &[f64]) -> Result<(f64, bool, bool), String> {
+        for _ in 0..self.substeps {
+            e.sim.set_cav_accel(accel)?;
+            e.sim.step();
+        }
+        e.steps += 1;
+        let s = &e.sim;
+        let n = s.n as f64;
+        let mean = s.v.iter().sum::<f64>() / n;
+        let var = s.v.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
+        // tractive power per unit mass (W/kg), a fuel proxy
+        let fuel =
+            s.v.iter()
+                .zip(&s.a)
+                .map(|(v, a)| v * a.max(0.0))
+                .sum::<f64>()
+                / n;
+        let hits = s.collisions.len() - e.collisions;
+        e.collisions = s.collisions.len();
+        let w = self.weights;
+        let reward = w.mean_speed * mean
+            - w.speed_std * var.sqrt()
+            - w.fuel * fuel
+            - w.collision * hits as f64;
+        let terminated = self.stop_on_collision && hits > 0;
+        let truncated = e.steps >= self.length;
+        e.done = terminated || truncated;
+        Ok((reward, terminated, truncated))
+    }
+}
+
+type StepOut<'py> = (
+    Bound<'py, PyArray3<f32>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+);
+
+#[pymethods]
+impl EnvCore {
+    /// `num_envs` episodes of a scenario (`kind`, `text` as for `run`):
+    /// `warmup` s under the scenario's laws, then `length` environment
+    /// steps of `substeps` engine steps each.
+    #[new]
+    #[pyo3(signature = (kind, text, num_envs, warmup, length, substeps, weights, stop_on_collision))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        kind: &str,
+        text: &str,
+        num_envs: usize,
+        warmup: f64,
+        length: u64,
+        substeps: u32,
+        weights: (f64, f64, f64, f64),
+        stop_on_collision: bool,
+    ) -> PyResult<EnvCore> {
+        let sc = scenario_from(py, kind, text)?;
+        if num_envs == 0 || length == 0 || substeps == 0 {
+            return Err(PyValueError::new_err(
+                "num_envs, the episode length and substeps must be at least 1",
+            ));
+        }
+        if !(warmup >= 0.0 && warmup.is_finite()) {
+            return Err(PyValueError::new_err("warmup must be finite and >= 0"));
+        }
+        let probe = sc.build(sc.file().seed).map_err(|e| scenario_err(py, &e))?;
+        let cavs = probe.sim.cav_indices().to_vec();
+        if cavs.is_empty() {
+            return Err(PyValueError::new_err(
+                "the scenario has no CAV to control (add a [cav] section)",
+            ));
+        }
+        let (lo, hi): (Vec<f64>, Vec<f64>) = cavs.iter().map(|&i| probe.sim.bounds(i)).unzip();
+        if lo.iter().chain(&hi).any(|b| !b.is_finite()) {
+            return Err(PyValueError::new_err(
+                "the CAVs need finite bounds (cav.accel_min and cav.accel_max) to form the action space",
+            ));
+        }
+        let (mean_speed, speed_std, fuel, collision) = weights;
+        let mut core = EnvCore {
+            warmup: (warmup / probe.sim.dt).round() as u64,
+            sc,
+            eps: Vec::new(),
+            length,
+            substeps,
+            weights: Weights {
+                mean_speed,
+                speed_std,
+                fuel,
+                collision,
+            },
+            stop_on_collision,
+            cavs,
+            lo,
+            hi,
+        };
+        let first = core
+            .episode(core.sc.file().seed)
+            .map_err(|e| scenario_err(py, &e))?;
+        core.eps.push(first);
+        for k in 1..num_envs {
+            let e = core.episode(core.sc.file().seed + k as u64);
+            core.eps.push(e.map_err(|e| scenario_err(py, &e))?);
+        }
+        Ok(core)
+    }
+
+    /// Start new episodes: `seeds[k]` for episode `k`, or, where `None`,
+    /// the seed that follows its last one. Returns the observations.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Vec<Option<u64>>,
+    ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        if seeds.len() != self.eps.len() {
+            return Err(PyValueError::new_err("one seed (or None) per environment"));
+        }
+        let me = &*self;
+        let fresh: Vec<_> = py.detach(|| {
+            seeds
+                .par_iter()
+                .zip(&me.eps)
+                .map(|(s, e)| me.episode(s.unwrap_or_else(|| next_seed(e.seed))))
+                .collect()
+        });
+        for (k, e) in fresh.into_iter().enumerate() {
+            self.eps[k] = e.map_err(|e| scenario_err(py, &e))?;
+        }
+        Ok(self.observations(py))
+    }
+
+    /// One step of every episode with `actions[k, j]` the acceleration of
+    /// episode `k`'s CAV `j`. An episode that ended in the last call starts
+    /// anew instead (seed: the next of its last), its reward 0 and both
+    /// flags false (Gymnasium's next-step autoreset).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<StepOut<'py>> {
+        let shape = actions.shape();
+        if shape != [self.eps.len(), self.cavs.len()] {
+            return Err(PyValueError::new_err(format!(
+                "actions of shape {shape:?}, expected [{}, {}]",
+                self.eps.len(),
+                self.cavs.len()
+            )));
+        }
+        let acts = actions.as_slice()?;
+        let m = self.cavs.len();
+        let mut eps = std::mem::take(&mut self.eps);
+        let me = &*self;
+        let one = |(k, e): (usize, &mut Episode)| -> Result<(f64, bool, bool), String> {
+            if e.done {
+                *e = me.episode(next_seed(e.seed)).map_err(|x| x.to_string())?;
+                return Ok((0.0, false, false));
+            }
+            me.advance(e, &acts[k * m..(k + 1) * m])
+        };
+        let out: Vec<_> = py.detach(|| {
+            if eps.len() > 1 {
+                eps.par_iter_mut().enumerate().map(one).collect()
+            } else {
+                eps.iter_mut().enumerate().map(one).collect()
+            }
+        });
+        self.eps = eps;
+        let out: Result<Vec<_>, String> = out.into_iter().collect();
+        let out = out.map_err(PyValueError::new_err)?;
+        let reward: Vec<f64> = out.iter().map(|o| o.0).collect();
+        let term: Vec<bool> = out.iter().map(|o| o.1).collect();
+        let trunc: Vec<bool> = out.iter().map(|o| o.2).collect();
+        Ok((
+            self.observations(py),
+            PyArray1::from_vec(py, reward),
+            PyArray1::from_vec(py, term),
+            PyArray1::from_vec(py, trunc),
+        ))
+    }
+
+    /// Every episode's observations, shape `(num_envs, cavs, 4)`.
+    fn observations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f32>> {
+        let m = self.cavs.len();
+        let arr = PyArray3::<f32>::zeros(py, [self.eps.len(), m, OBS], false);
+        {
+            let mut w = arr.readwrite();
+            let buf = w.as_slice_mut().expect("a fresh array is contiguous");
+            for (k, e) in self.eps.iter().enumerate() {
+                Self::observe(&self.cavs, &e.sim, &mut buf[k * m * OBS..(k + 1) * m * OBS]);
+            }
+        }
+        arr
+    }
+
+    /// Per episode: its seed, steps taken, collisions since its start,
+    /// mean and std of the speeds now.
+    fn info(&self) -> Vec<(u64, u64, usize, f64, f64)> {
+        self.eps
+            .iter()
+            .map(|e| {
+                let v = &e.sim.v;
+                let n = v.len() as f64;
+                let mean = v.iter().sum::<f64>() / n;
+                let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
+                (e.seed, e.steps, e.sim.collisions.len(), mean, var.sqrt())
+            })
+            .collect()
+    }
+
+    /// The CAVs' acceleration bounds (m/s^2), in index order.
+    #[getter]
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.lo.clone(), self.hi.clone())
+    }
+
+    #[getter]
+    fn cav_indices(&self) -> Vec<usize> {
+        self.cavs.clone()
+    }
+
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.eps.len()
+    }
+
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.eps[0].sim.dt * self.substeps as f64
+    }
+
+    /// Vehicles per episode, their count and the ring's length (None on a
+    /// straight road).
+    #[getter]
+    fn vehicles(&self) -> usize {
+        self.eps[0].sim.n
+    }
+
+    #[getter]
+    fn ring_length(&self) -> Option<f64> {
+        match self.sc.file().road {
+            cavsim::scenario::Road::Ring { length } => Some(length),
+            cavsim::scenario::Road::Straight => None,
+        }
+    }
+}

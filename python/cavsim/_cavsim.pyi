@@ -62,8 +62,11 @@ class EnvCore:
         stop_on_collision: bool,
     ) -> None: ...
     def reset(self, seeds: List[Optional[int]]) -> npt.NDArray[np.float32]: ...
+    def step1(
+        self, actions: npt.ArrayLike
+    ) -> Tuple[npt.NDArray[np.float32], float, bool, bool]: ...
     def step(
-        self, actions: npt.NDArray[np.float64]
+        self, actions: npt.ArrayLike
     ) -> Tuple[
         npt.NDArray[np.float32],
         npt.NDArray[np.float64],

@@ -209,11 +209,15 @@ class RingEnv(gym.Env):
         return obs[0], _info(self._core.info()[0])
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64).reshape(1, self._m)
-        obs, reward, term, trunc = self._core.step(a)
-        return obs[0], float(reward[0]), bool(term[0]), bool(trunc[0]), _info(
-            self._core.info()[0]
-        )
+        # the info dict is filled at an episode's end only: building it every
+        # step would cost a third of the step (README, "Python", speed)
+        obs, reward, term, trunc = self._core.step1(action)
+        return obs, reward, term, trunc, self.stats() if term or trunc else {}
+
+    def stats(self) -> Dict[str, Any]:
+        """The episode so far: its seed, steps, collisions since its start,
+        and the mean and std of the speeds now."""
+        return _info(self._core.info()[0])
 
 
 class PlatoonEnv(RingEnv):
@@ -282,9 +286,13 @@ class RingVecEnv(gym.vector.VectorEnv):
         return obs, self._infos()
 
     def step(self, actions):
-        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, self._m)
-        obs, reward, term, trunc = self._core.step(a)
-        return obs, reward, term, trunc, self._infos()
+        obs, reward, term, trunc = self._core.step(actions)
+        return obs, reward, term, trunc, {}
+
+    def stats(self) -> Dict[str, Any]:
+        """Per episode (arrays): seed, steps, collisions since its start,
+        mean and std of the speeds now."""
+        return self._infos()
 
     def _infos(self) -> Dict[str, Any]:
         rows = self._core.info()

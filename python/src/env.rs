@@ -7,7 +7,8 @@
 use crate::{scenario_err, scenario_from};
 use cavsim::scenario::Scenario;
 use cavsim::sim::Sim;
-use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::ndarray::{Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
@@ -54,6 +55,8 @@ pub struct EnvCore {
     cavs: Vec<usize>,
     lo: Vec<f64>,
     hi: Vec<f64>,
+    /// The last step's actions, one row per episode.
+    acts: Vec<f64>,
 }
 
 impl EnvCore {
@@ -72,6 +75,47 @@ impl EnvCore {
             collisions,
             done: false,
         })
+    }
+
+    /// An episode's step, or its new start when it ended in the last one.
+    fn step_episode(&self, e: &mut Episode, accel: &[f64]) -> Result<(f64, bool, bool), String> {
+        if e.done {
+            *e = self.episode(next_seed(e.seed)).map_err(|x| x.to_string())?;
+            return Ok((0.0, false, false));
+        }
+        self.advance(e, accel)
+    }
+
+    /// The actions of a step into `acts`: a contiguous float64 or float32
+    /// NumPy array (read without a copy), else any sequence of numbers.
+    fn read_actions(&mut self, a: &Bound<'_, PyAny>) -> PyResult<()> {
+        let want = self.eps.len() * self.cavs.len();
+        self.acts.clear();
+        if let Ok(arr) = a.cast::<PyArrayDyn<f64>>() {
+            // SAFETY: read at once, while the GIL is held
+            if let Ok(s) = unsafe { arr.as_slice() } {
+                self.acts.extend_from_slice(s);
+            }
+        } else if let Ok(arr) = a.cast::<PyArrayDyn<f32>>() {
+            // SAFETY: as above
+            if let Ok(s) = unsafe { arr.as_slice() } {
+                self.acts.extend(s.iter().map(|&x| x as f64));
+            }
+        }
+        if self.acts.is_empty() {
+            let np = a.py().import("numpy")?;
+            let flat = np.call_method1("ravel", (a,))?;
+            self.acts = flat.call_method0("tolist")?.extract()?;
+        }
+        if self.acts.len() != want {
+            return Err(PyValueError::new_err(format!(
+                "{} actions, expected {want} ({} environments x {} CAVs)",
+                self.acts.len(),
+                self.eps.len(),
+                self.cavs.len()
+            )));
+        }
+        Ok(())
     }
 
     fn observe(cavs: &[usize], sim: &Sim, out: &mut [f32]) {
@@ -183,6 +227,7 @@ impl EnvCore {
             cavs,
             lo,
             hi,
+            acts: Vec::new(),
         };
         let first = core
             .episode(core.sc.file().seed)
@@ -220,52 +265,66 @@ impl EnvCore {
     }
 
     /// One step of every episode with `actions[k, j]` the acceleration of
-    /// episode `k`'s CAV `j`. An episode that ended in the last call starts
-    /// anew instead (seed: the next of its last), its reward 0 and both
-    /// flags false (Gymnasium's next-step autoreset).
+    /// episode `k`'s CAV `j` (a float32 or float64 array of `num_envs *
+    /// cavs` values, any shape). An episode that ended in the last call
+    /// starts anew instead (seed: the next of its last), its reward 0 and
+    /// both flags false (Gymnasium's next-step autoreset).
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        actions: PyReadonlyArray2<'_, f64>,
+        actions: &Bound<'py, PyAny>,
     ) -> PyResult<StepOut<'py>> {
-        let shape = actions.shape();
-        if shape != [self.eps.len(), self.cavs.len()] {
-            return Err(PyValueError::new_err(format!(
-                "actions of shape {shape:?}, expected [{}, {}]",
-                self.eps.len(),
-                self.cavs.len()
-            )));
-        }
-        let acts = actions.as_slice()?;
-        let m = self.cavs.len();
+        self.read_actions(actions)?;
+        let (m, e) = (self.cavs.len(), self.eps.len());
+        let mut obs = vec![0f32; e * m * OBS];
+        let mut out = vec![(0.0, false, false); e];
         let mut eps = std::mem::take(&mut self.eps);
         let me = &*self;
-        let one = |(k, e): (usize, &mut Episode)| -> Result<(f64, bool, bool), String> {
-            if e.done {
-                *e = me.episode(next_seed(e.seed)).map_err(|x| x.to_string())?;
-                return Ok((0.0, false, false));
-            }
-            me.advance(e, &acts[k * m..(k + 1) * m])
-        };
-        let out: Vec<_> = py.detach(|| {
-            if eps.len() > 1 {
-                eps.par_iter_mut().enumerate().map(one).collect()
-            } else {
-                eps.iter_mut().enumerate().map(one).collect()
-            }
+        let res = py.detach(|| {
+            // one task per core, not per episode: an episode step is about
+            // a microsecond, less than a task's cost
+            let per = e.div_ceil(rayon::current_num_threads()).max(1);
+            eps.par_chunks_mut(per)
+                .zip(obs.par_chunks_mut(per * m * OBS))
+                .zip(out.par_chunks_mut(per))
+                .enumerate()
+                .try_for_each(|(c, ((eps, obs), out))| {
+                    for (j, ep) in eps.iter_mut().enumerate() {
+                        let k = c * per + j;
+                        out[j] = me.step_episode(ep, &me.acts[k * m..(k + 1) * m])?;
+                        Self::observe(&me.cavs, &ep.sim, &mut obs[j * m * OBS..(j + 1) * m * OBS]);
+                    }
+                    Ok::<(), String>(())
+                })
         });
         self.eps = eps;
-        let out: Result<Vec<_>, String> = out.into_iter().collect();
-        let out = out.map_err(PyValueError::new_err)?;
-        let reward: Vec<f64> = out.iter().map(|o| o.0).collect();
-        let term: Vec<bool> = out.iter().map(|o| o.1).collect();
-        let trunc: Vec<bool> = out.iter().map(|o| o.2).collect();
+        res.map_err(PyValueError::new_err)?;
+        let obs = Array3::from_shape_vec((e, m, OBS), obs).expect("sized above");
         Ok((
-            self.observations(py),
-            PyArray1::from_vec(py, reward),
-            PyArray1::from_vec(py, term),
-            PyArray1::from_vec(py, trunc),
+            obs.into_pyarray(py),
+            PyArray1::from_iter(py, out.iter().map(|o| o.0)),
+            PyArray1::from_iter(py, out.iter().map(|o| o.1)),
+            PyArray1::from_iter(py, out.iter().map(|o| o.2)),
         ))
+    }
+
+    /// [`EnvCore::step`] of a single environment: `(observation, reward,
+    /// terminated, truncated)` as one episode's array and Python scalars.
+    fn step1<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, f64, bool, bool)> {
+        self.read_actions(actions)?;
+        let m = self.cavs.len();
+        let mut eps = std::mem::take(&mut self.eps);
+        let r = self.step_episode(&mut eps[0], &self.acts[..m]);
+        self.eps = eps;
+        let (reward, term, trunc) = r.map_err(PyValueError::new_err)?;
+        let mut obs = Array2::<f32>::zeros((m, OBS));
+        let buf = obs.as_slice_mut().expect("a fresh array is contiguous");
+        Self::observe(&self.cavs, &self.eps[0].sim, buf);
+        Ok((obs.into_pyarray(py), reward, term, trunc))
     }
 
     /// Every episode's observations, shape `(num_envs, cavs, 4)`.

@@ -10,13 +10,19 @@ with the CLI's message.
 
 from ._cavsim import ScenarioError, __version__
 from ._api import RunResult, Sim, Trajectories, check, load_scenario, run
+from .commands import calibrate, command, design, spectra, sweep
 
 __all__ = [
     "ScenarioError",
     "RunResult",
     "Sim",
     "Trajectories",
+    "calibrate",
     "check",
+    "command",
+    "design",
+    "spectra",
+    "sweep",
     "load_scenario",
     "run",
     "__version__",

@@ -25,9 +25,7 @@ def _source(scenario: Scenario) -> Tuple[str, str]:
         if "\n" in scenario or "=" in scenario:
             return "toml", scenario
         return "path", scenario
-    raise TypeError(
-        f"a scenario is a path, TOML text or a dict, not {type(scenario).__name__}"
-    )
+    raise TypeError(f"a scenario is a path, TOML text or a dict, not {type(scenario).__name__}")
 
 
 def load_scenario(scenario: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]:

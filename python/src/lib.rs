@@ -140,12 +140,30 @@ fn embedded(name: &str) -> PyResult<&'static str> {
     }
 }
 
+/// Run a `cavsim` command in this process, as the binary would with
+/// `args` (without the program name); its files are its result. A
+/// scenario error raises `ScenarioError`, bad arguments `ValueError` with
+/// clap's message, any other failure `RuntimeError`.
+#[pyfunction]
+fn command(py: Python<'_>, args: Vec<String>) -> PyResult<()> {
+    use clap::Parser;
+    let argv = std::iter::once("cavsim".to_string()).chain(args);
+    let cli = cavsim::cli::app::Cli::try_parse_from(argv)
+        .map_err(|e| PyValueError::new_err(e.render().to_string()))?;
+    py.detach(|| cavsim::cli::app::dispatch(&cli))
+        .map_err(|e| match e.downcast_ref::<LibError>() {
+            Some(se) => scenario_err(py, se),
+            None => runtime_err(e),
+        })
+}
+
 #[pymodule]
 fn _cavsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(scenario_dict, m)?)?;
     m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(command, m)?)?;
     m.add_function(wrap_pyfunction!(embedded, m)?)?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_class::<sim::Sim>()?;

@@ -56,7 +56,7 @@ def _noisy_ring():
 def test_actions_move_the_cav_and_are_clipped():
     env = RingEnv(episode_steps=30)
     obs0, _ = env.reset(seed=1)
-    lo, hi = env.action_space.low, env.action_space.high
+    hi = env.action_space.high
     for _ in range(10):
         obs, *_ = env.step(hi * 100)  # clipped to accel_max
     clipped = obs[0, 0]

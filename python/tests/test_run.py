@@ -140,7 +140,7 @@ def test_unknown_and_mistyped_keys_are_named():
 
 def test_toml_syntax_error_has_line_and_column():
     with pytest.raises(cavsim.ScenarioError) as e:
-        cavsim.run("name = \"x\"\n[road\ntype = 1\n")
+        cavsim.run('name = "x"\n[road\ntype = 1\n')
     assert e.value.key.startswith("2:")
 
 

@@ -1,0 +1,61 @@
+"""The analysis commands from Python against the CLI's files, and the
+example."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import cavsim
+from conftest import REPO
+
+INVENTORY = REPO / "tests" / "data" / "inventory_small.json"
+
+
+def without_provenance(d):
+    """What the run computed: not when, nor how long it took."""
+    d = dict(d)
+    for k in ("provenance", "seconds"):
+        d.pop(k, None)
+    return d
+
+
+def test_design_equals_the_cli_design_json(cli, tmp_path):
+    out = tmp_path / "design.json"
+    opts = ["--grid", "10", "--report-draws", "10", "--k-min", "0.05,0,0"]
+    subprocess.run(
+        [cli, "design", "--inventory", str(INVENTORY), "--out", str(out), *opts],
+        check=True,
+        capture_output=True,
+    )
+    want = json.loads(out.read_text())
+    got = cavsim.design(INVENTORY, grid=10, report_draws=10, k_min="0.05,0,0")
+    assert without_provenance(got) == without_provenance(want)
+    assert got["gains"]["k1"] >= 0.05
+
+
+def test_command_errors_are_exceptions(tmp_path):
+    with pytest.raises(ValueError, match="--grid"):
+        cavsim.design(INVENTORY, grid="many")
+    with pytest.raises(RuntimeError, match="nope.json"):
+        cavsim.design(tmp_path / "nope.json")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        (REPO / "scenarios" / "sweep_ring.toml").read_text().replace("dt = 0.1", "dt = -0.1")
+    )
+    with pytest.raises(cavsim.ScenarioError) as e:
+        cavsim.sweep(bad)
+    assert e.value.key == "time.dt"
+
+
+def test_the_example_runs(tmp_path):
+    r = subprocess.run(
+        [sys.executable, str(REPO / "python" / "examples" / "tune_gains.py"), "--generations", "1"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "cross-entropy" in r.stdout and "cavsim design" in r.stdout

@@ -104,3 +104,23 @@ def test_reward_terms_and_errors():
         RingEnv(reward="speed")
     with pytest.raises(ValueError, match="no CAV"):
         RingEnv(cavsim._cavsim.embedded("sugiyama_ring"))
+
+
+def test_pettingzoo_parallel_env():
+    from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+    from cavsim.multi import RingParallelEnv
+
+    env = RingParallelEnv(episode_steps=40)
+    assert env.possible_agents == ["cav_0", "cav_11"]
+    parallel_api_test(env, num_cycles=60)
+    parallel_seed_test(lambda: RingParallelEnv(episode_steps=40))
+    # the agents' actions reach their own CAVs: equal to the single env's
+    single = RingEnv(cavs=2, episode_steps=40)
+    o1, _ = env.reset(seed=5)
+    o2, _ = single.reset(seed=5)
+    for _ in range(10):
+        o1, *_ = env.step({"cav_0": np.array([1.5]), "cav_11": np.array([-2.0])})
+        o2, *_ = single.step(np.array([1.5, -2.0], dtype=np.float32))
+    np.testing.assert_array_equal(np.stack([o1["cav_0"], o1["cav_11"]]), o2)
+    assert o2[0, 0] > o2[1, 0]

@@ -281,9 +281,12 @@ impl EnvCore {
         let mut eps = std::mem::take(&mut self.eps);
         let me = &*self;
         let res = py.detach(|| {
-            // one task per core, not per episode: an episode step is about
-            // a microsecond, less than a task's cost
-            let per = e.div_ceil(rayon::current_num_threads()).max(1);
+            // one task per core, not per episode, and none below 32
+            // episodes a task: an episode step is about half a microsecond,
+            // less than waking a thread (16 episodes stepped 2.2 times
+            // faster on one thread than on two)
+            let tasks = rayon::current_num_threads().min(e / 32).max(1);
+            let per = e.div_ceil(tasks);
             eps.par_chunks_mut(per)
                 .zip(obs.par_chunks_mut(per * m * OBS))
                 .zip(out.par_chunks_mut(per))

@@ -60,10 +60,12 @@ def sumo_files(sc: pathlib.Path, tmp: pathlib.Path) -> tuple[str, pathlib.Path]:
     return sumo, next(out.glob("*.sumocfg"))
 
 
-def rate(fn, calls: int) -> float:
-    """Calls per second of ``fn`` (best of 3 runs of ``calls``)."""
+def rate(fn, calls: int, repeats: int = 5) -> float:
+    """Calls per second of ``fn``: the best of ``repeats`` runs of ``calls``
+    (the best, as the machine's other load only ever slows a run)."""
     best = 0.0
-    for _ in range(3):
+    fn(max(1, calls // 10))  # warm caches and the thread pool
+    for _ in range(repeats):
         t0 = time.perf_counter()
         fn(calls)
         best = max(best, calls / (time.perf_counter() - t0))
@@ -71,13 +73,14 @@ def rate(fn, calls: int) -> float:
 
 
 def cavsim_single(sc, steps):
-    env = RingEnv(sc, warmup=0.0, episode_steps=2_000)
+    env = RingEnv(sc, warmup=0.0, episode_steps=20_000)
     env.reset(seed=1)
     a = np.zeros(1, dtype=np.float32)
 
     def go(n):
+        step = env.step
         for _ in range(n):
-            *_, term, trunc, _ = env.step(a)
+            _, _, term, trunc, _ = step(a)
             if term or trunc:
                 env.reset()
 
@@ -100,12 +103,12 @@ def cavsim_single(sc, steps):
         "env.step": rate(go, steps),
         "core.step1": rate(core_only, steps),
         "Sim.step(1)": rate(call_only, steps),
-        "engine": rate(engine, 50 * steps),
+        "engine": rate(engine, 10 * steps),
     }
 
 
 def cavsim_vector(sc, steps, envs):
-    vec = RingVecEnv(envs, sc, warmup=0.0, episode_steps=2_000)
+    vec = RingVecEnv(envs, sc, warmup=0.0, episode_steps=20_000)
     vec.reset(seed=1)
     a = np.zeros((envs, 1), dtype=np.float32)
 
@@ -164,7 +167,7 @@ def sumo_rate(modname, sumo, cfg, steps):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=20_000)
+    ap.add_argument("--steps", type=int, default=200_000)
     ap.add_argument("--sumo-steps", type=int, default=3_000)
     ap.add_argument("--envs", type=int, default=256)
     ap.add_argument("--json")
@@ -174,7 +177,7 @@ def main():
         sc = scenario(tmp)
         sumo, cfg = sumo_files(sc, tmp)
         single = cavsim_single(sc, args.steps)
-        vector = cavsim_vector(sc, 20 * args.steps, args.envs)
+        vector = cavsim_vector(sc, 10 * args.steps, args.envs)
         libsumo = sumo_rate("libsumo", sumo, cfg, args.sumo_steps)
         traci = sumo_rate("traci", sumo, cfg, args.sumo_steps // 3)
     res = {
@@ -188,7 +191,7 @@ def main():
         "traci": traci,
         "us_per_call": {k: 1e6 / v for k, v in single.items()},
     }
-    print("environment steps per second, 22-vehicle ring (best of 3):")
+    print("environment steps per second, 22-vehicle ring (best of 5):")
     print(f"  cavsim Ring-v0, single     {single['env.step']:>12,.0f}")
     print(f"  cavsim vector ({args.envs} envs) {vector:>12,.0f}  on {os.cpu_count()} cores")
     print(f"  SUMO over libsumo          {libsumo:>12,.0f}")

@@ -82,7 +82,9 @@ def _scenario(
         d["cav"] = cav
     if inventory is not None:
         humans = dict(d["humans"])
-        for k in ("model", "params"):
+        # the inventory's drivers bring their laws and delays (a `tau` left
+        # in would override every driver's delay)
+        for k in ("model", "params", "tau"):
             humans.pop(k, None)
         humans["inventory"] = str(inventory)
         d["humans"] = humans
@@ -148,8 +150,8 @@ def _info(row) -> Dict[str, Any]:
 class RingEnv(gym.Env):
     """``cavsim/Ring-v0`` (module docstring). Keywords: ``scenario`` (path,
     TOML text or dict; default the embedded ring_one_cav), ``cavs`` (CAV
-    count), ``inventory`` (a driver inventory from ``cavsim calibrate``
-    for the humans), ``warmup`` (s; default the scenario's), ``episode_steps``
+    count), ``inventory`` (a driver inventory from ``cavsim calibrate``:
+    each human's law and delay drawn from it), ``warmup`` (s; default the scenario's), ``episode_steps``
     (default: the scenario's duration after warm-up), ``substeps`` (engine
     steps per action), ``reward``, ``terminate_on_collision``."""
 

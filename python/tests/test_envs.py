@@ -124,3 +124,31 @@ def test_pettingzoo_parallel_env():
         o2, *_ = single.step(np.array([1.5, -2.0], dtype=np.float32))
     np.testing.assert_array_equal(np.stack([o1["cav_0"], o1["cav_11"]]), o2)
     assert o2[0, 0] > o2[1, 0]
+
+
+def test_inventory_and_warmup_configure_the_ring(cli, tmp_path):
+    import csv
+    import subprocess
+
+    from conftest import REPO
+    from test_run import _to_toml, toml_dict
+
+    inventory = REPO / "tests" / "data" / "inventory_small.json"
+    d = toml_dict("ring_one_cav")
+    d["road"]["length"] = 400.0
+    env = RingEnv(d, inventory=str(inventory), warmup=20.0, episode_steps=5)
+    obs, _ = env.reset(seed=4)
+    # the same ring as a file, run by the CLI: the CAV's state at t = 20 s
+    d["humans"] = {k: v for k, v in d["humans"].items() if k not in ("model", "params", "tau")}
+    d["humans"]["inventory"] = str(inventory)
+    path = tmp_path / "ring.toml"
+    path.write_text(_to_toml(d))
+    out = tmp_path / "out"
+    subprocess.run([cli, "run", str(path), "--out", str(out), "--seed", "4"], check=True)
+    with open(out / "trajectories.csv") as f:
+        row = next(r for r in csv.DictReader(f) if float(r["t"]) == 20.0 and r["kind"] == "cav")
+    # the CSV's 6 decimals and the observation's float32
+    np.testing.assert_allclose(obs[0, :2], [float(row["v"]), float(row["headway"])], atol=5e-6)
+    # drawn from the inventory, not the file's FVDM humans
+    plain, _ = RingEnv(toml_dict("ring_one_cav"), warmup=20.0, episode_steps=5).reset(seed=4)
+    assert not np.array_equal(plain, obs)

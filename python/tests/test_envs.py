@@ -152,3 +152,20 @@ def test_inventory_and_warmup_configure_the_ring(cli, tmp_path):
     # drawn from the inventory, not the file's FVDM humans
     plain, _ = RingEnv(toml_dict("ring_one_cav"), warmup=20.0, episode_steps=5).reset(seed=4)
     assert not np.array_equal(plain, obs)
+
+
+def test_platoon_behind_a_recorded_head(tmp_path):
+    from cavsim.envs import PlatoonEnv
+
+    lead = tmp_path / "lead.csv"
+    lead.write_text("t,v\n0,10\n10,10\n15,5\n400,5\n")
+    d = cavsim.load_scenario(cavsim._cavsim.embedded("platoon_sine"))
+    # the shipped CAVs aim at a fixed 10 m/s; here they hear the platoon's speed
+    d["cav"]["v_star"] = {"source": "mean_speed"}
+    env = PlatoonEnv(d, leader={"profile": "trace", "file": str(lead)}, warmup=100.0)
+    obs, _ = env.reset(seed=1)
+    # the platoon has followed the recorded head down to 5 m/s
+    np.testing.assert_allclose(obs[:, 0], 5.0, atol=0.05)
+    np.testing.assert_allclose(obs[:, 2], 5.0, atol=0.05)
+    profiled, _ = PlatoonEnv(warmup=100.0).reset(seed=1)
+    assert profiled[:, 0].min() > 9.0  # the default sine around 10 m/s

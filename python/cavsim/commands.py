@@ -94,7 +94,7 @@ def spectra(*inputs: PathLike, out: Optional[PathLike] = None, **options: Any) -
 def sweep(scenario: PathLike, out: Optional[PathLike] = None, **options: Any) -> Dict[str, Any]:
     """``cavsim sweep SCENARIO``: the penetration-rate sweep; returns
     ``{"manifest": sweep.json, "summary": the rows of sweep_summary.csv}``
-    (numbers as floats; ``out``: the folder)."""
+    (numbers as floats, empty cells None; ``out``: the folder)."""
 
     def go(path: pathlib.Path):
         command("sweep", scenario, "--out", path, **options)
@@ -106,6 +106,9 @@ def sweep(scenario: PathLike, out: Optional[PathLike] = None, **options: Any) ->
 
 
 def _number(s: str) -> Any:
+    """A CSV cell: a float, None where empty (a measure without a value)."""
+    if s == "":
+        return None
     try:
         return float(s)
     except ValueError:

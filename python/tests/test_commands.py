@@ -59,3 +59,16 @@ def test_the_example_runs(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert "cross-entropy" in r.stdout and "cavsim design" in r.stdout
+
+
+def test_sweep_rate_zero_equals_a_run_of_the_scenario():
+    sc = REPO / "scenarios" / "sweep_ring.toml"  # penetration 0, seed 100
+    r = cavsim.sweep(sc, penetration="0,0.1", seeds=1)
+    assert [row["rate"] for row in r["summary"]] == [0.0, 0.1]
+    assert (r["manifest"]["seeds"], r["manifest"]["rates"]) == ([100], [0.0, 0.1])
+    run = cavsim.run(sc, trajectories=False).summary
+    zero = r["summary"][0]
+    assert zero["speed_std_mean"] == run["speed_std"]
+    assert zero["mean_speed_mean"] == run["mean_speed"]
+    # two CAVs at 10 % damp the jam the humans alone form
+    assert r["summary"][1]["speed_std_mean"] < 0.01 < zero["speed_std_mean"]

@@ -72,3 +72,36 @@ def test_sweep_rate_zero_equals_a_run_of_the_scenario():
     assert zero["mean_speed_mean"] == run["mean_speed"]
     # two CAVs at 10 % damp the jam the humans alone form
     assert r["summary"][1]["speed_std_mean"] < 0.01 < zero["speed_std_mean"]
+
+
+def _drop_timing(v):
+    """A JSON value without its provenance and wall times."""
+    if isinstance(v, dict):
+        return {k: _drop_timing(x) for k, x in v.items() if k not in ("provenance", "seconds")}
+    if isinstance(v, list):
+        return [_drop_timing(x) for x in v]
+    return v
+
+
+@pytest.mark.parametrize(
+    "cmd,inp,opts,file",
+    [
+        (
+            "calibrate",
+            "tests/data/calibrate/i80_pairs_extract.csv",
+            {"generations": 15},
+            "inventory.json",
+        ),
+        ("spectra", "tests/data/ngsim/i80_pairs_a_head8.csv", {"bootstrap": 50}, None),
+    ],
+)
+def test_calibrate_and_spectra_equal_the_cli_files(cli, tmp_path, cmd, inp, opts, file):
+    out = tmp_path / (file or "dir")
+    flags = [a for k, v in opts.items() for a in (f"--{k}", str(v))]
+    subprocess.run(
+        [cli, cmd, str(REPO / inp), "--out", str(out), *flags], check=True, capture_output=True
+    )
+    want = json.loads((out if file else out / "spectra.json").read_text())
+    got = getattr(cavsim, cmd)(REPO / inp, **opts)
+    assert _drop_timing(got) == _drop_timing(want)
+    assert got  # a real result, not an empty file

@@ -320,20 +320,50 @@ impl Sim {
             dt,
             t_new,
         };
-        // SUMO's look-ahead or the CAVs' imposed accelerations act between
-        // the laws and the updates; without either the hook is an empty
-        // closure and the code that of an engine without hooks
+        // monomorphised per delay presence, update rule, safety rule, noise
+        // and SUMO view, so the loop carries no per-vehicle branch on any;
+        // without a view the hook is an empty closure and the code that of an
+        // engine without views. Noise runs cap too (some drivers may have a
+        // rule); rules without noise skip the noise term.
+        use UpdateRule::{Ballistic, Euler};
+        let none = |_: lanes::ViewIn<'_>| {};
         let (cap, noisy) = (extras.on, extras.noisy());
-        match view.as_ref() {
-            Some(view) => {
-                pass = pass.run_viewed(first, hist.as_mut(), rule, |st| {
+        match (hist.as_mut(), rule, view.as_ref()) {
+            // the CAVs' imposed accelerations: out of line, as SUMO's view
+            (hs, rule, None) if external.on => {
+                pass = pass.run_imposed(first, hs, rule, (cap, noisy), external)
+            }
+            (Some(hs), Ballistic, None) if noisy => {
+                pass.run::<true, true, true, true>(first, Some(hs), none)
+            }
+            (Some(hs), Euler, None) if noisy => {
+                pass.run::<true, false, true, true>(first, Some(hs), none)
+            }
+            (None, Ballistic, None) if noisy => {
+                pass.run::<false, true, true, true>(first, None, none)
+            }
+            (None, Euler, None) if noisy => pass.run::<false, false, true, true>(first, None, none),
+            (Some(hs), Ballistic, None) if cap => {
+                pass.run::<true, true, true, false>(first, Some(hs), none)
+            }
+            (Some(hs), Euler, None) if cap => {
+                pass.run::<true, false, true, false>(first, Some(hs), none)
+            }
+            (None, Ballistic, None) if cap => {
+                pass.run::<false, true, true, false>(first, None, none)
+            }
+            (None, Euler, None) if cap => pass.run::<false, false, true, false>(first, None, none),
+            (Some(hs), Ballistic, None) => {
+                pass.run::<true, true, false, false>(first, Some(hs), none)
+            }
+            (Some(hs), Euler, None) => pass.run::<true, false, false, false>(first, Some(hs), none),
+            (None, Ballistic, None) => pass.run::<false, true, false, false>(first, None, none),
+            (None, Euler, None) => pass.run::<false, false, false, false>(first, None, none),
+            (hs, rule, Some(view)) => {
+                pass = pass.run_viewed(first, hs, rule, |st| {
                     view.constrain(st, length, kind, first)
                 })
             }
-            None if external.on => pass.run_any(first, hist.as_mut(), rule, (cap, noisy), |st| {
-                external.impose(st)
-            }),
-            None => pass.run_any(first, hist.as_mut(), rule, (cap, noisy), |_| {}),
         }
         let Pass {
             x,

@@ -2,6 +2,7 @@
 //! engine's hot loop, monomorphised per delay, update rule, safety rule and
 //! noise; docs/safety.md).
 
+use super::external::External;
 use super::road::check_collision;
 use super::{bound, integrate, lanes, Collision, Delay, History, UpdateRule};
 use crate::model::{Model, SafeSpeed};
@@ -53,6 +54,22 @@ impl Pass<'_> {
             }
             (None, UpdateRule::Euler) => self.run::<false, false, false, false>(first, None, &see),
         }
+        self
+    }
+
+    /// [`Pass::run_any`] with the CAVs' accelerations imposed between laws
+    /// and updates, out of line so that the normal runs' code does not
+    /// change.
+    #[inline(never)]
+    pub(super) fn run_imposed(
+        mut self,
+        first: usize,
+        hist: Option<&mut History>,
+        rule: UpdateRule,
+        flags: (bool, bool),
+        external: &External,
+    ) -> Self {
+        self.run_any(first, hist, rule, flags, |st| external.impose(st));
         self
     }
 

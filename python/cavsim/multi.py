@@ -1,7 +1,7 @@
 """A PettingZoo parallel environment of the ring with several CAVs: each CAV
-an agent (``cav_<index>``) observing what it observes in ``cavsim/Ring-v0``
-(own speed, headway, leader speed, ``v*``) and choosing its own
-acceleration; the ring's reward is every agent's. Same keywords as
+a member (``cav_<index>``, PettingZoo's ``agents``) observing what it
+observes in ``cavsim/Ring-v0`` (own speed, headway, leader speed, ``v*``)
+and choosing its own acceleration; the ring's reward is every member's. Same keywords as
 :class:`cavsim.envs.RingEnv` (default: two CAVs)."""
 
 from __future__ import annotations
@@ -30,11 +30,11 @@ class RingParallelEnv(ParallelEnv):
         self._obs = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
         self.render_mode = None
 
-    def observation_space(self, agent: str) -> spaces.Box:
+    def observation_space(self, name: str) -> spaces.Box:
         return self._obs
 
-    def action_space(self, agent: str) -> spaces.Box:
-        return self._act[agent]
+    def action_space(self, name: str) -> spaces.Box:
+        return self._act[name]
 
     def reset(self, seed=None, options=None):
         obs, info = self._env.reset(seed=seed)

@@ -115,7 +115,7 @@ def test_pettingzoo_parallel_env():
     assert env.possible_agents == ["cav_0", "cav_11"]
     parallel_api_test(env, num_cycles=60)
     parallel_seed_test(lambda: RingParallelEnv(episode_steps=40))
-    # the agents' actions reach their own CAVs: equal to the single env's
+    # each member's action reaches its own CAV: equal to the single env's
     single = RingEnv(cavs=2, episode_steps=40)
     o1, _ = env.reset(seed=5)
     o2, _ = single.reset(seed=5)

@@ -5,6 +5,7 @@
 //! headways stay exact for any number of laps.
 
 mod driver;
+mod external;
 mod history;
 pub mod integrate;
 mod lanes;
@@ -98,6 +99,8 @@ pub struct Sim {
     view: Option<RoadLayout>,
     /// Safety rules and driver noise (off unless set).
     extras: driver::Extras,
+    /// The CAVs' accelerations imposed for the next step (off unless set).
+    external: external::External,
 }
 
 impl Sim {
@@ -161,6 +164,7 @@ impl Sim {
             collisions: Vec::with_capacity(64),
             view: None,
             extras: driver::Extras::off(n),
+            external: external::External::new(&vehicles),
             topology,
         };
         sim.perceive();
@@ -275,6 +279,7 @@ impl Sim {
             kind,
             view,
             extras,
+            external,
             ..
         } = self;
         let (x, v, a, h, dv) = (
@@ -325,6 +330,10 @@ impl Sim {
         let none = |_: lanes::ViewIn<'_>| {};
         let (cap, noisy) = (extras.on, extras.noisy());
         match (hist.as_mut(), rule, view.as_ref()) {
+            // the CAVs' imposed accelerations: out of line, as SUMO's view
+            (hs, rule, None) if external.on => {
+                pass = pass.run_imposed(first, hs, rule, (cap, noisy), external)
+            }
             (Some(hs), Ballistic, None) if noisy => {
                 pass.run::<true, true, true, true>(first, Some(hs), none)
             }
@@ -375,6 +384,8 @@ impl Sim {
         }
         // the noise terms advance after every law read them
         self.extras.advance_noise();
+        // imposed for one step only
+        self.external.on = false;
         self.steps += 1;
         self.t = t_new;
     }

@@ -42,6 +42,22 @@ fn chromium() -> Option<PathBuf> {
     )
 }
 
+/// A PNG of a drawn page, not of a blank one.
+fn assert_screenshot(png: &[u8]) {
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 20_000,
+        "{} bytes",
+        png.len()
+    );
+}
+
+/// The page with its embedded data corrupted, so that its script fails.
+fn broken_page(dir: &Path, text: &str) -> PathBuf {
+    let broken = dir.join("broken.html");
+    std::fs::write(&broken, text.replacen("\"x\":\"", "\"x\":\"%%", 1)).unwrap();
+    broken
+}
+
 /// The Sugiyama ring run with `--view` into `dir/run`: its page and text.
 fn viewed_run(dir: &Path) -> (PathBuf, String) {
     let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sugiyama_ring.toml");
@@ -119,17 +135,10 @@ fn the_viewer_plays_in_a_real_browser() {
         .output()
         .unwrap();
     assert!(o.status.success());
-    let png = std::fs::read(&shot).unwrap();
-    assert!(
-        png.starts_with(b"\x89PNG") && png.len() > 20_000,
-        "{} bytes",
-        png.len()
-    );
+    assert_screenshot(&std::fs::read(&shot).unwrap());
 
-    // the harness sees a failing script: corrupt the embedded data
-    let broken = dir.path().join("broken.html");
-    std::fs::write(&broken, text.replacen("\"x\":\"", "\"x\":\"%%", 1)).unwrap();
-    let s = status(&browser, &broken, 1000);
+    // the harness sees a failing script
+    let s = status(&browser, &broken_page(dir.path(), &text), 1000);
     assert_ne!(s["errors"], "0", "{s:?}");
     assert_eq!(s["frames"], "0");
 }
@@ -158,16 +167,12 @@ fn the_viewer_plays_in_firefox() {
         get("painted").parse::<u32>().unwrap() > 22 * 10,
         "vehicles drawn: {s}"
     );
-    let png = ff.screenshot();
-    assert!(
-        png.starts_with(b"\x89PNG") && png.len() > 20_000,
-        "{} bytes",
-        png.len()
-    );
+    assert_screenshot(&ff.screenshot());
     // a failing script is seen here too
-    let broken = dir.path().join("broken.html");
-    std::fs::write(&broken, text.replacen("\"x\":\"", "\"x\":\"%%", 1)).unwrap();
-    ff.open(&format!("file://{}", broken.display()));
+    ff.open(&format!(
+        "file://{}",
+        broken_page(dir.path(), &text).display()
+    ));
     std::thread::sleep(std::time::Duration::from_secs(1));
     let s = ff.script("return Object.assign({}, document.getElementById('status').dataset);");
     assert_ne!(s["errors"], "0", "{s}");

@@ -187,16 +187,9 @@ impl Observer {
         }
         if let Topology::Ring { length } = *sim.topology {
             let mean = s / sim.n() as f64;
-            let mut m = [(0.0, 0.0); MODES];
-            for i in 0..sim.n() {
-                let th = 2.0 * std::f64::consts::PI * sim.position(i) / length;
-                for (k, mk) in m.iter_mut().enumerate() {
-                    let a = (k + 1) as f64 * th;
-                    mk.0 += (sim.v[i] - mean) * a.cos();
-                    mk.1 += (sim.v[i] - mean) * a.sin();
-                }
-            }
-            self.modes.push((sim.t, m));
+            let n = sim.n();
+            self.modes
+                .push((sim.t, ring_modes(&sim.x[..n], &sim.v[..n], mean, length)));
         }
     }
 
@@ -266,6 +259,29 @@ impl Observer {
 /// Spatial Fourier modes of the ring's speed field kept per sample.
 const MODES: usize = 4;
 
+/// The first `MODES` spatial Fourier modes of the speed deviations from
+/// `mean` on a ring of `length`: `sum_i (v_i - mean) (cos, sin)(k theta_i)`
+/// with `theta_i` vehicle i's angle. One sine and cosine per vehicle and the
+/// angle-addition recurrence for the higher modes, where evaluating each
+/// mode took eight trigonometric calls and a remainder (the sampling cost
+/// more than the step); equal to that to 1e-12 (the test below).
+fn ring_modes(x: &[f64], v: &[f64], mean: f64, length: f64) -> [(f64, f64); MODES] {
+    let per_metre = 2.0 * std::f64::consts::PI / length;
+    let mut m = [(0.0, 0.0); MODES];
+    for (&x, &v) in x.iter().zip(v) {
+        // the angle on [0, 2 pi): laps add nothing but rounding
+        let (s1, c1) = (per_metre * (x - length * (x / length).floor())).sin_cos();
+        let dv = v - mean;
+        let (mut c, mut s) = (c1, s1);
+        for mk in m.iter_mut() {
+            mk.0 += dv * c;
+            mk.1 += dv * s;
+            (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
+        }
+    }
+    m
+}
+
 /// Road-frame speed of the jam pattern (m/s). If the speed field is
 /// `mean + A cos(k theta - phi)` with `theta = 2 pi x / L`, its `k`-th
 /// Fourier mode `sum (v_i - mean) exp(i k theta_i)` has phase `phi`. The
@@ -310,6 +326,28 @@ fn wave_speed(modes: &[(f64, [(f64, f64); MODES])], length: f64) -> Option<f64> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ring_modes_equal_each_mode_evaluated_alone() {
+        let length = 2300.0;
+        // positions over several laps and behind the origin, speeds around 5
+        let x: Vec<f64> = (0..220).map(|i| -4000.0 + 47.3 * i as f64).collect();
+        let v: Vec<f64> = (0..220).map(|i| 5.0 + (0.37 * i as f64).sin()).collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let got = ring_modes(&x, &v, mean, length);
+        for (k, g) in got.iter().enumerate() {
+            let (mut c, mut s) = (0.0, 0.0);
+            for (&x, &v) in x.iter().zip(&v) {
+                let a = (k + 1) as f64 * 2.0 * std::f64::consts::PI * x.rem_euclid(length) / length;
+                c += (v - mean) * a.cos();
+                s += (v - mean) * a.sin();
+            }
+            assert!(
+                (g.0 - c).abs() < 1e-12 && (g.1 - s).abs() < 1e-12,
+                "mode {k}: {g:?} against ({c}, {s})"
+            );
+        }
+    }
     use std::f64::consts::PI;
 
     #[test]

@@ -58,9 +58,10 @@ pub struct Observer {
     stopped: Vec<bool>,
     vmin: Vec<f64>,
     vmax: Vec<f64>,
-    /// Per sample: t and the first `MODES` spatial Fourier modes of the
-    /// speed field on a ring.
-    modes: Vec<(f64, [(f64, f64); MODES])>,
+    /// The jam wave's fit, fed each sample's first `MODES` spatial Fourier
+    /// modes of the speed field on a ring (bounded memory however long the
+    /// run).
+    wave: [ModeFit; MODES],
     first_obs: bool,
     /// Straight road: per vehicle, the sums of `v - shift` and its square
     /// over the samples, shifted by the first sampled speed so that a
@@ -127,7 +128,7 @@ impl Observer {
             stopped: vec![false; sim.n()],
             vmin: vec![f64::INFINITY; sim.n()],
             vmax: vec![f64::NEG_INFINITY; sim.n()],
-            modes: Vec::new(),
+            wave: [ModeFit::default(); MODES],
             first_obs: true,
             per_vehicle: match sim.topology {
                 Topology::Straight { .. } => Some(PerVehicle::new(sim.n())),
@@ -188,8 +189,10 @@ impl Observer {
         if let Topology::Ring { length } = *sim.topology {
             let mean = s / sim.n() as f64;
             let n = sim.n();
-            self.modes
-                .push((sim.t, ring_modes(&sim.x[..n], &sim.v[..n], mean, length)));
+            let m = ring_modes(&sim.x[..n], &sim.v[..n], mean, length);
+            for (fit, mk) in self.wave.iter_mut().zip(m) {
+                fit.add(sim.t, mk);
+            }
         }
     }
 
@@ -209,7 +212,7 @@ impl Observer {
         let (wave, flow) = match sim.topology {
             Topology::Ring { length } => {
                 let wave = if std > JAM_SPEED_STD {
-                    wave_speed(&self.modes, *length).map(|w| w * 3.6)
+                    wave_speed(&self.wave, *length).map(|w| w * 3.6)
                 } else {
                     None
                 };
@@ -256,7 +259,7 @@ impl Observer {
     }
 }
 
-/// Spatial Fourier modes of the ring's speed field kept per sample.
+/// Spatial Fourier modes of the ring's speed field fitted per sample.
 const MODES: usize = 4;
 
 /// The first `MODES` spatial Fourier modes of the speed deviations from
@@ -282,45 +285,59 @@ fn ring_modes(x: &[f64], v: &[f64], mean: f64, length: f64) -> [(f64, f64); MODE
     m
 }
 
+/// One mode's share of the jam-wave fit, sample by sample: its summed
+/// amplitude, its phase unwrapped, and the least-squares slope of that
+/// phase over time (Welford's co-moments, so no sample is kept).
+#[derive(Debug, Clone, Copy, Default)]
+struct ModeFit {
+    power: f64,
+    n: f64,
+    prev: f64,
+    offset: f64,
+    mean_t: f64,
+    mean_p: f64,
+    c_tt: f64,
+    c_tp: f64,
+}
+
+impl ModeFit {
+    fn add(&mut self, t: f64, (c, s): (f64, f64)) {
+        use std::f64::consts::PI;
+        self.power += c.hypot(s);
+        let p = s.atan2(c);
+        if self.n > 0.0 {
+            let d = p - self.prev;
+            if d > PI {
+                self.offset -= 2.0 * PI;
+            } else if d < -PI {
+                self.offset += 2.0 * PI;
+            }
+        }
+        self.prev = p;
+        let y = p + self.offset;
+        self.n += 1.0;
+        let dt = t - self.mean_t;
+        self.mean_t += dt / self.n;
+        self.mean_p += (y - self.mean_p) / self.n;
+        self.c_tt += dt * (t - self.mean_t);
+        self.c_tp += dt * (y - self.mean_p);
+    }
+}
+
 /// Road-frame speed of the jam pattern (m/s). If the speed field is
 /// `mean + A cos(k theta - phi)` with `theta = 2 pi x / L`, its `k`-th
 /// Fourier mode `sum (v_i - mean) exp(i k theta_i)` has phase `phi`. The
 /// pattern moves rigidly, so the least-squares slope of the unwrapped phase
 /// of the strongest mode, times `L / (2 pi k)`, is the wave speed (negative:
 /// upstream). With `k` jams on the ring the `k`-th mode dominates.
-fn wave_speed(modes: &[(f64, [(f64, f64); MODES])], length: f64) -> Option<f64> {
+fn wave_speed(fits: &[ModeFit; MODES], length: f64) -> Option<f64> {
     use std::f64::consts::PI;
-    if modes.len() < 10 {
+    if fits[0].n < 10.0 {
         return None;
     }
-    let power = |k: usize| modes.iter().map(|m| m.1[k].0.hypot(m.1[k].1)).sum::<f64>();
-    let k = (0..MODES).max_by(|&a, &b| power(a).total_cmp(&power(b)))?;
-    let phase: Vec<(f64, f64)> = modes
-        .iter()
-        .map(|m| (m.0, m.1[k].1.atan2(m.1[k].0)))
-        .collect();
-    let mut unwrapped = Vec::with_capacity(phase.len());
-    let mut offset = 0.0;
-    let mut prev = phase[0].1;
-    for &(t, p) in &phase {
-        let d = p - prev;
-        if d > PI {
-            offset -= 2.0 * PI;
-        } else if d < -PI {
-            offset += 2.0 * PI;
-        }
-        prev = p;
-        unwrapped.push((t, p + offset));
-    }
-    let n = unwrapped.len() as f64;
-    let mt = unwrapped.iter().map(|p| p.0).sum::<f64>() / n;
-    let mp = unwrapped.iter().map(|p| p.1).sum::<f64>() / n;
-    let (mut sxy, mut sxx) = (0.0, 0.0);
-    for &(t, p) in &unwrapped {
-        sxy += (t - mt) * (p - mp);
-        sxx += (t - mt) * (t - mt);
-    }
-    (sxx > 0.0).then(|| sxy / sxx * length / (2.0 * PI * (k + 1) as f64))
+    let k = (0..MODES).max_by(|&a, &b| fits[a].power.total_cmp(&fits[b].power))?;
+    let f = &fits[k];
+    (f.c_tt > 0.0).then(|| f.c_tp / f.c_tt * length / (2.0 * PI * (k + 1) as f64))
 }
 
 #[cfg(test)]
@@ -350,6 +367,53 @@ mod tests {
     }
     use std::f64::consts::PI;
 
+    /// The fit from every sample kept (two-pass regression): the
+    /// streaming [`wave_speed`] must give the same to rounding.
+    fn wave_speed_stored(modes: &[(f64, [(f64, f64); MODES])], length: f64) -> Option<f64> {
+        use std::f64::consts::PI;
+        if modes.len() < 10 {
+            return None;
+        }
+        let power = |k: usize| modes.iter().map(|m| m.1[k].0.hypot(m.1[k].1)).sum::<f64>();
+        let k = (0..MODES).max_by(|&a, &b| power(a).total_cmp(&power(b)))?;
+        let phase: Vec<(f64, f64)> = modes
+            .iter()
+            .map(|m| (m.0, m.1[k].1.atan2(m.1[k].0)))
+            .collect();
+        let mut unwrapped = Vec::with_capacity(phase.len());
+        let mut offset = 0.0;
+        let mut prev = phase[0].1;
+        for &(t, p) in &phase {
+            let d = p - prev;
+            if d > PI {
+                offset -= 2.0 * PI;
+            } else if d < -PI {
+                offset += 2.0 * PI;
+            }
+            prev = p;
+            unwrapped.push((t, p + offset));
+        }
+        let n = unwrapped.len() as f64;
+        let mt = unwrapped.iter().map(|p| p.0).sum::<f64>() / n;
+        let mp = unwrapped.iter().map(|p| p.1).sum::<f64>() / n;
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        for &(t, p) in &unwrapped {
+            sxy += (t - mt) * (p - mp);
+            sxx += (t - mt) * (t - mt);
+        }
+        (sxx > 0.0).then(|| sxy / sxx * length / (2.0 * PI * (k + 1) as f64))
+    }
+
+    fn streamed(modes: &[(f64, [(f64, f64); MODES])], length: f64) -> Option<f64> {
+        let mut fits = [ModeFit::default(); MODES];
+        for (t, m) in modes {
+            for (f, mk) in fits.iter_mut().zip(m) {
+                f.add(*t, *mk);
+            }
+        }
+        wave_speed(&fits, length)
+    }
+
     #[test]
     fn wave_speed_of_rigid_patterns() {
         // one and two jams moving upstream at 5 m/s on a 230 m ring, sampled every 0.5 s
@@ -371,8 +435,10 @@ mod tests {
                     (t, m)
                 })
                 .collect();
-            let w = wave_speed(&modes, length).unwrap();
+            let w = streamed(&modes, length).unwrap();
             assert!((w - c).abs() < 0.05, "{jams} jams: {w} vs {c}");
+            let kept = wave_speed_stored(&modes, length).unwrap();
+            assert!((w - kept).abs() < 1e-9 * kept.abs(), "{w} against {kept}");
         }
     }
 

@@ -6,7 +6,7 @@ use crate::calibrate::optim::Optimizer;
 use crate::calibrate::space::{Bound, ModelKind, ParamSpace, Tau};
 use crate::calibrate::{self, ObjectiveKind, PairOutcome, Settings};
 use crate::cli::progress::Progress;
-use crate::data::{load_pairs, Format, PairOptions, PairTrace, Sema};
+use crate::data::{load_pairs, Format, PairOptions, Sema};
 use crate::sim::UpdateRule;
 use anyhow::{bail, Context};
 use std::path::{Path, PathBuf};
@@ -252,13 +252,14 @@ pub fn execute(args: &CalibrateArgs) -> anyhow::Result<()> {
         extra,
     );
     crate::report::write_json(&args.out, &inv)?;
+    let verdicts = calibrate_plots::verdicts(&outcomes, &pairs, &settings);
     if let Some(dir) = &args.plots {
-        let k = plotted
-            .unwrap_or_else(|| calibrate_plots::plotted_by_default(&outcomes, &pairs, &settings));
+        let k =
+            plotted.unwrap_or_else(|| calibrate_plots::plotted_by_default(&outcomes, &verdicts));
         calibrate_plots::plots(dir, &pairs[k], &outcomes[k], &outcomes, &settings)?;
     }
     println!("{}", summary(&outcomes, &settings, elapsed, &args.out));
-    println!("{}", step_check(&outcomes, &pairs, &settings));
+    println!("{}", step_check(&verdicts));
     if settings.restarts > 1 {
         println!("{}", ensemble_summary(&inv.entries, &settings));
     }
@@ -355,18 +356,13 @@ pub fn ensemble_summary(entries: &[crate::inventory::InventoryEntry], s: &Settin
 /// How many fits are stable as the differential equation (delay within the
 /// margin) but not as the calibration steps them (docs/calibrate.md,
 /// "Stable at the step").
-fn step_check(out: &[PairOutcome], pairs: &[PairTrace], s: &Settings) -> String {
-    let v: Vec<calibrate_plots::Verdict> = out
-        .iter()
-        .zip(pairs)
-        .map(|(o, p)| calibrate_plots::Verdict::of(&o.entry, p.dt, s))
-        .collect();
+fn step_check(v: &[calibrate_plots::Verdict]) -> String {
     let within = v.iter().filter(|v| v.within).count();
     let unstable = v.iter().filter(|v| v.within && v.radius >= 1.0).count();
     format!(
         "local stability at the pairs' mean headways: {} of {} fits beyond their delay margin; of the {within} within it, {unstable} unstable at the simulation step (growth factor per step >= 1)",
-        out.len() - within,
-        out.len()
+        v.len() - within,
+        v.len()
     )
 }
 

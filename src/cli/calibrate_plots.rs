@@ -67,14 +67,18 @@ impl Verdict {
     }
 }
 
-/// The pair plotted without `--pair`: the first whose fit is sound, else the
-/// first within its delay margin, else the first; says which and why.
-pub fn plotted_by_default(all: &[PairOutcome], pairs: &[PairTrace], s: &Settings) -> usize {
-    let v: Vec<Verdict> = all
-        .iter()
+/// Each fit's [`Verdict`] on its pair.
+pub fn verdicts(all: &[PairOutcome], pairs: &[PairTrace], s: &Settings) -> Vec<Verdict> {
+    all.iter()
         .zip(pairs)
         .map(|(o, p)| Verdict::of(&o.entry, p.dt, s))
-        .collect();
+        .collect()
+}
+
+/// The pair plotted without `--pair`, given each fit's verdict `v`: the
+/// first whose fit is sound, else the first within its delay margin, else
+/// the first; says which and why.
+pub fn plotted_by_default(all: &[PairOutcome], v: &[Verdict]) -> usize {
     let first = |f: &dyn Fn(&Verdict) -> bool| v.iter().position(f);
     let (k, why) = match (first(&|v| v.sound()), first(&|v| v.within)) {
         (Some(k), _) => (

@@ -321,47 +321,19 @@ impl Sim {
             dt,
             t_new,
         };
-        // monomorphised per delay presence, update rule, safety rule, noise
-        // and SUMO view, so the loop carries no per-vehicle branch on any;
-        // without a view the hook is an empty closure and the code that of an
-        // engine without views. Noise runs cap too (some drivers may have a
-        // rule); rules without noise skip the noise term.
-        use UpdateRule::{Ballistic, Euler};
+        // monomorphised (`Pass::run_any`), so the loop carries no per-vehicle
+        // branch; without a view or imposed accelerations the hook is an empty
+        // closure and the code that of an engine without hooks
         let none = |_: lanes::ViewIn<'_>| {};
         let (cap, noisy) = (extras.on, extras.noisy());
-        match (hist.as_mut(), rule, view.as_ref()) {
+        match view.as_ref() {
             // the CAVs' imposed accelerations: out of line, as SUMO's view
-            (hs, rule, None) if external.on => {
-                pass = pass.run_imposed(first, hs, rule, (cap, noisy), external)
+            None if external.on => {
+                pass = pass.run_imposed(first, hist.as_mut(), rule, (cap, noisy), external)
             }
-            (Some(hs), Ballistic, None) if noisy => {
-                pass.run::<true, true, true, true>(first, Some(hs), none)
-            }
-            (Some(hs), Euler, None) if noisy => {
-                pass.run::<true, false, true, true>(first, Some(hs), none)
-            }
-            (None, Ballistic, None) if noisy => {
-                pass.run::<false, true, true, true>(first, None, none)
-            }
-            (None, Euler, None) if noisy => pass.run::<false, false, true, true>(first, None, none),
-            (Some(hs), Ballistic, None) if cap => {
-                pass.run::<true, true, true, false>(first, Some(hs), none)
-            }
-            (Some(hs), Euler, None) if cap => {
-                pass.run::<true, false, true, false>(first, Some(hs), none)
-            }
-            (None, Ballistic, None) if cap => {
-                pass.run::<false, true, true, false>(first, None, none)
-            }
-            (None, Euler, None) if cap => pass.run::<false, false, true, false>(first, None, none),
-            (Some(hs), Ballistic, None) => {
-                pass.run::<true, true, false, false>(first, Some(hs), none)
-            }
-            (Some(hs), Euler, None) => pass.run::<true, false, false, false>(first, Some(hs), none),
-            (None, Ballistic, None) => pass.run::<false, true, false, false>(first, None, none),
-            (None, Euler, None) => pass.run::<false, false, false, false>(first, None, none),
-            (hs, rule, Some(view)) => {
-                pass = pass.run_viewed(first, hs, rule, |st| {
+            None => pass.run_any(first, hist.as_mut(), rule, (cap, noisy), none),
+            Some(view) => {
+                pass = pass.run_viewed(first, hist.as_mut(), rule, |st| {
                     view.constrain(st, length, kind, first)
                 })
             }

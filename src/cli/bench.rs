@@ -1,5 +1,7 @@
-//! `cavsim bench`: vehicle-steps per second of the stepping loop on one core.
+//! `cavsim bench`: vehicle-steps per second of the stepping loop, on one
+//! core or split over threads.
 
+use super::baseline::Naive;
 use crate::model::{Fvdm, Model, SafeSpeed, VStarSource};
 use crate::sim::{Kind, Noise, Sim, Topology, UpdateRule, VehicleSpec};
 use std::time::Instant;
@@ -29,22 +31,33 @@ pub struct BenchArgs {
     /// 0.2 m/s^2, correlation time 2 s; docs/safety.md), to measure its cost.
     #[arg(long)]
     pub noise: bool,
+    /// Step each ring in this many chunks on as many threads (rings of at
+    /// least 20,000 vehicles; the run is the same whatever the count).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Also time the naive loop of the same ring (cli/baseline.rs) and
+    /// give the engine's speed-up over it.
+    #[arg(long)]
+    pub baseline: bool,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
 }
 
+/// The bench ring's law.
+pub const BENCH_LAW: Fvdm = Fvdm {
+    alpha: 1.0,
+    beta: 0.2,
+    v0: 8.0,
+    m: 0.15,
+    bf: 10.0,
+    bc: 5.0,
+};
+
 /// The Sugiyama-ring humans (scenarios/sugiyama_ring.toml) at the same
 /// density on a ring of `n` vehicles, with a small perturbation.
 pub fn bench_ring(n: usize, tau: f64) -> Sim {
-    let law = Fvdm {
-        alpha: 1.0,
-        beta: 0.2,
-        v0: 8.0,
-        m: 0.15,
-        bf: 10.0,
-        bc: 5.0,
-    };
+    let law = BENCH_LAW;
     let h = 230.0 / 22.0;
     let specs = (0..n)
         .map(|i| VehicleSpec {
@@ -77,29 +90,29 @@ pub struct BenchRow {
     /// Median over repetitions (vehicle-steps per second).
     pub vehicle_steps_per_s: f64,
     pub best_vehicle_steps_per_s: f64,
+    /// With `--baseline`: the naive loop's median and the engine's
+    /// speed-up over it (ratio of medians).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub naive_vehicle_steps_per_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speedup: Option<f64>,
 }
 
-pub fn measure(args: &BenchArgs, n: usize) -> BenchRow {
-    let (tau, seconds, fixed_steps) = (args.tau, args.seconds, args.steps);
-    let mut sim = bench_ring(n, tau);
-    if args.safety {
-        sim.set_safety(vec![SafeSpeed::new(6.0, 6.0, 1.0, tau, sim.dt); n]);
-    }
-    if args.noise {
-        let noise = Noise {
-            sigma: 0.2,
-            tau: 2.0,
-        };
-        sim.set_noise(&vec![noise; n], 1);
-    }
-    let (steps, reps) = match fixed_steps {
+/// Median and best vehicle-steps per second of `step` over `n` vehicles:
+/// `fixed` steps once, or five repetitions of about `seconds` each.
+fn rate(
+    n: usize,
+    (fixed, seconds): (Option<u64>, f64),
+    mut step: impl FnMut(),
+) -> (u64, usize, f64, f64) {
+    let (steps, reps) = match fixed {
         Some(s) => (s, 1),
         None => {
             // calibrate the step count to the time budget
             let t0 = Instant::now();
             let mut probe = 0u64;
             while t0.elapsed().as_secs_f64() < 0.05 {
-                sim.step();
+                step();
                 probe += 1;
             }
             let per_step = t0.elapsed().as_secs_f64() / probe as f64;
@@ -110,50 +123,101 @@ pub fn measure(args: &BenchArgs, n: usize) -> BenchRow {
         .map(|_| {
             let t = Instant::now();
             for _ in 0..steps {
-                sim.step();
+                step();
             }
             (n as u64 * steps) as f64 / t.elapsed().as_secs_f64()
         })
         .collect();
     rates.sort_by(f64::total_cmp);
+    (steps, reps, rates[reps / 2], rates[reps - 1])
+}
+
+pub fn measure(args: &BenchArgs, n: usize) -> BenchRow {
+    let (tau, seconds, fixed_steps) = (args.tau, args.seconds, args.steps);
+    let mut sim = bench_ring(n, tau);
+    sim.set_threads(args.threads);
+    if args.safety {
+        sim.set_safety(vec![SafeSpeed::new(6.0, 6.0, 1.0, tau, sim.dt); n]);
+    }
+    if args.noise {
+        let noise = Noise {
+            sigma: 0.2,
+            tau: 2.0,
+        };
+        sim.set_noise(&vec![noise; n], 1);
+    }
+    let (steps, reps, median, best) = rate(n, (fixed_steps, seconds), || sim.step());
     assert!(sim.x.iter().all(|x| x.is_finite()));
+    let naive = args.baseline.then(|| {
+        let fresh = bench_ring(n, tau);
+        let Topology::Ring { length: ring } = fresh.topology else {
+            unreachable!("the bench road is a ring")
+        };
+        let mut naive = Naive::new(&fresh.x, &fresh.v, (BENCH_LAW, tau), ring, fresh.dt);
+        drop(fresh);
+        let (.., m, _) = rate(n, (fixed_steps, seconds), || naive.step());
+        assert!(naive.x.iter().all(|x| x.is_finite()));
+        m
+    });
     BenchRow {
         vehicles: n,
         steps,
         repetitions: reps,
-        vehicle_steps_per_s: rates[reps / 2],
-        best_vehicle_steps_per_s: rates[reps - 1],
+        vehicle_steps_per_s: median,
+        best_vehicle_steps_per_s: best,
+        naive_vehicle_steps_per_s: naive,
+        speedup: naive.map(|m| median / m),
     }
 }
 
 pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
-    let rows: Vec<BenchRow> = args.sizes.iter().map(|&n| measure(args, n)).collect();
+    let pool = (args.threads > 1).then_some(args.threads);
+    let rows: Vec<BenchRow> = super::on_threads(pool, || {
+        args.sizes.iter().map(|&n| measure(args, n)).collect()
+    })?;
     if args.json {
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
-                "benchmark": "ring of FVDM humans with reaction delay, one core",
+                "benchmark": "ring of FVDM humans with reaction delay",
                 "tau": args.tau,
                 "dt": 0.1,
                 "safety": args.safety,
                 "noise": args.noise,
+                "threads": args.threads,
                 "rows": rows,
             }))?
         );
     } else {
         println!(
-            "ring of FVDM humans, tau = {} s, dt = 0.1 s, safety rule {}, noise {}, one core",
+            "ring of FVDM humans, tau = {} s, dt = 0.1 s, safety rule {}, noise {}, {}",
             args.tau,
             if args.safety { "on" } else { "off" },
-            if args.noise { "on" } else { "off" }
+            if args.noise { "on" } else { "off" },
+            match args.threads {
+                1 => "one thread".to_string(),
+                k => format!("{k} threads"),
+            }
         );
         println!(
-            "{:>10} {:>12} {:>22} {:>22}",
-            "vehicles", "steps", "veh-steps/s (median)", "veh-steps/s (best)"
+            "{:>10} {:>12} {:>22} {:>22}{}",
+            "vehicles",
+            "steps",
+            "veh-steps/s (median)",
+            "veh-steps/s (best)",
+            if args.baseline {
+                "     naive (median)  speed-up"
+            } else {
+                ""
+            }
         );
         for r in &rows {
+            let naive = match (r.naive_vehicle_steps_per_s, r.speedup) {
+                (Some(m), Some(x)) => format!(" {:>16.1} M {:>8.2}x", m / 1e6, x),
+                _ => String::new(),
+            };
             println!(
-                "{:>10} {:>12} {:>19.1} M {:>19.1} M",
+                "{:>10} {:>12} {:>19.1} M {:>19.1} M{naive}",
                 r.vehicles,
                 r.steps,
                 r.vehicle_steps_per_s / 1e6,

@@ -2,6 +2,7 @@
 //! one file per command.
 
 pub mod app;
+pub mod baseline;
 pub mod bench;
 pub mod calibrate;
 pub mod calibrate_plots;

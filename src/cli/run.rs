@@ -33,6 +33,10 @@ pub struct RunArgs {
     /// `parquet` feature).
     #[arg(long, default_value = "csv", value_parser = TrajectoryFormat::parser())]
     pub format: TrajectoryFormat,
+    /// Step roads of at least 20,000 vehicles on this many threads; the
+    /// run is the same whatever the count.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    pub threads: u16,
 }
 
 #[derive(clap::Args, Debug)]
@@ -77,7 +81,10 @@ fn execute_run(args: &RunArgs) -> anyhow::Result<PathBuf> {
         .out
         .clone()
         .unwrap_or_else(|| super::default_out(&sc.name));
-    let res = run_scenario(&sc, args.seed, &out, true, args.format)?;
+    let threads = usize::from(args.threads);
+    let res = super::on_threads((threads > 1).then_some(threads), || {
+        run_scenario(&sc, (args.seed, threads), &out, true, args.format)
+    })??;
     let s = &res.summary;
     println!(
         "{}: {} vehicles ({} CAV), {} s: mean speed {:.3} m/s, speed std {:.3} m/s, min headway {:.2} m, collisions {}, stops {}{}{}",
@@ -117,16 +124,17 @@ pub fn collision_warning(name: &str, s: &crate::sim::metrics::Summary) -> Option
     })
 }
 
-/// Build, run and write one scenario for one seed.
+/// Build, run and write one scenario for one seed, stepped on `threads`.
 pub fn run_scenario(
     sc: &Scenario,
-    seed: Option<u64>,
+    (seed, threads): (Option<u64>, usize),
     out: &Path,
     show_progress: bool,
     format: TrajectoryFormat,
 ) -> anyhow::Result<RunResult> {
     let seed = seed.unwrap_or(sc.file().seed);
     let mut b = sc.build(seed)?;
+    b.sim.set_threads(threads);
     let settings = RunSettings {
         duration: b.duration,
         warmup: b.warmup,

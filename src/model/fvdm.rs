@@ -75,23 +75,27 @@ impl Fvdm {
 pub(crate) fn fast_tanh(x: f64) -> f64 {
     // for |x| > 19, e < 1e-16 and the ratio rounds to exactly 1; e = 0 at
     // infinity, so no special case is needed
-    let e = (-2.0 * x.abs()).exp();
+    let e = super::exp::exp(-2.0 * x.abs());
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
+
+/// The laws' tests' FVDM (the bench ring's, unstable in uniform flow).
+#[cfg(test)]
+pub(crate) const TEST_LAW: Fvdm = Fvdm {
+    alpha: 1.0,
+    beta: 0.2,
+    v0: 8.0,
+    m: 0.15,
+    bf: 10.0,
+    bc: 5.0,
+};
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn p() -> Fvdm {
-        Fvdm {
-            alpha: 1.0,
-            beta: 0.2,
-            v0: 8.0,
-            m: 0.15,
-            bf: 10.0,
-            bc: 5.0,
-        }
+        TEST_LAW
     }
 
     #[test]

@@ -4,15 +4,20 @@
 //! the linearisation all call these same functions.
 
 mod cav;
+mod exp;
 mod fvdm;
+pub mod fvdm4;
 mod idm;
 mod krauss;
 mod linear;
 mod params;
 mod safety;
+pub mod safety4;
 
 pub use cav::{CavController, VStarSource};
 pub use fvdm::Fvdm;
+#[cfg(test)]
+pub(crate) use fvdm::TEST_LAW;
 pub use idm::Idm;
 pub use krauss::{brake_gap_euler, Krauss};
 pub use params::{check_cav_gains, check_law, params_of, Param, MAX_CAV_GAIN, MAX_REACTION_DELAY};

@@ -10,19 +10,22 @@
 /// meanwhile), keeps `u` for one more step and then brakes at `decel`,
 /// stopping `min_gap` behind the leader. The largest such `u` (Eq. S1)
 /// caps the acceleration.
+/// `repr(C)`: the four-lane cap reads four rules' fields in this order
+/// (model/safety4.rs).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct SafeSpeed {
     /// Gap kept at standstill `s0` (m).
-    min_gap: f64,
+    pub(super) min_gap: f64,
     /// `1 / (2 b)` with `b` the driver's own braking deceleration,
     /// `1 / (2 b_l)` with `b_l` the one it assumes its leader capable of,
     /// `tau / 2 + theta` and `tau / 2`, with `tau` the reaction time (the
     /// driver's delay) and `theta` the time the new speed is kept before
     /// braking (the step).
-    k: [f64; 4],
+    pub(super) k: [f64; 4],
     /// `b` again, as `0.5 / k[0]` (the same bits as forming it when the cap
     /// binds, one division fewer there).
-    b: f64,
+    pub(super) b: f64,
 }
 
 impl SafeSpeed {
@@ -74,7 +77,7 @@ impl SafeSpeed {
     /// The room `R = s - s0 + vl^2 / (2 b_l)` minus the distance covered
     /// during the reaction from the perceived speed, `v tau / 2`.
     #[inline(always)]
-    pub fn room(&self, s: f64, v: f64, vl: f64) -> f64 {
+    fn room(&self, s: f64, v: f64, vl: f64) -> f64 {
         s - self.min_gap + vl * vl * self.k[1] - v * self.k[3]
     }
 
@@ -87,7 +90,7 @@ impl SafeSpeed {
 
     /// [`SafeSpeed::allows`] given the room `r`.
     #[inline(always)]
-    pub fn allows_in(&self, u: f64, r: f64) -> bool {
+    fn allows_in(&self, u: f64, r: f64) -> bool {
         u * (self.k[2] + u * self.k[0]) <= r
     }
 
@@ -123,15 +126,8 @@ impl SafeSpeed {
     pub fn cap(&self, a: f64, s: f64, v: f64, vl: f64, dt: f64) -> f64 {
         // a negative u may fail the test; the safe speed, >= 0, then
         // leaves `a` as it is
-        self.cap_in(a, v + a * dt, self.room(s, v, vl), v, dt)
-    }
-
-    /// [`SafeSpeed::cap`] given the unclamped new speed `u = v + a dt` and
-    /// the room `r`, for a caller that has formed them already (the same
-    /// bits as `cap`).
-    #[inline(always)]
-    pub fn cap_in(&self, a: f64, u: f64, r: f64, v: f64, dt: f64) -> f64 {
-        if self.allows_in(u, r) {
+        let r = self.room(s, v, vl);
+        if self.allows_in(v + a * dt, r) {
             return a;
         }
         a.min((self.speed_in(r) - v) / dt)

@@ -233,22 +233,22 @@ impl Scenario {
                 Some(v) => v,
                 None => self.reference_human_speed(target),
             },
-            _ => solve_speed(|v| eq.mean(v), target),
+            _ => solve_speed(|v| eq.mean_near(v, target), target),
         };
         let equilibrium = init.spacing == Some(Spacing::Named(SpacingRule::Equilibrium));
         // the mean, for vehicles without an equilibrium of their own: once
         let mean = std::cell::OnceCell::new();
-        let heads = (0..n)
-            .map(|i| {
-                if equilibrium {
-                    eq.headway(i, v)
-                        .or_else(|| *mean.get_or_init(|| eq.mean(v)))
+        let heads = if equilibrium {
+            eq.headways(v)
+                .into_iter()
+                .map(|h| {
+                    h.or_else(|| *mean.get_or_init(|| eq.mean(v)))
                         .unwrap_or(target)
-                } else {
-                    target
-                }
-            })
-            .collect::<Vec<f64>>();
+                })
+                .collect::<Vec<f64>>()
+        } else {
+            vec![target; n]
+        };
         let total: f64 = heads.iter().sum();
         (v, heads.iter().map(|h| h * length / total).collect())
     }

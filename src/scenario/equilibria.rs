@@ -5,7 +5,7 @@
 
 use crate::model::Model;
 use crate::sim::{road, VehicleSpec};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 /// The vehicles' equilibrium headways at a common speed, before their
 /// placement.
@@ -19,6 +19,8 @@ pub(super) struct Equilibria<'a> {
     /// is the first of class `c`.
     class: Vec<u32>,
     reps: Vec<usize>,
+    /// `size[c]`: the vehicles of class `c`.
+    size: Vec<usize>,
 }
 
 /// The law of vehicle `i` and its leader's length, if it has an equilibrium
@@ -40,8 +42,10 @@ impl<'a> Equilibria<'a> {
         let n = specs.len();
         // candidates by a cheap fingerprint, confirmed by equality; past 64
         // candidates of one print (laws with NaN parameters equal nothing)
-        // a vehicle opens a class of its own, which costs only speed
-        let mut by_print: HashMap<u64, Vec<u32>> = HashMap::new();
+        // a vehicle opens a class of its own, which costs only speed. The
+        // print is a float's bits, so Fx's one multiply hashes it well
+        // enough, where SipHash took a sixth of a million drivers' set-up
+        let mut by_print: FxHashMap<u64, Vec<u32>> = FxHashMap::default();
         let (mut class, mut reps) = (Vec::with_capacity(n), Vec::new());
         for i in 0..n {
             let Some(me) = subject(specs, ring, i) else {
@@ -68,12 +72,19 @@ impl<'a> Equilibria<'a> {
             };
             class.push(c);
         }
+        let mut size = vec![0; reps.len()];
+        for &c in &class {
+            if c != NONE {
+                size[c as usize] += 1;
+            }
+        }
         Equilibria {
             specs,
             ring,
             fixed_vstar,
             class,
             reps,
+            size,
         }
     }
 
@@ -84,19 +95,75 @@ impl<'a> Equilibria<'a> {
         m.equilibrium_headway(v, l, self.fixed_vstar.unwrap_or(v))
     }
 
+    /// Each class's equilibrium headway at `v`, and a last entry 0 for
+    /// the vehicles without one (class `NONE`); `None` marks a class
+    /// without one at this speed.
+    fn per_class(&self, v: f64) -> Vec<Option<f64>> {
+        self.reps.iter().map(|&r| self.headway(r, v)).collect()
+    }
+
+    /// Every vehicle's equilibrium headway at `v`, if it has one: each
+    /// class's law evaluated once.
+    pub(super) fn headways(&self, v: f64) -> Vec<Option<f64>> {
+        let per = self.per_class(v);
+        let of = |k: u32| per.get(k as usize).copied().flatten();
+        self.class.iter().map(|&k| of(k)).collect()
+    }
+
     /// The mean equilibrium headway at `v` over the vehicles that have one,
     /// summed in vehicle order (the same bits as evaluating every vehicle).
     pub(super) fn mean(&self, v: f64) -> Option<f64> {
-        let per: Vec<Option<f64>> = self.reps.iter().map(|&r| self.headway(r, v)).collect();
+        let per = self.per_class(v);
+        // a vehicle without a headway adds 0, which leaves a positive sum's
+        // bits as skipping it would
+        let (terms, count) = self.terms(&per);
         let mut s = 0.0;
-        let mut c = 0;
         for &k in &self.class {
-            if let Some(h) = per.get(k as usize).copied().flatten() {
-                s += h;
-                c += 1;
-            }
+            s += terms[k.min(self.reps.len() as u32) as usize];
         }
-        (c > 0).then(|| s / c as f64)
+        (count > 0).then(|| s / count as f64)
+    }
+
+    /// Each class's term of the sum (0 without a headway, and for `NONE`
+    /// last) and how many vehicles have a headway.
+    fn terms(&self, per: &[Option<f64>]) -> (Vec<f64>, usize) {
+        let mut terms: Vec<f64> = per.iter().map(|h| h.unwrap_or(0.0)).collect();
+        terms.push(0.0);
+        let count = per
+            .iter()
+            .zip(&self.size)
+            .filter(|(h, _)| h.is_some())
+            .map(|(_, &k)| k)
+            .sum();
+        (terms, count)
+    }
+
+    /// A mean at `v` that compares with `target` as [`Equilibria::mean`]
+    /// does (`None`: no vehicle has a headway at `v`): the classes'
+    /// weighted sum when it is farther from `target` than the two sums can
+    /// differ, else the sum in vehicle order. Each sum is within `n eps`
+    /// times the sum of magnitudes of the exact one (Higham, Accuracy and
+    /// Stability of Numerical Algorithms, eq. 4.4), so the bound below
+    /// covers both with a margin; a bisection for `target` then takes
+    /// the same path as with the vehicle-order sum alone, to the last bit.
+    pub(super) fn mean_near(&self, v: f64, target: f64) -> Option<f64> {
+        let per = self.per_class(v);
+        let (terms, count) = self.terms(&per);
+        if count == 0 {
+            return None;
+        }
+        let (mut s, mut abs) = (0.0, 0.0);
+        for (t, &k) in terms.iter().zip(&self.size) {
+            s += t * k as f64;
+            abs += t.abs() * k as f64;
+        }
+        let c = count as f64;
+        let bound = 4.0 * (self.class.len() as f64 + 2.0) * f64::EPSILON * abs / c;
+        let mean = s / c;
+        if (mean - target).abs() > bound {
+            return Some(mean);
+        }
+        self.mean(v)
     }
 }
 
@@ -140,4 +207,71 @@ pub(super) fn solve_speed(mean_eq: impl Fn(f64) -> Option<f64>, target: f64) -> 
         }
     }
     0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Fvdm;
+    use crate::sim::Kind;
+
+    /// 100,003 vehicles of 7 laws in a pseudo-random order, lengths 4 and 5 m.
+    fn specs() -> Vec<VehicleSpec> {
+        let law = |k: usize| {
+            Model::Fvdm(Fvdm {
+                alpha: 0.5 + 0.1 * k as f64,
+                beta: 0.2,
+                v0: 6.0 + k as f64,
+                m: 0.1 + 0.01 * k as f64,
+                bf: 10.0 + k as f64,
+                bc: 4.0 + 0.3 * k as f64,
+            })
+        };
+        let mut z = 12345u64;
+        (0..100_003)
+            .map(|_| {
+                z = z
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let k = (z >> 33) as usize;
+                VehicleSpec {
+                    kind: Kind::Hdv,
+                    model: law(k % 7),
+                    tau: 0.0,
+                    length: 4.0 + (k / 7 % 2) as f64,
+                    accel_min: f64::NEG_INFINITY,
+                    accel_max: f64::INFINITY,
+                    x0: 0.0,
+                    v0: 0.0,
+                }
+            })
+            .collect()
+    }
+
+    /// The shortcut of `mean_near` leaves the bisection's answer unchanged
+    /// to the last bit, for targets across the range and right at a mean.
+    #[test]
+    fn the_classes_shortcut_finds_the_vehicle_order_speed() {
+        let specs = specs();
+        let eq = Equilibria::new(&specs, true, None);
+        assert_eq!(eq.reps.len(), 14);
+        let at = eq.mean(3.7).unwrap();
+        for target in [8.0, 12.5, 17.0, 25.0, 40.0, at, at * (1.0 + 1e-15)] {
+            let exact = solve_speed(|v| eq.mean(v), target);
+            let quick = solve_speed(|v| eq.mean_near(v, target), target);
+            assert_eq!(exact.to_bits(), quick.to_bits(), "target {target}");
+        }
+        assert!((solve_speed(|v| eq.mean(v), at) - 3.7).abs() < 1e-9);
+    }
+
+    /// Every vehicle's headway from its class is its own law's.
+    #[test]
+    fn headways_by_class_are_each_vehicles_own() {
+        let specs = specs();
+        let eq = Equilibria::new(&specs, true, None);
+        let by_class = eq.headways(4.2);
+        for (i, h) in by_class.iter().enumerate() {
+            assert_eq!(*h, eq.headway(i, 4.2), "vehicle {i}");
+        }
+    }
 }

@@ -10,6 +10,13 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
+/// `acc` capped by `rule` from a vehicle's present `[h, v, dv]` and its
+/// leader's length (the gap `h - length`, the leader's speed `v + dv`).
+#[inline(always)]
+pub(super) fn capped(rule: &SafeSpeed, acc: f64, [h, v, dv, ll]: [f64; 4], dt: f64) -> f64 {
+    rule.cap(acc, h - ll, v, v + dv, dt)
+}
+
 /// One driver's Ornstein-Uhlenbeck acceleration noise: stationary standard
 /// deviation `sigma` (m/s^2) and correlation time `tau` (s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

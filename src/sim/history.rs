@@ -1,17 +1,24 @@
 //! Reaction delays: a ring buffer of the perceived inputs `(h, v, dv)` of
 //! every vehicle, read back `tau` seconds late with linear interpolation.
 
+use super::pages;
+
 /// Ring buffer of past steps for `n` vehicles. Slot-major, and within a
 /// slot each vehicle's `[h, v, dv]` together, so one delayed read touches
-/// one cache line per slot. The slot count is a power of two (index by
-/// mask) with one spare slot, so the engine can write the new step while
-/// vehicles still read the old ones.
+/// one cache line per slot. As many slots as the longest delay needs, one
+/// spare so the engine can write the new step while vehicles still read the
+/// old ones; a read finds its slot in `rows`, renewed once a step, so the
+/// count need not be a power of two (10 slots a vehicle, not 16, for the
+/// I-80 drivers' delays up to 0.78 s).
 #[derive(Debug, Clone)]
 pub struct History {
     n: usize,
-    mask: usize,
+    /// Slot count.
+    cap: usize,
     /// Slot holding the most recent step.
     head: usize,
+    /// `rows[k]`: where the slot `k` steps before the newest begins.
+    rows: Vec<usize>,
     data: Vec<[f64; 3]>,
 }
 
@@ -40,19 +47,31 @@ impl History {
     /// A buffer deep enough for `max_delay`.
     pub fn new(n: usize, max_delay: Delay) -> History {
         // two slots for the interpolation, one being written
-        let cap = (max_delay.steps + 3).next_power_of_two();
-        History {
+        let cap = max_delay.steps + 3;
+        let mut hist = History {
             n,
-            mask: cap - 1,
+            cap,
             head: 0,
-            data: vec![[0.0; 3]; n * cap],
+            rows: vec![0; cap],
+            // a quarter of a gigabyte for a million vehicles
+            data: pages::huge_zeros(n * cap),
+        };
+        hist.renew_rows();
+        hist
+    }
+
+    /// `rows` for the present `head`.
+    fn renew_rows(&mut self) {
+        let (cap, head, n) = (self.cap, self.head, self.n);
+        for (k, row) in self.rows.iter_mut().enumerate() {
+            *row = (head + cap - k) % cap * n;
         }
     }
 
     /// Fill every slot with the current inputs: before t = 0 the road is
     /// taken to have been in its initial state.
     pub fn fill(&mut self, h: &[f64], v: &[f64], dv: &[f64]) {
-        for s in 0..=self.mask {
+        for s in 0..self.cap {
             for i in 0..self.n {
                 self.data[s * self.n + i] = [h[i], v[i], dv[i]];
             }
@@ -71,7 +90,11 @@ impl History {
     /// The slot the next step goes into (not read by any delay).
     #[inline(always)]
     pub fn next_slot(&self) -> usize {
-        (self.head + 1) & self.mask
+        if self.head + 1 == self.cap {
+            0
+        } else {
+            self.head + 1
+        }
     }
 
     /// Write vehicle `i`'s inputs into `slot` (from [`History::next_slot`]).
@@ -84,17 +107,68 @@ impl History {
     #[inline(always)]
     pub fn advance(&mut self) {
         self.head = self.next_slot();
+        // the slot k back from the new head is k - 1 back from the old one,
+        // and the oldest is the new head
+        self.rows.rotate_right(1);
+    }
+
+    /// Inputs of vehicle `i` delayed by `d` ([`Lines::delayed`]).
+    #[inline(always)]
+    pub fn delayed(&self, i: usize, d: Delay) -> (f64, f64, f64) {
+        self.lines(0).delayed(i, d)
+    }
+
+    /// The delay lines of vehicles `from..`, read-only, indexed from 0: a
+    /// chunk of a threaded step reads through its own.
+    #[inline(always)]
+    pub fn lines(&self, from: usize) -> Lines<'_> {
+        Lines {
+            data: &self.data[from..],
+            rows: &self.rows,
+        }
+    }
+
+    /// Every vehicle's entry in `slot`, to be written (a threaded step
+    /// splits it between its chunks).
+    pub fn row_mut(&mut self, slot: usize) -> &mut [[f64; 3]] {
+        &mut self.data[slot * self.n..(slot + 1) * self.n]
+    }
+}
+
+/// A read-only view of the delay lines from one vehicle on
+/// ([`History::lines`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Lines<'a> {
+    data: &'a [[f64; 3]],
+    rows: &'a [usize],
+}
+
+impl<'a> Lines<'a> {
+    /// The same lines from vehicle `from` of this view on.
+    pub fn from(self, from: usize) -> Lines<'a> {
+        Lines {
+            data: &self.data[from..],
+            ..self
+        }
+    }
+
+    /// The stored inputs of vehicles `i..i + 4`, `back` steps before the
+    /// newest.
+    #[inline(always)]
+    pub fn four(&self, back: usize, i: usize) -> &'a [[f64; 3]; 4] {
+        let at = self.rows[back] + i;
+        self.data[at..at + 4].try_into().expect("four rows")
     }
 
     /// Inputs of vehicle `i` delayed by `d`: the two stored steps around
     /// `t - tau`, linearly interpolated (exactly the newer one when `frac = 0`).
     #[inline(always)]
     pub fn delayed(&self, i: usize, d: Delay) -> (f64, f64, f64) {
-        let a = self.data[(self.head.wrapping_sub(d.steps) & self.mask) * self.n + i];
+        let a = self.data[self.rows[d.steps] + i];
         if d.frac == 0.0 {
             return (a[0], a[1], a[2]);
         }
-        let b = self.data[(self.head.wrapping_sub(d.steps + 1) & self.mask) * self.n + i];
+        let b = self.data[self.rows[d.steps + 1] + i];
         let w = d.frac;
         (
             a[0] + w * (b[0] - a[0]),
@@ -151,6 +225,55 @@ mod tests {
             }
             // tau = 0 reads the current step
             assert_eq!(hist.delayed(0, Delay::new(0.0, dt)), (h, v, dv));
+        }
+    }
+}
+
+#[cfg(test)]
+mod wrap_tests {
+    use super::*;
+
+    /// Over many laps of a buffer whose slot count is no power of two, each
+    /// of three vehicles with its own delay (the longest sizing the buffer)
+    /// reads its inputs of `tau` ago, interpolated, also through a view of
+    /// the vehicles from the second on.
+    #[test]
+    fn every_delay_reads_its_past_over_many_laps() {
+        let dt = 0.1;
+        let taus = [0.78, 0.25, 0.4];
+        let delays = taus.map(|t| Delay::new(t, dt));
+        let mut hist = History::new(3, delays[0]);
+        assert_eq!(hist.cap, 10);
+        let f = |k: usize, i: usize| {
+            let k = k as f64 + 100.0 * i as f64;
+            (k, 2.0 * k, -0.5 * k)
+        };
+        let row = |k| {
+            let r: [(f64, f64, f64); 3] = [f(k, 0), f(k, 1), f(k, 2)];
+            let col = |c: fn(&(f64, f64, f64)) -> f64| r.iter().map(c).collect::<Vec<_>>();
+            (col(|x| x.0), col(|x| x.1), col(|x| x.2))
+        };
+        let (h, v, dv) = row(0);
+        hist.fill(&h, &v, &dv);
+        for k in 1..200 {
+            let (h, v, dv) = row(k);
+            hist.push(&h, &v, &dv);
+            for (i, (&tau, &d)) in taus.iter().zip(&delays).enumerate() {
+                // inputs are linear in k, so the interpolation is exact;
+                // before step 0 they are those of step 0
+                let b = (k as f64 - tau / dt).max(0.0) + 100.0 * i as f64;
+                let want = (b, 2.0 * b, -0.5 * b);
+                let got = hist.delayed(i, d);
+                let via = if i >= 1 {
+                    hist.lines(1).delayed(i - 1, d)
+                } else {
+                    got
+                };
+                for (g, w) in [(got.0, want.0), (got.1, want.1), (got.2, want.2)] {
+                    assert!((g - w).abs() < 1e-9, "k {k} vehicle {i}: {g} against {w}");
+                }
+                assert_eq!(got, via);
+            }
         }
     }
 }

@@ -20,7 +20,7 @@
 //! than the view is not seen at all.
 
 use super::{bound, road, Kind, RoadLayout};
-use crate::model::{brake_gap_euler, Model};
+use crate::model::{brake_gap_euler, Model, SafeSpeed};
 
 /// The state one step's look-ahead reads (slices of the engine's arrays).
 pub(super) struct ViewIn<'b> {
@@ -31,6 +31,9 @@ pub(super) struct ViewIn<'b> {
     pub model: &'b [Model],
     pub a_lo: &'b [f64],
     pub a_hi: &'b [f64],
+    pub leader_len: &'b [f64],
+    /// Each vehicle's safety rule, which the laws have already passed.
+    pub safety: &'b [SafeSpeed],
     pub dt: f64,
     /// The laws' accelerations, replaced by SUMO's.
     pub a: &'b mut [f64],

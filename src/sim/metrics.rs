@@ -1,13 +1,10 @@
 //! Run-level measures, collected outside the stepping loop.
 
+use super::extremes::Extremes;
+pub use super::extremes::{MIN_CLOSING_SPEED, STOP_SPEED};
 use super::{State, Topology};
 use serde::Serialize;
 
-/// Closing speed below which a pair is not counted for the time to
-/// collision (m/s): round-off in a uniform flow would give absurd TTCs.
-pub const MIN_CLOSING_SPEED: f64 = 1e-3;
-/// Speed below which a vehicle counts as stopped (m/s).
-pub const STOP_SPEED: f64 = 0.1;
 /// Speed standard deviation above which a ring is said to carry a jam
 /// wave whose speed is then estimated (m/s).
 pub const JAM_SPEED_STD: f64 = 0.5;
@@ -52,12 +49,10 @@ pub struct Observer {
     sum_v2: f64,
     min_v: f64,
     max_v: f64,
-    min_h: f64,
-    min_ttc: f64,
-    stops: usize,
-    stopped: Vec<bool>,
-    vmin: Vec<f64>,
-    vmax: Vec<f64>,
+    /// What every step adds to.
+    extremes: Extremes,
+    /// Chunks the per-step measures are split into (`set_threads`).
+    threads: usize,
     /// The jam wave's fit, fed each sample's first `MODES` spatial Fourier
     /// modes of the speed field on a ring (bounded memory however long the
     /// run).
@@ -122,12 +117,8 @@ impl Observer {
             sum_v2: 0.0,
             min_v: f64::INFINITY,
             max_v: f64::NEG_INFINITY,
-            min_h: f64::INFINITY,
-            min_ttc: f64::INFINITY,
-            stops: 0,
-            stopped: vec![false; sim.n()],
-            vmin: vec![f64::INFINITY; sim.n()],
-            vmax: vec![f64::NEG_INFINITY; sim.n()],
+            extremes: Extremes::new(sim.n()),
+            threads: 1,
             wave: [ModeFit::default(); MODES],
             first_obs: true,
             per_vehicle: match sim.topology {
@@ -141,6 +132,12 @@ impl Observer {
         sim.t >= self.warmup - 1e-9
     }
 
+    /// Split the per-step measures of large roads into `threads` chunks on
+    /// rayon's pool (the same figures whatever the count).
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
+    }
+
     /// Called after every step: extremes, stops and time to collision.
     pub fn every_step(&mut self, sim: &State<'_>) {
         if !self.active(sim) {
@@ -148,25 +145,7 @@ impl Observer {
         }
         let first = self.first_obs;
         self.first_obs = false;
-        for i in 0..sim.n() {
-            let v = sim.v[i];
-            self.vmin[i] = self.vmin[i].min(v);
-            self.vmax[i] = self.vmax[i].max(v);
-            let stopped = v < STOP_SPEED;
-            if stopped && !self.stopped[i] && !first {
-                self.stops += 1;
-            }
-            self.stopped[i] = stopped;
-            let h = sim.h[i];
-            if h.is_finite() {
-                self.min_h = self.min_h.min(h);
-                let closing = -sim.dv[i];
-                if closing > MIN_CLOSING_SPEED {
-                    let gap = (h - sim.leader_len[i]).max(0.0);
-                    self.min_ttc = self.min_ttc.min(gap / closing);
-                }
-            }
-        }
+        self.extremes.observe(sim, first, self.threads);
     }
 
     /// Called at output sampling times: the speed statistics.
@@ -203,7 +182,7 @@ impl Observer {
         let std = var.sqrt();
         let amplification = match sim.topology {
             Topology::Straight { .. } if sim.n() > 1 => {
-                let amp = |i: usize| 0.5 * (self.vmax[i] - self.vmin[i]);
+                let amp = |i: usize| 0.5 * (self.extremes.vmax[i] - self.extremes.vmin[i]);
                 let a0 = amp(0);
                 (a0 > 0.0).then(|| amp(sim.n() - 1) / a0)
             }
@@ -239,14 +218,14 @@ impl Observer {
             speed_std: std,
             min_speed: self.min_v,
             max_speed: self.max_v,
-            min_headway: self.min_h,
-            min_ttc: self.min_ttc.is_finite().then_some(self.min_ttc),
+            min_headway: self.extremes.run.min_h,
+            min_ttc: (self.extremes.run.min_ttc.is_finite()).then_some(self.extremes.run.min_ttc),
             collisions: sim.collisions.len(),
             humans_overlap: sim
                 .collisions
                 .iter()
                 .any(|c| sim.kind[c.follower] == super::Kind::Hdv),
-            stops: self.stops,
+            stops: self.extremes.run.stops,
             amplification,
             wave_speed_kmh: wave,
             flow_veh_h: flow,

@@ -6,12 +6,16 @@
 
 mod driver;
 mod external;
+mod extremes;
 mod history;
 pub mod integrate;
 mod lanes;
+mod laws;
 pub mod leader;
 pub mod local;
 pub mod metrics;
+mod pages;
+mod parallel;
 mod pass;
 pub mod road;
 pub mod run;
@@ -27,7 +31,7 @@ pub use state::State;
 pub use vstar::VStarFeed;
 
 use crate::model::{Model, VStarSource};
-use pass::Pass;
+use pass::{Hits, Pass};
 use road::check_collision;
 use serde::{Deserialize, Serialize};
 
@@ -101,6 +105,8 @@ pub struct Sim {
     extras: driver::Extras,
     /// The CAVs' accelerations imposed for the next step (off unless set).
     external: external::External,
+    /// Chunks a step of a large road is split into (`set_threads`).
+    threads: usize,
 }
 
 impl Sim {
@@ -113,7 +119,7 @@ impl Sim {
     ) -> Sim {
         let n = vehicles.len();
         assert!(n > 0, "a simulation needs at least one vehicle");
-        let col = |f: &dyn Fn(&VehicleSpec) -> f64| vehicles.iter().map(f).collect::<Vec<f64>>();
+        let col = |f: &dyn Fn(&VehicleSpec) -> f64| pages::huge_vec(n, |i| f(&vehicles[i]));
         let length = col(&|s| s.length);
         let leader_len = (0..n)
             .map(|i| road::leader(topology.is_ring(), n, i).map_or(0.0, |j| length[j]))
@@ -133,13 +139,13 @@ impl Sim {
             rule,
             x: col(&|s| s.x0),
             v: col(&|s| s.v0),
-            a: vec![0.0; n],
-            h: vec![0.0; n],
-            dv: vec![0.0; n],
+            a: pages::huge_zeros(n),
+            h: pages::huge_zeros(n),
+            dv: pages::huge_zeros(n),
             kind: vehicles.iter().map(|s| s.kind).collect(),
             length,
             leader_len,
-            model: vehicles.iter().map(|s| s.model.with_step(dt)).collect(),
+            model: pages::huge_vec(n, |i| vehicles[i].model.with_step(dt)),
             constant_behind: (0..n)
                 .map(|i| {
                     let leader = road::leader(topology.is_ring(), n, i).map(|j| &vehicles[j].model);
@@ -165,6 +171,7 @@ impl Sim {
             view: None,
             extras: driver::Extras::off(n),
             external: external::External::new(&vehicles),
+            threads: 1,
             topology,
         };
         sim.perceive();
@@ -179,6 +186,18 @@ impl Sim {
     /// normal law. For reproducing SUMO only.
     pub fn set_lane_view(&mut self, view: Option<RoadLayout>) {
         self.view = view;
+    }
+
+    /// Step roads of at least `parallel::MIN_VEHICLES` vehicles in
+    /// `threads` chunks on rayon's current pool (1: one thread). The run is
+    /// the same whatever the count (docs/architecture.md, "Threads").
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
+    }
+
+    /// The chunks a step is split into ([`Sim::set_threads`]).
+    pub fn threads(&self) -> usize {
+        self.threads
     }
 
     pub fn model(&self, i: usize) -> &Model {
@@ -244,8 +263,8 @@ impl Sim {
             self.dv[i] = self.v[i - 1] - self.v[i];
         }
         for i in 0..n {
-            let (ll, hits) = (&self.leader_len, &mut self.in_collision);
-            check_collision(ll[i], hits, &mut self.collisions, n, i, self.h[i], self.t);
+            let (ll, was) = (&self.leader_len, &mut self.in_collision[i]);
+            check_collision(ll[i], was, &mut self.collisions, n, i, self.h[i], self.t);
         }
     }
 
@@ -280,6 +299,7 @@ impl Sim {
             view,
             extras,
             external,
+            threads,
             ..
         } = self;
         let (x, v, a, h, dv) = (
@@ -313,40 +333,36 @@ impl Sim {
             delay,
             a_lo,
             a_hi,
-            in_collision,
-            collisions,
             safety: &extras.safety[..n],
             xi: &extras.xi[..n],
             v_star,
             dt,
-            t_new,
         };
         // monomorphised (`Pass::run_any`), so the loop carries no per-vehicle
         // branch; without a view or imposed accelerations the hook is an empty
         // closure and the code that of an engine without hooks
         let none = |_: lanes::ViewIn<'_>| {};
         let (cap, noisy) = (extras.on, extras.noisy());
+        let hits = Hits {
+            in_collision: &mut *in_collision,
+            collisions: &mut *collisions,
+            t_new,
+        };
+        let on = (hist.as_mut(), hits);
         match view.as_ref() {
             // the CAVs' imposed accelerations: out of line, as SUMO's view
-            None if external.on => {
-                pass = pass.run_imposed(first, hist.as_mut(), rule, (cap, noisy), external)
+            None if external.on => pass = pass.run_imposed(first, on, rule, (cap, noisy), external),
+            None if *threads > 1 && n >= parallel::MIN_VEHICLES => {
+                pass = parallel::run(pass, first, on, (rule, *threads), (cap, noisy))
             }
-            None => pass.run_any(first, hist.as_mut(), rule, (cap, noisy), none),
+            None => pass.run_any(first, on, rule, (cap, noisy), none),
             Some(view) => {
-                pass = pass.run_viewed(first, hist.as_mut(), rule, |st| {
+                pass = pass.run_viewed(first, on, rule, |st| {
                     view.constrain(st, length, kind, first)
                 })
             }
         }
-        let Pass {
-            x,
-            v,
-            h,
-            dv,
-            in_collision,
-            collisions,
-            ..
-        } = pass;
+        let Pass { x, v, h, dv, .. } = pass;
         let collide = (leader_len, in_collision, collisions);
         close_ring(topology, x, v, h, dv, collide, t_new);
         if let Some(hist) = hist.as_mut() {
@@ -405,7 +421,15 @@ fn close_ring(
         Topology::Ring { length } => {
             h[0] = x[n - 1] + *length - x[0];
             dv[0] = v[n - 1] - v[0];
-            check_collision(leader_len[0], in_collision, collisions, n, 0, h[0], t_new);
+            check_collision(
+                leader_len[0],
+                &mut in_collision[0],
+                collisions,
+                n,
+                0,
+                h[0],
+                t_new,
+            );
         }
         Topology::Straight { .. } => {
             h[0] = f64::INFINITY;

@@ -2,9 +2,11 @@
 //! engine's hot loop, monomorphised per delay, update rule, safety rule and
 //! noise; docs/safety.md).
 
+use super::driver::capped;
 use super::external::External;
+use super::history::Lines;
 use super::road::check_collision;
-use super::{bound, integrate, lanes, Collision, Delay, History, UpdateRule};
+use super::{integrate, lanes, Collision, Delay, History, UpdateRule};
 use crate::model::{Model, SafeSpeed};
 
 /// The slices one step works on.
@@ -20,40 +22,91 @@ pub(super) struct Pass<'a> {
     pub(super) delay: &'a [Delay],
     pub(super) a_lo: &'a [f64],
     pub(super) a_hi: &'a [f64],
-    pub(super) in_collision: &'a mut [bool],
-    pub(super) collisions: &'a mut Vec<Collision>,
     /// Each vehicle's safety rule and current noise term (`driver`).
     pub(super) safety: &'a [SafeSpeed],
     pub(super) xi: &'a [f64],
     pub(super) v_star: &'a [f64],
     pub(super) dt: f64,
+}
+
+/// Where a step's headway checks go: whether each vehicle was overlapping
+/// its leader, the new collisions, and the time they begin.
+pub(super) struct Hits<'a> {
+    pub(super) in_collision: &'a mut [bool],
+    pub(super) collisions: &'a mut Vec<Collision>,
     pub(super) t_new: f64,
 }
 
-impl Pass<'_> {
+/// A way of running a step's passes, generic in the loop's variant, so
+/// that one table ([`dispatch`]) picks the monomorphised loop for all.
+pub(super) trait Variant {
+    fn go<const DELAYED: bool, const BALLISTIC: bool, const CAP: bool, const NOISE: bool>(self);
+}
+
+/// Run `v` as the loop for a delay line's presence, update rule, safety
+/// rule (`cap`) and noise (`noisy`), so the loop carries no per-vehicle
+/// branch on any. Noise runs cap too (some drivers may have a rule); rules
+/// without noise skip the noise term.
+#[inline(always)]
+pub(super) fn dispatch(
+    delayed: bool,
+    rule: UpdateRule,
+    (cap, noisy): (bool, bool),
+    v: impl Variant,
+) {
+    use UpdateRule::{Ballistic, Euler};
+    match (delayed, rule) {
+        (true, Ballistic) if noisy => v.go::<true, true, true, true>(),
+        (true, Euler) if noisy => v.go::<true, false, true, true>(),
+        (false, Ballistic) if noisy => v.go::<false, true, true, true>(),
+        (false, Euler) if noisy => v.go::<false, false, true, true>(),
+        (true, Ballistic) if cap => v.go::<true, true, true, false>(),
+        (true, Euler) if cap => v.go::<true, false, true, false>(),
+        (false, Ballistic) if cap => v.go::<false, true, true, false>(),
+        (false, Euler) if cap => v.go::<false, false, true, false>(),
+        (true, Ballistic) => v.go::<true, true, false, false>(),
+        (true, Euler) => v.go::<true, false, false, false>(),
+        (false, Ballistic) => v.go::<false, true, false, false>(),
+        (false, Euler) => v.go::<false, false, false, false>(),
+    }
+}
+
+/// The one-thread step: [`Pass::run`] with its hook.
+struct Seq<'p, 'a, 'h, F> {
+    pass: &'p mut Pass<'a>,
+    first: usize,
+    hist: Option<&'h mut History>,
+    hits: Hits<'h>,
+    between: F,
+}
+
+impl<F: FnOnce(lanes::ViewIn<'_>)> Variant for Seq<'_, '_, '_, F> {
+    #[inline(always)]
+    fn go<const DELAYED: bool, const BALLISTIC: bool, const CAP: bool, const NOISE: bool>(self) {
+        let Seq {
+            pass,
+            first,
+            hist,
+            hits,
+            between,
+        } = self;
+        pass.run::<DELAYED, BALLISTIC, CAP, NOISE>(first, hist, hits, between)
+    }
+}
+
+impl<'a> Pass<'a> {
     /// [`Pass::run`] with SUMO's look-ahead between laws and updates, out of
     /// line so that the normal runs' code does not change.
     #[inline(never)]
     pub(super) fn run_viewed(
         mut self,
         first: usize,
-        hist: Option<&mut History>,
+        (hist, hits): (Option<&mut History>, Hits<'_>),
         rule: UpdateRule,
         see: impl Fn(lanes::ViewIn<'_>),
     ) -> Self {
         // SUMO's drivers have no cavsim safety rule or noise: raw laws
-        match (hist, rule) {
-            (Some(hs), UpdateRule::Ballistic) => {
-                self.run::<true, true, false, false>(first, Some(hs), &see)
-            }
-            (Some(hs), UpdateRule::Euler) => {
-                self.run::<true, false, false, false>(first, Some(hs), &see)
-            }
-            (None, UpdateRule::Ballistic) => {
-                self.run::<false, true, false, false>(first, None, &see)
-            }
-            (None, UpdateRule::Euler) => self.run::<false, false, false, false>(first, None, &see),
-        }
+        self.run_any(first, (hist, hits), rule, (false, false), &see);
         self
     }
 
@@ -64,67 +117,95 @@ impl Pass<'_> {
     pub(super) fn run_imposed(
         mut self,
         first: usize,
-        hist: Option<&mut History>,
+        (hist, hits): (Option<&mut History>, Hits<'_>),
         rule: UpdateRule,
         flags: (bool, bool),
         external: &External,
     ) -> Self {
-        self.run_any(first, hist, rule, flags, |st| external.impose(st));
+        self.run_any(first, (hist, hits), rule, flags, |st| external.impose(st));
         self
     }
 
-    /// [`Pass::run`] monomorphised per delay presence, update rule, safety
-    /// rule (`cap`) and noise (`noisy`), so the loop carries no per-vehicle
-    /// branch on any. Noise runs cap too (some drivers may have a rule);
-    /// rules without noise skip the noise term.
+    /// [`Pass::run`] in the loop for the delay, update rule and flags
+    /// ([`dispatch`]).
     #[inline(always)]
     pub(super) fn run_any(
         &mut self,
         first: usize,
-        hist: Option<&mut History>,
+        (hist, hits): (Option<&mut History>, Hits<'_>),
         rule: UpdateRule,
-        (cap, noisy): (bool, bool),
+        flags: (bool, bool),
         between: impl FnOnce(lanes::ViewIn<'_>),
     ) {
-        use UpdateRule::{Ballistic, Euler};
-        match (hist, rule) {
-            (Some(hs), Ballistic) if noisy => {
-                self.run::<true, true, true, true>(first, Some(hs), between)
-            }
-            (Some(hs), Euler) if noisy => {
-                self.run::<true, false, true, true>(first, Some(hs), between)
-            }
-            (None, Ballistic) if noisy => self.run::<false, true, true, true>(first, None, between),
-            (None, Euler) if noisy => self.run::<false, false, true, true>(first, None, between),
-            (Some(hs), Ballistic) if cap => {
-                self.run::<true, true, true, false>(first, Some(hs), between)
-            }
-            (Some(hs), Euler) if cap => {
-                self.run::<true, false, true, false>(first, Some(hs), between)
-            }
-            (None, Ballistic) if cap => self.run::<false, true, true, false>(first, None, between),
-            (None, Euler) if cap => self.run::<false, false, true, false>(first, None, between),
-            (Some(hs), Ballistic) => self.run::<true, true, false, false>(first, Some(hs), between),
-            (Some(hs), Euler) => self.run::<true, false, false, false>(first, Some(hs), between),
-            (None, Ballistic) => self.run::<false, true, false, false>(first, None, between),
-            (None, Euler) => self.run::<false, false, false, false>(first, None, between),
+        let delayed = hist.is_some();
+        let seq = Seq {
+            pass: self,
+            first,
+            hist,
+            hits,
+            between,
+        };
+        dispatch(delayed, rule, flags, seq)
+    }
+
+    /// The same pass, borrowed for a shorter while.
+    pub(super) fn reborrow(&mut self) -> Pass<'_> {
+        Pass {
+            x: &mut *self.x,
+            v: &mut *self.v,
+            a: &mut *self.a,
+            h: &mut *self.h,
+            dv: &mut *self.dv,
+            ..*self
         }
     }
 
+    /// The two halves of the vehicles, `..mid` and `mid..`, each indexed
+    /// from 0 (a threaded step's chunks).
+    pub(super) fn split_at(self, mid: usize) -> (Pass<'a>, Pass<'a>) {
+        let (x0, x1) = self.x.split_at_mut(mid);
+        let (v0, v1) = self.v.split_at_mut(mid);
+        let (a0, a1) = self.a.split_at_mut(mid);
+        let (h0, h1) = self.h.split_at_mut(mid);
+        let (dv0, dv1) = self.dv.split_at_mut(mid);
+        let half = |(x, v, a, h, dv), at: usize, to: usize| Pass {
+            x,
+            v,
+            a,
+            h,
+            dv,
+            leader_len: &self.leader_len[at..to],
+            model: &self.model[at..to],
+            constant_behind: &self.constant_behind[at..to],
+            delay: &self.delay[at..to],
+            a_lo: &self.a_lo[at..to],
+            a_hi: &self.a_hi[at..to],
+            safety: &self.safety[at..to],
+            xi: &self.xi[at..to],
+            v_star: &self.v_star[at..to],
+            dt: self.dt,
+        };
+        let n = self.leader_len.len();
+        (
+            half((x0, v0, a0, h0, dv0), 0, mid),
+            half((x1, v1, a1, h1, dv1), mid, n),
+        )
+    }
+
     /// The law of vehicle `i` from its (delayed) inputs; with `NOISE`, plus
-    /// its noise; with `CAP`, capped by its safety rule.
+    /// its noise; neither capped nor bounded (`laws`).
     #[inline(always)]
-    fn law<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+    pub(super) fn raw_law<const DELAYED: bool, const NOISE: bool>(
         &self,
         i: usize,
-        hist: Option<&History>,
+        hist: Option<Lines<'_>>,
     ) -> f64 {
         let (hd, vd, dvd) = match hist {
             Some(hs) if DELAYED => hs.delayed(i, self.delay[i]),
             _ => (self.h[i], self.v[i], self.dv[i]),
         };
         let ll = self.leader_len[i];
-        let mut acc = self.model[i].accel_with(
+        let acc = self.model[i].accel_with(
             hd,
             hd - ll,
             vd,
@@ -133,66 +214,30 @@ impl Pass<'_> {
             self.constant_behind[i],
         );
         if NOISE {
-            acc += self.xi[i];
+            return acc + self.xi[i];
         }
-        if CAP {
-            // capped and bounded in the update pass (`capped_update`)
-            return acc;
-        }
-        bound(acc, self.a_lo[i], self.a_hi[i])
+        acc
     }
 
-    /// Update of vehicle `i` from its raw law in `a[i]`, capped by its
-    /// safety rule and then bounded. Run in the update pass, just before
-    /// `i`'s update: `h[i]`, `v[i]` and `dv[i]` are still the present ones,
-    /// which the rule judges rather than the law's delayed view
-    /// (docs/safety.md, "What the rule sees"). When neither the rule nor the
-    /// bounds bind (uniform flow), the law stands and the speed the test
-    /// computed is the update's: `cap` and `bound` would return `a` as it is.
+    /// Vehicle `i`'s law `acc` capped by its safety rule, which judges the
+    /// present `h[i]`, `v[i]` and `dv[i]` rather than the law's delayed view
+    /// (docs/safety.md, "What the rule sees"): the laws run before any
+    /// update, so these are still the present ones.
     #[inline(always)]
-    fn capped_update<const BALLISTIC: bool>(&mut self, i: usize, ll: f64) {
-        let (v, a, dt) = (self.v[i], self.a[i], self.dt);
-        let s = self.h[i] - ll;
-        let vl = v + self.dv[i];
-        let (lo, hi) = (self.a_lo[i], self.a_hi[i]);
-        let u = v + a * dt;
-        let rule = &self.safety[i];
-        let r = rule.room(s, v, vl);
-        // the room formed once, for the test and, in the quarter of a jam's
-        // vehicle-steps where the rule binds, for the cap
-        if !(rule.allows_in(u, r) && a >= lo && a <= hi) {
-            self.a[i] = bound(rule.cap_in(a, u, r, v, dt), lo, hi);
-            return self.update::<BALLISTIC>(i);
-        }
-        self.update_to::<BALLISTIC>(i, u);
-    }
-
-    /// Vehicle `i`'s update, capped or not.
-    #[inline(always)]
-    fn any_update<const BALLISTIC: bool, const CAP: bool>(&mut self, i: usize, ll: f64) {
-        if CAP {
-            self.capped_update::<BALLISTIC>(i, ll)
-        } else {
-            self.update::<BALLISTIC>(i)
-        }
+    pub(super) fn cap(&self, i: usize, acc: f64) -> f64 {
+        let (h, v, dv) = (self.h[i], self.v[i], self.dv[i]);
+        capped(
+            &self.safety[i],
+            acc,
+            [h, v, dv, self.leader_len[i]],
+            self.dt,
+        )
     }
 
     /// Update of vehicle `i` with the acceleration already in `a[i]`.
     #[inline(always)]
-    fn update<const BALLISTIC: bool>(&mut self, i: usize) {
-        self.update_to::<BALLISTIC>(i, self.v[i] + self.a[i] * self.dt);
-    }
-
-    /// [`Pass::update`] given the unclamped new speed `v + a dt`.
-    #[inline(always)]
-    fn update_to<const BALLISTIC: bool>(&mut self, i: usize, v1: f64) {
-        let (xi, vi) = if BALLISTIC {
-            integrate::ballistic_to(self.x[i], self.v[i], self.a[i], v1, self.dt)
-        } else {
-            integrate::euler_to(self.x[i], v1, self.dt)
-        };
-        self.x[i] = xi;
-        self.v[i] = vi;
+    pub(super) fn update<const BALLISTIC: bool>(&mut self, i: usize) {
+        update_at::<BALLISTIC>([&mut *self.x, &mut *self.v], self.a, self.dt, i)
     }
 
     /// Two passes: every law first (independent iterations, so the
@@ -209,12 +254,12 @@ impl Pass<'_> {
         &mut self,
         first: usize,
         mut hist: Option<&mut History>,
+        hits: Hits<'_>,
         between: impl FnOnce(lanes::ViewIn<'_>),
     ) {
         let n = self.x.len();
-        for i in first..n {
-            self.a[i] = self.law::<DELAYED, CAP, NOISE>(i, hist.as_deref());
-        }
+        let lines = hist.as_deref().map(|hs| hs.lines(0));
+        self.laws::<DELAYED, CAP, NOISE>(first, lines);
         // between the laws and the updates: SUMO's look-ahead, if any (slices
         // only, so the pass itself does not escape the loops)
         between(lanes::ViewIn {
@@ -225,23 +270,29 @@ impl Pass<'_> {
             model: self.model,
             a_lo: self.a_lo,
             a_hi: self.a_hi,
+            leader_len: self.leader_len,
+            safety: self.safety,
             dt: self.dt,
             a: self.a,
         });
         let slot = hist.as_ref().map(|hs| hs.next_slot()).unwrap_or(0);
+        // every slice cut to `n` here, so that the loop needs no bounds check
+        // whatever the compiler knows of the pass
+        let (x, v, a) = (&mut self.x[..n], &mut self.v[..n], &self.a[..n]);
+        let (h, dv, ll) = (&mut self.h[..n], &mut self.dv[..n], &self.leader_len[..n]);
+        let in_collision = &mut hits.in_collision[..n];
         if first == 0 {
-            self.any_update::<BALLISTIC, CAP>(0, self.leader_len[0]);
+            update_at::<BALLISTIC>([x, v], a, self.dt, 0);
         }
         for i in 1..n {
-            // read once for the safety test and the collision check
-            let ll = self.leader_len[i];
-            self.any_update::<BALLISTIC, CAP>(i, ll);
-            let (xi, vi) = (self.x[i], self.v[i]);
-            let hi = self.x[i - 1] - xi;
-            let dvi = self.v[i - 1] - vi;
-            self.h[i] = hi;
-            self.dv[i] = dvi;
-            check_collision(ll, self.in_collision, self.collisions, n, i, hi, self.t_new);
+            update_at::<BALLISTIC>([x, v], a, self.dt, i);
+            let (xi, vi) = (x[i], v[i]);
+            let hi = x[i - 1] - xi;
+            let dvi = v[i - 1] - vi;
+            h[i] = hi;
+            dv[i] = dvi;
+            let was = &mut in_collision[i];
+            check_collision(ll[i], was, hits.collisions, n, i, hi, hits.t_new);
             if DELAYED {
                 if let Some(hs) = hist.as_deref_mut() {
                     hs.write(slot, i, hi, vi, dvi);
@@ -249,4 +300,16 @@ impl Pass<'_> {
             }
         }
     }
+}
+
+/// Vehicle `i`'s new position and speed in `[x, v]` from its acceleration
+/// `a[i]`, by the update rule (sim/integrate.rs).
+#[inline(always)]
+fn update_at<const BALLISTIC: bool>([x, v]: [&mut [f64]; 2], a: &[f64], dt: f64, i: usize) {
+    let v1 = v[i] + a[i] * dt;
+    (x[i], v[i]) = if BALLISTIC {
+        integrate::ballistic_to(x[i], v[i], a[i], v1, dt)
+    } else {
+        integrate::euler_to(x[i], v1, dt)
+    };
 }

@@ -47,11 +47,12 @@ pub struct Collision {
 }
 
 /// Record a collision when vehicle `i`'s headway first falls below its
-/// leader's length `leader_len` (one event per overlap, not per step).
+/// leader's length `leader_len` (one event per overlap, not per step;
+/// `was`: whether it overlapped at its last check).
 #[inline(always)]
 pub fn check_collision(
     leader_len: f64,
-    in_collision: &mut [bool],
+    was: &mut bool,
     collisions: &mut Vec<Collision>,
     n: usize,
     i: usize,
@@ -59,7 +60,7 @@ pub fn check_collision(
     t: f64,
 ) {
     let hit = h < leader_len;
-    if hit != in_collision[i] {
+    if hit != *was {
         if hit {
             // only vehicles with a leader are checked (never a straight
             // road's head), so the ring's rule names it
@@ -70,7 +71,7 @@ pub fn check_collision(
                 leader,
             });
         }
-        in_collision[i] = hit;
+        *was = hit;
     }
 }
 

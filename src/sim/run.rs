@@ -80,6 +80,7 @@ pub fn run(sim: &mut Sim, s: &RunSettings, progress: &mut dyn FnMut(f64)) -> (Su
     let total = (s.duration / sim.dt).round() as u64;
     let tick = (total / 100).max(1);
     let mut obs = Observer::new(&sim.state(), s.warmup);
+    obs.set_threads(sim.threads());
     let mut traj = Trajectory::default();
     let done: Result<(), Infallible> = drive(
         sim,

@@ -105,7 +105,7 @@ pub fn summarize(
             };
             dv[i] = v[l] - v[i];
             let log = &mut collisions;
-            road::check_collision(base.leader_len[i], &mut colliding, log, n, i, h[i], t);
+            road::check_collision(base.leader_len[i], &mut colliding[i], log, n, i, h[i], t);
         }
         let (h, dv, collisions) = (&h[..], &dv[..], &collisions[..]);
         let state = State {

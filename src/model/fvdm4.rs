@@ -1,0 +1,312 @@
+//! Four FVDM laws at once on x86-64 with AVX2 and FMA (docs/architecture.md,
+//! "Four laws at once"): every lane performs [`Fvdm::accel_with`]'s
+//! operations, its `tanh` and [`super::exp::exp`]'s, in the same order and
+//! rounding, so each lane's value is the scalar law's to the last bit
+//! (tested). `None` when a lane's exponential leaves glibc's fast path
+//! (`2^-54 <= |x| < 512`); the caller then runs the scalar laws.
+
+use super::Fvdm;
+
+/// The delayed inputs and parameters of four vehicles, lane `k` vehicle `k`.
+#[derive(Debug, Clone, Copy)]
+pub struct Lanes4 {
+    pub h: [f64; 4],
+    pub v: [f64; 4],
+    pub dv: [f64; 4],
+    /// Each law's `tanh(m (bc - bf))` ([`Fvdm::offset`]).
+    pub offset: [f64; 4],
+}
+
+/// Whether this build has the four-lane law.
+pub const AVAILABLE: bool = cfg!(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+));
+
+/// Four vehicles' delayed inputs as the delay line stores them: each
+/// vehicle's `[h, v, dv]` in the newer step `a` and, with the older step's
+/// weight `w > 0`, `a + w (b - a)` (the delay line's interpolation).
+#[derive(Debug, Clone, Copy)]
+pub struct Rows4<'a> {
+    pub a: &'a [[f64; 3]; 4],
+    pub b: Option<(&'a [[f64; 3]; 4], f64)>,
+    pub offset: &'a [f64; 4],
+}
+
+/// [`Fvdm::accel_with`] of four vehicles, lane `k` with law `laws[k]`.
+#[inline(always)]
+pub fn accel4(laws: [&Fvdm; 4], x: &Lanes4) -> Option<[f64; 4]> {
+    // SAFETY: `avx` is compiled only with the features its instructions need
+    four_lanes(|| unsafe { avx::accel4(laws, x) })
+}
+
+/// [`accel4`] from the delay line's rows.
+#[inline(always)]
+pub fn accel4_rows(laws: [&Fvdm; 4], x: Rows4<'_>) -> Option<[f64; 4]> {
+    // SAFETY: as in `accel4`
+    four_lanes(|| unsafe { avx::accel4_rows(laws, x) })
+}
+
+/// `f()` where the build has the four-lane law, `None` elsewhere.
+#[inline(always)]
+fn four_lanes(f: impl FnOnce() -> Option<[f64; 4]>) -> Option<[f64; 4]> {
+    if AVAILABLE {
+        f()
+    } else {
+        None
+    }
+}
+
+/// Without AVX2 and FMA: never called ([`AVAILABLE`] is false).
+#[cfg(not(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+)))]
+mod avx {
+    use super::{Fvdm, Lanes4, Rows4};
+
+    pub(super) unsafe fn accel4(_: [&Fvdm; 4], _: &Lanes4) -> Option<[f64; 4]> {
+        None
+    }
+
+    pub(super) unsafe fn accel4_rows(_: [&Fvdm; 4], _: Rows4<'_>) -> Option<[f64; 4]> {
+        None
+    }
+}
+
+#[cfg(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+))]
+mod avx {
+    use super::super::exp::{
+        C2, C3, C4, C5, FAST_FROM, FAST_TO, INV_LN2_N, NEG_LN2_HI_N, NEG_LN2_LO_N, SHIFT, TAB,
+    };
+    use super::{Fvdm, Lanes4};
+    use std::arch::x86_64::*;
+
+    #[inline(always)]
+    unsafe fn load(a: &[f64; 4]) -> __m256d {
+        _mm256_loadu_pd(a.as_ptr())
+    }
+
+    /// One parameter of the four laws, lane `k` from `laws[k]`.
+    #[inline(always)]
+    unsafe fn param(laws: &[&Fvdm; 4], get: impl Fn(&Fvdm) -> f64) -> __m256d {
+        _mm256_set_pd(get(laws[3]), get(laws[2]), get(laws[1]), get(laws[0]))
+    }
+
+    /// `exp` of four lanes, all on the fast path: the operations of
+    /// `exp::reduced`, lane by lane.
+    #[inline(always)]
+    unsafe fn exp4(x: __m256d) -> __m256d {
+        let z = _mm256_fmadd_pd(x, _mm256_set1_pd(INV_LN2_N), _mm256_set1_pd(SHIFT));
+        let ki = _mm256_castpd_si256(z);
+        let kd = _mm256_sub_pd(z, _mm256_set1_pd(SHIFT));
+        let r = _mm256_fmadd_pd(kd, _mm256_set1_pd(NEG_LN2_HI_N), x);
+        let r = _mm256_fmadd_pd(kd, _mm256_set1_pd(NEG_LN2_LO_N), r);
+        // 2 (k mod 128): the tail's index; the scale's bits follow it
+        let idx = _mm256_slli_epi64::<1>(_mm256_and_si256(ki, _mm256_set1_epi64x(127)));
+        let tab = TAB.as_ptr() as *const i64;
+        let tail = _mm256_castsi256_pd(_mm256_i64gather_epi64::<8>(tab, idx));
+        let sbits = _mm256_i64gather_epi64::<8>(tab.add(1), idx);
+        let scale = _mm256_castsi256_pd(_mm256_add_epi64(sbits, _mm256_slli_epi64::<45>(ki)));
+        let r2 = _mm256_mul_pd(r, r);
+        let p1 = _mm256_fmadd_pd(r, _mm256_set1_pd(C3), _mm256_set1_pd(C2));
+        let p = _mm256_fmadd_pd(p1, r2, _mm256_add_pd(r, tail));
+        let p2 = _mm256_fmadd_pd(r, _mm256_set1_pd(C5), _mm256_set1_pd(C4));
+        let tmp = _mm256_fmadd_pd(_mm256_mul_pd(r2, r2), p2, p);
+        _mm256_fmadd_pd(scale, tmp, scale)
+    }
+
+    /// Four `[h, v, dv]` rows as three lanes of `h`, `v` and `dv`.
+    #[inline(always)]
+    unsafe fn columns(rows: &[[f64; 3]; 4]) -> [__m256d; 3] {
+        let p = rows.as_ptr() as *const f64;
+        // [h0 v0 dv0 h1], [v1 dv1 h2 v2], [dv2 h3 v3 dv3]
+        let (l0, l1, l2) = (
+            _mm256_loadu_pd(p),
+            _mm256_loadu_pd(p.add(4)),
+            _mm256_loadu_pd(p.add(8)),
+        );
+        let h = _mm256_blend_pd::<0b0010>(_mm256_blend_pd::<0b0100>(l0, l1), l2);
+        let v = _mm256_blend_pd::<0b0100>(_mm256_blend_pd::<0b1001>(l0, l1), l2);
+        let dv = _mm256_blend_pd::<0b1001>(_mm256_blend_pd::<0b0010>(l0, l1), l2);
+        // [h0 h3 h2 h1], [v1 v0 v3 v2], [dv2 dv1 dv0 dv3] in vehicle order
+        [
+            _mm256_permute4x64_pd::<0x6C>(h),
+            _mm256_permute4x64_pd::<0xB1>(v),
+            _mm256_permute4x64_pd::<0xC6>(dv),
+        ]
+    }
+
+    #[inline(always)]
+    pub(super) unsafe fn accel4_rows(laws: [&Fvdm; 4], x: super::Rows4<'_>) -> Option<[f64; 4]> {
+        let [mut h, mut v, mut dv] = columns(x.a);
+        if let Some((b, w)) = x.b {
+            let [hb, vb, dvb] = columns(b);
+            let w = _mm256_set1_pd(w);
+            let lerp = |a, b| _mm256_add_pd(a, _mm256_mul_pd(w, _mm256_sub_pd(b, a)));
+            (h, v, dv) = (lerp(h, hb), lerp(v, vb), lerp(dv, dvb));
+        }
+        law(laws, h, v, dv, load(x.offset))
+    }
+
+    #[inline(always)]
+    pub(super) unsafe fn accel4(laws: [&Fvdm; 4], x: &Lanes4) -> Option<[f64; 4]> {
+        law(laws, load(&x.h), load(&x.v), load(&x.dv), load(&x.offset))
+    }
+
+    #[inline(always)]
+    unsafe fn law(
+        laws: [&Fvdm; 4],
+        h: __m256d,
+        v: __m256d,
+        dv: __m256d,
+        offset: __m256d,
+    ) -> Option<[f64; 4]> {
+        let arg = _mm256_mul_pd(
+            param(&laws, |f| f.m),
+            _mm256_sub_pd(h, param(&laws, |f| f.bf)),
+        );
+        // fast_tanh: e = exp(-2 |x|), ((1 - e) / (1 + e)) with x's sign
+        let sign = _mm256_set1_pd(-0.0);
+        let ax = _mm256_andnot_pd(sign, arg);
+        let y = _mm256_mul_pd(_mm256_set1_pd(-2.0), ax);
+        // glibc's fast path (false for NaN)
+        let ay = _mm256_andnot_pd(sign, y);
+        let fast = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GE_OQ>(ay, _mm256_set1_pd(FAST_FROM)),
+            _mm256_cmp_pd::<_CMP_LT_OQ>(ay, _mm256_set1_pd(FAST_TO)),
+        );
+        if _mm256_movemask_pd(fast) != 0b1111 {
+            return None;
+        }
+        let e = exp4(y);
+        let one = _mm256_set1_pd(1.0);
+        let t = _mm256_div_pd(_mm256_sub_pd(one, e), _mm256_add_pd(one, e));
+        let t = _mm256_or_pd(_mm256_andnot_pd(sign, t), _mm256_and_pd(sign, arg));
+        // ov = v0 (tanh - offset); alpha (ov - v) + beta dv
+        let ov = _mm256_mul_pd(param(&laws, |f| f.v0), _mm256_sub_pd(t, offset));
+        let acc = _mm256_add_pd(
+            _mm256_mul_pd(param(&laws, |f| f.alpha), _mm256_sub_pd(ov, v)),
+            _mm256_mul_pd(param(&laws, |f| f.beta), dv),
+        );
+        let mut out = [0.0; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), acc);
+        Some(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::exp;
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn each_lane_is_the_scalar_law() {
+        if !AVAILABLE {
+            return;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut lanes_run = 0;
+        for _ in 0..200_000 {
+            let laws: Vec<Fvdm> = (0..4)
+                .map(|_| Fvdm {
+                    alpha: rng.random_range(0.05..10.0),
+                    beta: rng.random_range(0.0..10.0),
+                    v0: rng.random_range(1.0..30.0),
+                    m: rng.random_range(0.01..1.0),
+                    bf: rng.random_range(0.0..40.0),
+                    bc: rng.random_range(0.0..20.0),
+                })
+                .collect();
+            let mut x = Lanes4 {
+                h: [0.0; 4],
+                v: [0.0; 4],
+                dv: [0.0; 4],
+                offset: [0.0; 4],
+            };
+            for (k, law) in laws.iter().enumerate() {
+                x.h[k] = rng.random_range(-5.0..200.0);
+                x.v[k] = rng.random_range(0.0..35.0);
+                x.dv[k] = rng.random_range(-15.0..15.0);
+                x.offset[k] = law.offset();
+            }
+            if rng.random_range(0..50) == 0 {
+                // a lane exactly at the inflection: tanh(0), off the fast path
+                x.h[1] = laws[1].bf;
+            }
+            let refs = [&laws[0], &laws[1], &laws[2], &laws[3]];
+            let want: Vec<f64> = (0..4)
+                .map(|k| laws[k].accel_with(x.h[k], x.v[k], x.dv[k], x.offset[k]))
+                .collect();
+            match accel4(refs, &x) {
+                Some(got) => {
+                    lanes_run += 1;
+                    for k in 0..4 {
+                        assert_eq!(got[k].to_bits(), want[k].to_bits(), "lane {k}: {x:?}");
+                    }
+                }
+                None => assert!((0..4).any(|k| {
+                    let y = -2.0 * (laws[k].m * (x.h[k] - laws[k].bf)).abs();
+                    !(exp::FAST_FROM..exp::FAST_TO).contains(&y.abs())
+                })),
+            }
+        }
+        assert!(lanes_run > 190_000, "{lanes_run} groups on the fast path");
+    }
+
+    #[test]
+    fn rows_are_read_and_interpolated_as_the_delay_line_does() {
+        if !AVAILABLE {
+            return;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let law = super::super::fvdm::TEST_LAW;
+        let offset = [law.offset(); 4];
+        for _ in 0..100_000 {
+            let mut row = || {
+                [
+                    rng.random_range(3.0..60.0),
+                    rng.random_range(0.0..20.0),
+                    rng.random_range(-8.0..8.0),
+                ]
+            };
+            let a = [row(), row(), row(), row()];
+            let b = [row(), row(), row(), row()];
+            let w = if rng.random::<bool>() {
+                0.5
+            } else {
+                rng.random_range(0.0..1.0)
+            };
+            for b in [None, Some((&b, w))] {
+                let Some(got) = accel4_rows(
+                    [&law; 4],
+                    Rows4 {
+                        a: &a,
+                        b,
+                        offset: &offset,
+                    },
+                ) else {
+                    continue;
+                };
+                for k in 0..4 {
+                    // Lines::delayed's interpolation, then the scalar law
+                    let x: Vec<f64> = (0..3)
+                        .map(|c| match b {
+                            Some((b, w)) => a[k][c] + w * (b[k][c] - a[k][c]),
+                            None => a[k][c],
+                        })
+                        .collect();
+                    let want = law.accel_with(x[0], x[1], x[2], offset[k]);
+                    assert_eq!(got[k].to_bits(), want.to_bits(), "lane {k}");
+                }
+            }
+        }
+    }
+}

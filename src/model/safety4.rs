@@ -1,0 +1,189 @@
+//! The safety rule's cap of four vehicles at once, on x86-64 with AVX2 and
+//! FMA (docs/architecture.md, "Four laws at once"): every lane performs
+//! [`SafeSpeed::cap`]'s operations in the same order and rounding (the square
+//! root and the divisions are correctly rounded in both), so each lane is the
+//! scalar cap to the last bit (tested). Elsewhere, the scalar cap lane by lane.
+
+use super::SafeSpeed;
+
+/// Four vehicles' raw laws `a` and present gaps `s`, speeds `v` and leader
+/// speeds `vl`, lane `k` vehicle `k`.
+#[derive(Debug, Clone, Copy)]
+pub struct Cap4 {
+    pub a: [f64; 4],
+    pub s: [f64; 4],
+    pub v: [f64; 4],
+    pub vl: [f64; 4],
+}
+
+/// [`SafeSpeed::cap`] of four vehicles, lane `k` with rule `rules[k]`.
+#[inline(always)]
+pub fn cap4(rules: &[SafeSpeed; 4], x: &Cap4, dt: f64) -> [f64; 4] {
+    if super::fvdm4::AVAILABLE {
+        // SAFETY: `avx` is compiled with the features its instructions need
+        // wherever AVAILABLE is true
+        return unsafe { avx::cap4(rules, x, dt) };
+    }
+    std::array::from_fn(|k| rules[k].cap(x.a[k], x.s[k], x.v[k], x.vl[k], dt))
+}
+
+/// Without AVX2 and FMA: never called ([`super::fvdm4::AVAILABLE`] is false).
+#[cfg(not(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+)))]
+mod avx {
+    use super::{Cap4, SafeSpeed};
+
+    pub(super) unsafe fn cap4(_: &[SafeSpeed; 4], _: &Cap4, _: f64) -> [f64; 4] {
+        unreachable!("the four-lane cap without AVX2")
+    }
+}
+
+#[cfg(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+))]
+mod avx {
+    use super::{Cap4, SafeSpeed};
+    use std::arch::x86_64::*;
+
+    /// The four rules' constants, lane `k` from `rules[k]`: `[s0, k0, k1,
+    /// k2, k3, b]` (the field order of `SafeSpeed`, `repr(C)`), read as
+    /// eight loads and a transposition rather than 24 scalar loads.
+    #[inline(always)]
+    unsafe fn columns(rules: &[SafeSpeed; 4]) -> [__m256d; 6] {
+        const _: () = assert!(std::mem::size_of::<SafeSpeed>() == 48);
+        let p = rules.as_ptr() as *const f64;
+        // rows [s0 k0 k1 k2] of each rule, transposed
+        let (r0, r1, r2, r3) = (
+            _mm256_loadu_pd(p),
+            _mm256_loadu_pd(p.add(6)),
+            _mm256_loadu_pd(p.add(12)),
+            _mm256_loadu_pd(p.add(18)),
+        );
+        let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+        let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+        let s0 = _mm256_permute2f128_pd::<0x20>(t0, t2);
+        let k0 = _mm256_permute2f128_pd::<0x20>(t1, t3);
+        let k1 = _mm256_permute2f128_pd::<0x31>(t0, t2);
+        let k2 = _mm256_permute2f128_pd::<0x31>(t1, t3);
+        // [k3 b] of rules 0 and 2, and of 1 and 3
+        let a = _mm256_insertf128_pd::<1>(
+            _mm256_castpd128_pd256(_mm_loadu_pd(p.add(4))),
+            _mm_loadu_pd(p.add(16)),
+        );
+        let b = _mm256_insertf128_pd::<1>(
+            _mm256_castpd128_pd256(_mm_loadu_pd(p.add(10))),
+            _mm_loadu_pd(p.add(22)),
+        );
+        let k3 = _mm256_unpacklo_pd(a, b);
+        let bd = _mm256_unpackhi_pd(a, b);
+        [s0, k0, k1, k2, k3, bd]
+    }
+
+    #[inline(always)]
+    pub(super) unsafe fn cap4(rules: &[SafeSpeed; 4], x: &Cap4, dt: f64) -> [f64; 4] {
+        let load = |a: &[f64; 4]| _mm256_loadu_pd(a.as_ptr());
+        let (a, s, v, vl) = (load(&x.a), load(&x.s), load(&x.v), load(&x.vl));
+        let dt = _mm256_set1_pd(dt);
+        let [s0, k0, k1, k2, k3, b] = columns(rules);
+        // room: s - s0 + vl vl k1 - v k3, left to right
+        let r = _mm256_sub_pd(
+            _mm256_add_pd(
+                _mm256_sub_pd(s, s0),
+                _mm256_mul_pd(_mm256_mul_pd(vl, vl), k1),
+            ),
+            _mm256_mul_pd(v, k3),
+        );
+        let u = _mm256_add_pd(v, _mm256_mul_pd(a, dt));
+        // allows: u (k2 + u k0) <= r (false for NaN, as `<=` is)
+        let allows = _mm256_cmp_pd::<_CMP_LE_OQ>(
+            _mm256_mul_pd(u, _mm256_add_pd(k2, _mm256_mul_pd(u, k0))),
+            r,
+        );
+        // in uniform flow the rule allows every lane: no root to take
+        if _mm256_movemask_pd(allows) == 0b1111 {
+            return x.a;
+        }
+        // speed: b (sqrt(k2 k2 + 2 r / b) - k2), 0 where r <= 0
+        let root = _mm256_sqrt_pd(_mm256_add_pd(
+            _mm256_mul_pd(k2, k2),
+            _mm256_div_pd(_mm256_mul_pd(_mm256_set1_pd(2.0), r), b),
+        ));
+        let speed = _mm256_mul_pd(b, _mm256_sub_pd(root, k2));
+        let stop = _mm256_cmp_pd::<_CMP_LE_OQ>(r, _mm256_setzero_pd());
+        let speed = _mm256_blendv_pd(speed, _mm256_setzero_pd(), stop);
+        let to = _mm256_div_pd(_mm256_sub_pd(speed, v), dt);
+        // a.min(to) as x86-64 computes f64::min: `to < a ? to : a`, and
+        // `to` where `a` is NaN
+        let min = _mm256_blendv_pd(
+            _mm256_min_pd(to, a),
+            to,
+            _mm256_cmp_pd::<_CMP_UNORD_Q>(a, a),
+        );
+        let capped = _mm256_blendv_pd(min, a, allows);
+        let mut out = [0.0; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), capped);
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn each_lane_is_the_scalar_cap() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut binding = 0;
+        for n in 0..400_000 {
+            let rules: Vec<SafeSpeed> = (0..4)
+                .map(|_| {
+                    SafeSpeed::new(
+                        rng.random_range(1.0..9.0),
+                        rng.random_range(1.0..9.0),
+                        rng.random_range(0.0..3.0),
+                        rng.random_range(0.0..2.0),
+                        0.1,
+                    )
+                })
+                .collect();
+            let mut lane = || -> [f64; 4] {
+                let v = rng.random_range(0.0..30.0);
+                [
+                    rng.random_range(-9.0..4.0),
+                    rng.random_range(-2.0..60.0),
+                    v,
+                    (v + rng.random_range(-10.0..10.0)).max(0.0),
+                ]
+            };
+            let l = [lane(), lane(), lane(), lane()];
+            let mut x = Cap4 {
+                a: l.map(|l| l[0]),
+                s: l.map(|l| l[1]),
+                v: l.map(|l| l[2]),
+                vl: l.map(|l| l[3]),
+            };
+            if n % 97 == 0 {
+                // a degenerate law's NaN, and a rule that is off
+                x.a[2] = f64::NAN;
+            }
+            let mut refs = [rules[0], rules[1], rules[2], rules[3]];
+            if n % 5 == 0 {
+                refs[3] = SafeSpeed::none();
+            }
+            let got = cap4(&refs, &x, 0.1);
+            for k in 0..4 {
+                let want = refs[k].cap(x.a[k], x.s[k], x.v[k], x.vl[k], 0.1);
+                assert_eq!(got[k].to_bits(), want.to_bits(), "lane {k}: {x:?}");
+                binding += usize::from(want != x.a[k]);
+            }
+        }
+        // both branches of the rule were tried
+        assert!(binding > 100_000, "{binding} lanes capped");
+    }
+}

@@ -1,0 +1,227 @@
+//! The law pass: every vehicle's law into `a`, four at a time where four
+//! FVDM drivers follow each other (model/fvdm4.rs; docs/architecture.md,
+//! "Four laws at once"), each lane the scalar law to the last bit.
+
+use super::bound;
+use super::history::Lines;
+use super::pass::Pass;
+use crate::model::fvdm4::{self, Lanes4, Rows4};
+use crate::model::safety4::{self, Cap4};
+use crate::model::Model;
+
+impl Pass<'_> {
+    /// The laws of vehicles `from..` into `a`, in groups of four where the
+    /// build has the four-lane law; with `CAP`, capped by the safety rule
+    /// (four at a time with the four laws); then bounded.
+    #[inline(always)]
+    pub(super) fn laws<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+        &mut self,
+        from: usize,
+        lines: Option<Lines<'_>>,
+    ) {
+        let n = self.x.len();
+        let mut i = from;
+        if fvdm4::AVAILABLE {
+            while i + 4 <= n {
+                match self.law4::<DELAYED, NOISE>(i, lines) {
+                    Some(acc) => {
+                        let acc = if CAP { self.cap4(i, acc) } else { acc };
+                        for (k, acc) in acc.into_iter().enumerate() {
+                            self.a[i + k] = bound(acc, self.a_lo[i + k], self.a_hi[i + k]);
+                        }
+                    }
+                    None => {
+                        for k in i..i + 4 {
+                            self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
+                        }
+                    }
+                }
+                i += 4;
+            }
+        }
+        for k in i..n {
+            self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
+        }
+    }
+
+    /// Vehicle `k`'s law, with `CAP` capped by its safety rule, bounded.
+    #[inline(always)]
+    fn law<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+        &self,
+        k: usize,
+        lines: Option<Lines<'_>>,
+    ) -> f64 {
+        let acc = self.raw_law::<DELAYED, NOISE>(k, lines);
+        let acc = if CAP { self.cap(k, acc) } else { acc };
+        bound(acc, self.a_lo[k], self.a_hi[k])
+    }
+
+    /// [`Pass::cap`] of vehicles `i..i + 4` with raw laws `a`. The rules
+    /// judge the present `h`, `v` and `dv`, which the laws run before any
+    /// update leaves as they are (docs/safety.md, "What the rule sees").
+    #[inline(always)]
+    fn cap4(&self, i: usize, a: [f64; 4]) -> [f64; 4] {
+        let (h, v, dv) = (four(self.h, i), four(self.v, i), four(self.dv, i));
+        let ll = four(self.leader_len, i);
+        let x = Cap4 {
+            a,
+            s: std::array::from_fn(|k| h[k] - ll[k]),
+            v,
+            vl: std::array::from_fn(|k| v[k] + dv[k]),
+        };
+        let rules = self.safety[i..i + 4].try_into().expect("four");
+        safety4::cap4(rules, &x, self.dt)
+    }
+
+    /// [`Pass::raw_law`] of vehicles `i..i + 4` at once, if all four are
+    /// FVDM drivers whose exponentials take the fast path; `None` otherwise.
+    #[inline(always)]
+    fn law4<const DELAYED: bool, const NOISE: bool>(
+        &self,
+        i: usize,
+        lines: Option<Lines<'_>>,
+    ) -> Option<[f64; 4]> {
+        let laws = match &self.model[i..i + 4] {
+            [Model::Fvdm(a), Model::Fvdm(b), Model::Fvdm(c), Model::Fvdm(d)] => [a, b, c, d],
+            _ => return None,
+        };
+        // borrowed, not copied by `four`: a copy costs 3 % more instructions
+        let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
+        let d = self.delay[i];
+        let acc = match lines {
+            // one delay for the four (one kind of driver), so one pair of rows
+            Some(hs) if DELAYED && self.delay[i + 1..i + 4].iter().all(|e| *e == d) => {
+                let a = hs.four(d.steps, i);
+                let b = (d.frac != 0.0).then(|| (hs.four(d.steps + 1, i), d.frac));
+                fvdm4::accel4_rows(laws, Rows4 { a, b, offset })
+            }
+            // each its own (drivers drawn from an inventory): read one by one
+            Some(hs) if DELAYED => {
+                let mut x = Lanes4 {
+                    h: [0.0; 4],
+                    v: [0.0; 4],
+                    dv: [0.0; 4],
+                    offset: *offset,
+                };
+                for k in 0..4 {
+                    (x.h[k], x.v[k], x.dv[k]) = hs.delayed(i + k, self.delay[i + k]);
+                }
+                fvdm4::accel4(laws, &x)
+            }
+            _ => {
+                let x = Lanes4 {
+                    h: four(self.h, i),
+                    v: four(self.v, i),
+                    dv: four(self.dv, i),
+                    offset: *offset,
+                };
+                fvdm4::accel4(laws, &x)
+            }
+        };
+        let mut acc = acc?;
+        if NOISE {
+            for (k, acc) in acc.iter_mut().enumerate() {
+                *acc += self.xi[i + k];
+            }
+        }
+        Some(acc)
+    }
+}
+
+/// Vehicles `i..i + 4` of a per-vehicle array.
+#[inline(always)]
+fn four(x: &[f64], i: usize) -> [f64; 4] {
+    x[i..i + 4].try_into().expect("four")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::ring_of;
+    use super::super::{bound, Kind, Sim, VehicleSpec};
+    use crate::model::{Fvdm, Idm, Model};
+
+    const LAW: Fvdm = crate::model::TEST_LAW;
+    const IDM: Idm = Idm {
+        v0: 15.0,
+        t: 1.2,
+        a: 1.0,
+        b: 1.5,
+        s0: 2.0,
+        delta: 4.0,
+    };
+
+    /// Every vehicle's law as the scalar loop computes it, from the state
+    /// and delay lines the next step reads.
+    fn scalar_laws(sim: &Sim) -> Vec<f64> {
+        (0..sim.n)
+            .map(|i| {
+                let (h, v, dv) = match &sim.hist {
+                    Some(hs) => hs.delayed(i, sim.delay[i]),
+                    None => (sim.h[i], sim.v[i], sim.dv[i]),
+                };
+                let s = h - sim.leader_len[i];
+                let a = sim.model[i].accel_with(h, s, v, dv, sim.v_star[i], sim.constant_behind[i]);
+                bound(a, sim.a_lo[i], sim.a_hi[i])
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_four_lane_laws_are_the_scalar_ones() {
+        // runs of drivers of one delay and law, of drivers each with their
+        // own, and IDM drivers breaking the groups of four
+        let base = ring_of(61, 61.0 * 11.0, LAW, 0.25, 0.5);
+        let specs: Vec<VehicleSpec> = (0..61)
+            .map(|i| {
+                let mut law = LAW;
+                let tau = match i {
+                    0..=19 => 0.25,
+                    20..=39 => 0.1 + 0.03 * (i % 7) as f64,
+                    _ => 0.3,
+                };
+                if i >= 20 {
+                    law.alpha = 0.8 + 0.05 * (i % 5) as f64;
+                }
+                let model = if i % 13 == 12 {
+                    Model::Idm(IDM)
+                } else {
+                    Model::Fvdm(law)
+                };
+                VehicleSpec {
+                    kind: Kind::Hdv,
+                    model,
+                    tau,
+                    length: 4.0,
+                    accel_min: if i % 3 == 0 { -3.0 } else { f64::NEG_INFINITY },
+                    accel_max: f64::INFINITY,
+                    x0: base.x[i],
+                    v0: base.v[i],
+                }
+            })
+            .collect();
+        for specs in [
+            specs.clone(),
+            specs
+                .iter()
+                .map(|s| VehicleSpec { tau: 0.0, ..*s })
+                .collect(),
+        ] {
+            let mut sim = Sim::new(
+                super::super::Topology::Ring {
+                    length: 61.0 * 11.0,
+                },
+                specs,
+                0.1,
+                super::super::UpdateRule::Ballistic,
+                crate::model::VStarSource::MeanSpeed,
+            );
+            for _ in 0..3000 {
+                let want = scalar_laws(&sim);
+                sim.step();
+                for (i, w) in want.iter().enumerate() {
+                    assert_eq!(sim.a[i].to_bits(), w.to_bits(), "vehicle {i} at {}", sim.t);
+                }
+            }
+        }
+    }
+}

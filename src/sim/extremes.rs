@@ -16,7 +16,9 @@ pub const STOP_SPEED: f64 = 0.1;
 pub(super) struct Extremes {
     pub(super) vmin: Vec<f64>,
     pub(super) vmax: Vec<f64>,
-    stopped: Vec<bool>,
+    /// `STOPPED` or 0 a vehicle: a lane mask, which four vehicles' test
+    /// forms and reads at once.
+    stopped: Vec<u64>,
     pub(super) run: Totals,
 }
 
@@ -52,8 +54,11 @@ struct Part<'a> {
     leader_len: &'a [f64],
     vmin: &'a mut [f64],
     vmax: &'a mut [f64],
-    stopped: &'a mut [bool],
+    stopped: &'a mut [u64],
 }
+
+/// A stopped vehicle's entry in `stopped`.
+const STOPPED: u64 = u64::MAX;
 
 /// Fewest vehicles a part is split below (as the engine's step).
 const MIN_PART: usize = 10_000;
@@ -63,7 +68,7 @@ impl Extremes {
         Extremes {
             vmin: vec![f64::INFINITY; n],
             vmax: vec![f64::NEG_INFINITY; n],
-            stopped: vec![false; n],
+            stopped: vec![0; n],
             run: Totals::NONE,
         }
     }
@@ -87,7 +92,7 @@ impl Extremes {
 }
 
 impl Part<'_> {
-    fn observe(self, first: bool, parts: usize) -> Totals {
+    fn observe(mut self, first: bool, parts: usize) -> Totals {
         let n = self.v.len();
         if parts > 1 && n >= 2 * MIN_PART {
             let (a, b) = self.split(n * (parts / 2) / parts);
@@ -97,16 +102,33 @@ impl Part<'_> {
             );
             return ta.join(tb);
         }
+        let from = if crate::model::fvdm4::AVAILABLE {
+            n / 4 * 4
+        } else {
+            0
+        };
+        // SAFETY: `avx` is compiled with the features its instructions need
+        // wherever AVAILABLE is true
+        let t = if from > 0 {
+            unsafe { avx::scan(&mut self, from, first) }
+        } else {
+            Totals::NONE
+        };
+        t.join(self.scan(from, first))
+    }
+
+    /// The vehicles `from..` one at a time.
+    fn scan(&mut self, from: usize, first: bool) -> Totals {
         let mut t = Totals::NONE;
-        for i in 0..n {
+        for i in from..self.v.len() {
             let v = self.v[i];
             self.vmin[i] = self.vmin[i].min(v);
             self.vmax[i] = self.vmax[i].max(v);
             let stopped = v < STOP_SPEED;
-            if stopped && !self.stopped[i] && !first {
+            if stopped && self.stopped[i] != STOPPED && !first {
                 t.stops += 1;
             }
-            self.stopped[i] = stopped;
+            self.stopped[i] = if stopped { STOPPED } else { 0 };
             let h = self.h[i];
             if h.is_finite() {
                 t.min_h = t.min_h.min(h);
@@ -143,5 +165,147 @@ impl Part<'_> {
             stopped: s1,
         };
         (left, right)
+    }
+}
+
+/// Without AVX2 and FMA: never called (`fvdm4::AVAILABLE` is false).
+#[cfg(not(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+)))]
+mod avx {
+    pub(super) unsafe fn scan(_: &mut super::Part<'_>, _: usize, _: bool) -> super::Totals {
+        unreachable!("the four-lane scan without AVX2")
+    }
+}
+
+/// [`Part::scan`] of the vehicles `..to`, four at a time: every lane's
+/// minimum, maximum and tests are the scalar loop's (x86-64's `f64::min(a,
+/// b)` is `b < a ? b : a`, and `b` where `a` is NaN), and the run's minima
+/// are the same values, found lane by lane, whose order does not change a
+/// minimum (of a +0 and a -0, the sign kept may differ).
+#[cfg(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+))]
+mod avx {
+    use super::{Part, Totals, MIN_CLOSING_SPEED, STOP_SPEED};
+    use std::arch::x86_64::*;
+
+    #[inline(always)]
+    pub(super) unsafe fn scan(p: &mut Part<'_>, to: usize, first: bool) -> Totals {
+        assert!(to.is_multiple_of(4) && to <= p.v.len() && to <= p.stopped.len());
+        assert!(to <= p.vmin.len() && to <= p.vmax.len());
+        assert!(to <= p.h.len() && to <= p.dv.len() && to <= p.leader_len.len());
+        let inf = _mm256_set1_pd(f64::INFINITY);
+        let abs = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
+        let (stop, close) = (
+            _mm256_set1_pd(STOP_SPEED),
+            _mm256_set1_pd(MIN_CLOSING_SPEED),
+        );
+        let (mut min_h, mut min_ttc, mut stops) = (inf, inf, 0u32);
+        let at = |x: &[f64], i: usize| _mm256_loadu_pd(x.as_ptr().add(i));
+        for i in (0..to).step_by(4) {
+            let v = at(p.v, i);
+            let vmin = _mm256_loadu_pd(p.vmin.as_ptr().add(i));
+            let vmax = _mm256_loadu_pd(p.vmax.as_ptr().add(i));
+            let nan = |x| _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x);
+            let vmin = _mm256_blendv_pd(_mm256_min_pd(v, vmin), v, nan(vmin));
+            let vmax = _mm256_blendv_pd(_mm256_max_pd(v, vmax), v, nan(vmax));
+            _mm256_storeu_pd(p.vmin.as_mut_ptr().add(i), vmin);
+            _mm256_storeu_pd(p.vmax.as_mut_ptr().add(i), vmax);
+            let stopped = _mm256_cmp_pd::<_CMP_LT_OQ>(v, stop);
+            let cell = p.stopped.as_mut_ptr().add(i) as *mut __m256i;
+            let was = _mm256_castsi256_pd(_mm256_loadu_si256(cell));
+            stops += (_mm256_movemask_pd(_mm256_andnot_pd(was, stopped)) as u32).count_ones();
+            _mm256_storeu_si256(cell, _mm256_castpd_si256(stopped));
+            let h = at(p.h, i);
+            let finite = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_and_pd(h, abs), inf);
+            min_h = _mm256_min_pd(_mm256_blendv_pd(inf, h, finite), min_h);
+            // -dv as Rust negates: the sign bit flipped
+            let closing = _mm256_xor_pd(at(p.dv, i), _mm256_set1_pd(-0.0));
+            let counted = _mm256_and_pd(finite, _mm256_cmp_pd::<_CMP_GT_OQ>(closing, close));
+            // (h - len).max(0.0): `0 > x ? 0 : x` (x is not NaN where counted)
+            let zero = _mm256_setzero_pd();
+            let gap = _mm256_max_pd(zero, _mm256_sub_pd(h, at(p.leader_len, i)));
+            let ttc = _mm256_div_pd(gap, closing);
+            min_ttc = _mm256_min_pd(_mm256_blendv_pd(inf, ttc, counted), min_ttc);
+        }
+        let least = |x: __m256d| {
+            let mut l = [0.0; 4];
+            _mm256_storeu_pd(l.as_mut_ptr(), x);
+            l.into_iter().fold(f64::INFINITY, f64::min)
+        };
+        Totals {
+            stops: if first { 0 } else { stops as usize },
+            min_h: least(min_h),
+            min_ttc: least(min_ttc),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// A value of `x`'s kind, or now and then one the scan must handle:
+    /// NaN, an infinity, a zero of either sign or a threshold.
+    fn odd(rng: &mut impl Rng, x: f64, edge: f64) -> f64 {
+        match rng.random_range(0..40) {
+            0 => f64::NAN,
+            1 => f64::INFINITY,
+            2 => f64::NEG_INFINITY,
+            3 => 0.0,
+            4 => edge,
+            _ => x,
+        }
+    }
+
+    #[test]
+    fn four_at_a_time_is_the_scalar_scan() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for n in [0, 3, 4, 5, 8, 22, 61, 1000] {
+            let mut state = [Extremes::new(n), Extremes::new(n)];
+            for step in 0..200 {
+                let mut draw = |lo: f64, hi: f64, edge: f64| -> Vec<f64> {
+                    (0..n)
+                        .map(|_| {
+                            let x = rng.random_range(lo..hi);
+                            odd(&mut rng, x, edge)
+                        })
+                        .collect()
+                };
+                let v = draw(-0.5, 1.0, STOP_SPEED);
+                let h = draw(-2.0, 30.0, 4.5);
+                let dv = draw(-5.0, 5.0, -MIN_CLOSING_SPEED);
+                let len = vec![4.5; n];
+                let mut totals = [Totals::NONE; 2];
+                for (k, (e, t)) in state.iter_mut().zip(&mut totals).enumerate() {
+                    let mut part = Part {
+                        v: &v,
+                        h: &h,
+                        dv: &dv,
+                        leader_len: &len,
+                        vmin: &mut e.vmin,
+                        vmax: &mut e.vmax,
+                        stopped: &mut e.stopped,
+                    };
+                    *t = if k == 0 {
+                        part.scan(0, step == 0)
+                    } else {
+                        part.observe(step == 0, 1)
+                    };
+                }
+                let [a, b] = &state;
+                let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a.vmin), bits(&b.vmin), "n {n} step {step}");
+                assert_eq!(bits(&a.vmax), bits(&b.vmax), "n {n} step {step}");
+                assert_eq!(a.stopped, b.stopped, "n {n} step {step}");
+                assert_eq!(totals[0], totals[1], "n {n} step {step}");
+            }
+        }
     }
 }

@@ -2,6 +2,7 @@
 
 use super::extremes::Extremes;
 pub use super::extremes::{MIN_CLOSING_SPEED, STOP_SPEED};
+use super::modes::{ring_modes, MODES};
 use super::{State, Topology};
 use serde::Serialize;
 
@@ -236,32 +237,6 @@ impl Observer {
                 .map(PerVehicle::stds),
         }
     }
-}
-
-/// Spatial Fourier modes of the ring's speed field fitted per sample.
-const MODES: usize = 4;
-
-/// The first `MODES` spatial Fourier modes of the speed deviations from
-/// `mean` on a ring of `length`: `sum_i (v_i - mean) (cos, sin)(k theta_i)`
-/// with `theta_i` vehicle i's angle. One sine and cosine per vehicle and the
-/// angle-addition recurrence for the higher modes, where evaluating each
-/// mode took eight trigonometric calls and a remainder (the sampling cost
-/// more than the step); equal to that to 1e-12 (the test below).
-fn ring_modes(x: &[f64], v: &[f64], mean: f64, length: f64) -> [(f64, f64); MODES] {
-    let per_metre = 2.0 * std::f64::consts::PI / length;
-    let mut m = [(0.0, 0.0); MODES];
-    for (&x, &v) in x.iter().zip(v) {
-        // the angle on [0, 2 pi): laps add nothing but rounding
-        let (s1, c1) = (per_metre * (x - length * (x / length).floor())).sin_cos();
-        let dv = v - mean;
-        let (mut c, mut s) = (c1, s1);
-        for mk in m.iter_mut() {
-            mk.0 += dv * c;
-            mk.1 += dv * s;
-            (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
-        }
-    }
-    m
 }
 
 /// One mode's share of the jam-wave fit, sample by sample: its summed

@@ -14,6 +14,7 @@ mod laws;
 pub mod leader;
 pub mod local;
 pub mod metrics;
+mod modes;
 mod pages;
 mod parallel;
 mod pass;

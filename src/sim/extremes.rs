@@ -102,25 +102,19 @@ impl Part<'_> {
             );
             return ta.join(tb);
         }
-        let from = if crate::model::fvdm4::AVAILABLE {
-            n / 4 * 4
+        if crate::model::fvdm4::AVAILABLE && n >= 4 {
+            // SAFETY: `avx` is compiled with the features its instructions
+            // need wherever AVAILABLE is true
+            unsafe { avx::scan(&mut self, first) }
         } else {
-            0
-        };
-        // SAFETY: `avx` is compiled with the features its instructions need
-        // wherever AVAILABLE is true
-        let t = if from > 0 {
-            unsafe { avx::scan(&mut self, from, first) }
-        } else {
-            Totals::NONE
-        };
-        t.join(self.scan(from, first))
+            self.scan(first)
+        }
     }
 
-    /// The vehicles `from..` one at a time.
-    fn scan(&mut self, from: usize, first: bool) -> Totals {
+    /// Every vehicle, one at a time.
+    fn scan(&mut self, first: bool) -> Totals {
         let mut t = Totals::NONE;
-        for i in from..self.v.len() {
+        for i in 0..self.v.len() {
             let v = self.v[i];
             self.vmin[i] = self.vmin[i].min(v);
             self.vmax[i] = self.vmax[i].max(v);
@@ -175,12 +169,15 @@ impl Part<'_> {
     target_feature = "fma"
 )))]
 mod avx {
-    pub(super) unsafe fn scan(_: &mut super::Part<'_>, _: usize, _: bool) -> super::Totals {
+    pub(super) unsafe fn scan(_: &mut super::Part<'_>, _: bool) -> super::Totals {
         unreachable!("the four-lane scan without AVX2")
     }
 }
 
-/// [`Part::scan`] of the vehicles `..to`, four at a time: every lane's
+/// [`Part::scan`] of every vehicle, four at a time, the last four again
+/// where their count is not a multiple of four (a vehicle seen twice in a
+/// step changes nothing: its range holds its speed already, and its stop
+/// was counted the first time). Every lane's
 /// minimum, maximum and tests are the scalar loop's (x86-64's `f64::min(a,
 /// b)` is `b < a ? b : a`, and `b` where `a` is NaN), and the run's minima
 /// are the same values, found lane by lane, whose order does not change a
@@ -195,10 +192,10 @@ mod avx {
     use std::arch::x86_64::*;
 
     #[inline(always)]
-    pub(super) unsafe fn scan(p: &mut Part<'_>, to: usize, first: bool) -> Totals {
-        assert!(to.is_multiple_of(4) && to <= p.v.len() && to <= p.stopped.len());
-        assert!(to <= p.vmin.len() && to <= p.vmax.len());
-        assert!(to <= p.h.len() && to <= p.dv.len() && to <= p.leader_len.len());
+    pub(super) unsafe fn scan(p: &mut Part<'_>, first: bool) -> Totals {
+        let n = p.v.len();
+        assert!(n >= 4 && n <= p.stopped.len() && n <= p.vmin.len() && n <= p.vmax.len());
+        assert!(n <= p.h.len() && n <= p.dv.len() && n <= p.leader_len.len());
         let inf = _mm256_set1_pd(f64::INFINITY);
         let abs = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
         let (stop, close) = (
@@ -207,7 +204,8 @@ mod avx {
         );
         let (mut min_h, mut min_ttc, mut stops) = (inf, inf, 0u32);
         let at = |x: &[f64], i: usize| _mm256_loadu_pd(x.as_ptr().add(i));
-        for i in (0..to).step_by(4) {
+        let last = (!n.is_multiple_of(4)).then_some(n - 4);
+        for i in (0..n / 4).map(|g| 4 * g).chain(last) {
             let v = at(p.v, i);
             let vmin = _mm256_loadu_pd(p.vmin.as_ptr().add(i));
             let vmax = _mm256_loadu_pd(p.vmax.as_ptr().add(i));
@@ -294,7 +292,7 @@ mod tests {
                         stopped: &mut e.stopped,
                     };
                     *t = if k == 0 {
-                        part.scan(0, step == 0)
+                        part.scan(step == 0)
                     } else {
                         part.observe(step == 0, 1)
                     };

@@ -18,11 +18,7 @@ pub struct Lanes4 {
 }
 
 /// Whether this build has the four-lane law.
-pub const AVAILABLE: bool = cfg!(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-));
+pub const AVAILABLE: bool = cfg!(lanes4);
 
 /// Four vehicles' delayed inputs as the delay line stores them: each
 /// vehicle's `[h, v, dv]` in the newer step `a` and, with the older step's
@@ -59,11 +55,7 @@ fn four_lanes(f: impl FnOnce() -> Option<[f64; 4]>) -> Option<[f64; 4]> {
 }
 
 /// Without AVX2 and FMA: never called ([`AVAILABLE`] is false).
-#[cfg(not(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-)))]
+#[cfg(not(lanes4))]
 mod avx {
     use super::{Fvdm, Lanes4, Rows4};
 
@@ -76,11 +68,7 @@ mod avx {
     }
 }
 
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-))]
+#[cfg(lanes4)]
 mod avx {
     use super::super::exp::{
         C2, C3, C4, C5, FAST_FROM, FAST_TO, INV_LN2_N, NEG_LN2_HI_N, NEG_LN2_LO_N, SHIFT, TAB,

@@ -28,11 +28,7 @@ pub fn cap4(rules: &[SafeSpeed; 4], x: &Cap4, dt: f64) -> [f64; 4] {
 }
 
 /// Without AVX2 and FMA: never called ([`super::fvdm4::AVAILABLE`] is false).
-#[cfg(not(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-)))]
+#[cfg(not(lanes4))]
 mod avx {
     use super::{Cap4, SafeSpeed};
 
@@ -41,11 +37,7 @@ mod avx {
     }
 }
 
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-))]
+#[cfg(lanes4)]
 mod avx {
     use super::{Cap4, SafeSpeed};
     use std::arch::x86_64::*;

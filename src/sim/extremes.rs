@@ -163,11 +163,7 @@ impl Part<'_> {
 }
 
 /// Without AVX2 and FMA: never called (`fvdm4::AVAILABLE` is false).
-#[cfg(not(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-)))]
+#[cfg(not(lanes4))]
 mod avx {
     pub(super) unsafe fn scan(_: &mut super::Part<'_>, _: bool) -> super::Totals {
         unreachable!("the four-lane scan without AVX2")
@@ -182,11 +178,7 @@ mod avx {
 /// b)` is `b < a ? b : a`, and `b` where `a` is NaN), and the run's minima
 /// are the same values, found lane by lane, whose order does not change a
 /// minimum (of a +0 and a -0, the sign kept may differ).
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-))]
+#[cfg(lanes4)]
 mod avx {
     use super::{Part, Totals, MIN_CLOSING_SPEED, STOP_SPEED};
     use std::arch::x86_64::*;

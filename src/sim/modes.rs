@@ -116,11 +116,7 @@ fn scalar_lanes(x: &[f64], v: &[f64], mean: f64, length: f64) -> Lanes {
 }
 
 /// Without AVX2 and FMA: never called (`fvdm4::AVAILABLE` is false).
-#[cfg(not(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-)))]
+#[cfg(not(lanes4))]
 mod avx {
     pub(super) unsafe fn lanes(_: &[f64], _: &[f64], _: f64, _: f64) -> super::Lanes {
         unreachable!("the four-lane modes without AVX2")
@@ -129,11 +125,7 @@ mod avx {
 
 /// [`super::scalar_lanes`] in vector lanes: the same operations in the
 /// same order, so the same bits.
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-))]
+#[cfg(lanes4)]
 mod avx {
     use super::{Lanes, C, MODES, PIO2_HI, PIO2_LO, S};
     use std::arch::x86_64::*;

@@ -2,7 +2,7 @@
 //! core or split over threads.
 
 use super::baseline::Naive;
-use crate::model::{Fvdm, Model, SafeSpeed, VStarSource};
+use crate::model::{Model, SafeSpeed, VStarSource};
 use crate::sim::{Kind, Noise, Sim, Topology, UpdateRule, VehicleSpec};
 use std::time::Instant;
 
@@ -45,14 +45,7 @@ pub struct BenchArgs {
 }
 
 /// The bench ring's law.
-pub const BENCH_LAW: Fvdm = Fvdm {
-    alpha: 1.0,
-    beta: 0.2,
-    v0: 8.0,
-    m: 0.15,
-    bf: 10.0,
-    bc: 5.0,
-};
+pub use crate::model::BENCH_LAW;
 
 /// The Sugiyama-ring humans (scenarios/sugiyama_ring.toml) at the same
 /// density on a ring of `n` vehicles, with a small perturbation.

@@ -79,9 +79,9 @@ pub(crate) fn fast_tanh(x: f64) -> f64 {
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
-/// The laws' tests' FVDM (the bench ring's, unstable in uniform flow).
-#[cfg(test)]
-pub(crate) const TEST_LAW: Fvdm = Fvdm {
+/// The bench ring's FVDM (`cavsim bench`), unstable in uniform flow at the
+/// Sugiyama density; the laws' tests use it too.
+pub const BENCH_LAW: Fvdm = Fvdm {
     alpha: 1.0,
     beta: 0.2,
     v0: 8.0,
@@ -89,6 +89,10 @@ pub(crate) const TEST_LAW: Fvdm = Fvdm {
     bf: 10.0,
     bc: 5.0,
 };
+
+/// The laws' tests' FVDM.
+#[cfg(test)]
+pub(crate) const TEST_LAW: Fvdm = BENCH_LAW;
 
 #[cfg(test)]
 mod tests {

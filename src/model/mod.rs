@@ -15,9 +15,9 @@ mod safety;
 pub mod safety4;
 
 pub use cav::{CavController, VStarSource};
-pub use fvdm::Fvdm;
 #[cfg(test)]
 pub(crate) use fvdm::TEST_LAW;
+pub use fvdm::{Fvdm, BENCH_LAW};
 pub use idm::Idm;
 pub use krauss::{brake_gap_euler, Krauss};
 pub use params::{check_cav_gains, check_law, params_of, Param, MAX_CAV_GAIN, MAX_REACTION_DELAY};

@@ -30,6 +30,17 @@ pub struct Rows4<'a> {
     pub offset: &'a [f64; 4],
 }
 
+/// Four vehicles' delayed inputs, each from its own delay line (drivers of
+/// different delays): lane `k` is `a[k] + w[k] (b[k] - a[k])`, or exactly
+/// `a[k]` where `w[k] = 0`, as the delay line interpolates.
+#[derive(Debug, Clone, Copy)]
+pub struct Each4<'a> {
+    pub a: [&'a [f64; 3]; 4],
+    pub b: [&'a [f64; 3]; 4],
+    pub w: [f64; 4],
+    pub offset: &'a [f64; 4],
+}
+
 /// [`Fvdm::accel_with`] of four vehicles, lane `k` with law `laws[k]`.
 #[inline(always)]
 pub fn accel4(laws: [&Fvdm; 4], x: &Lanes4) -> Option<[f64; 4]> {
@@ -42,6 +53,13 @@ pub fn accel4(laws: [&Fvdm; 4], x: &Lanes4) -> Option<[f64; 4]> {
 pub fn accel4_rows(laws: [&Fvdm; 4], x: Rows4<'_>) -> Option<[f64; 4]> {
     // SAFETY: as in `accel4`
     four_lanes(|| unsafe { avx::accel4_rows(laws, x) })
+}
+
+/// [`accel4`] from four delay lines of their own.
+#[inline(always)]
+pub fn accel4_each(laws: [&Fvdm; 4], x: Each4<'_>) -> Option<[f64; 4]> {
+    // SAFETY: as in `accel4`
+    four_lanes(|| unsafe { avx::accel4_each(laws, x) })
 }
 
 /// `f()` where the build has the four-lane law, `None` elsewhere.
@@ -64,6 +82,10 @@ mod avx {
     }
 
     pub(super) unsafe fn accel4_rows(_: [&Fvdm; 4], _: Rows4<'_>) -> Option<[f64; 4]> {
+        None
+    }
+
+    pub(super) unsafe fn accel4_each(_: [&Fvdm; 4], _: super::Each4<'_>) -> Option<[f64; 4]> {
         None
     }
 }
@@ -141,6 +163,43 @@ mod avx {
             (h, v, dv) = (lerp(h, hb), lerp(v, vb), lerp(dv, dvb));
         }
         law(laws, h, v, dv, load(x.offset))
+    }
+
+    /// Four rows of four vehicles, one each, as lanes of `h`, `v`, `dv`.
+    #[inline(always)]
+    unsafe fn gather(r: [&[f64; 3]; 4]) -> [__m256d; 3] {
+        let hv = |k: usize| _mm_loadu_pd(r[k].as_ptr());
+        let dv = |k: usize| _mm_load_sd(r[k].as_ptr().add(2));
+        let pair = |a, b| _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(a), b);
+        // [h0 v0 h2 v2] and [h1 v1 h3 v3]; [dv0 _ dv2 _] and [dv1 _ dv3 _]
+        let (hv02, hv13) = (pair(hv(0), hv(2)), pair(hv(1), hv(3)));
+        let (d02, d13) = (pair(dv(0), dv(2)), pair(dv(1), dv(3)));
+        [
+            _mm256_unpacklo_pd(hv02, hv13),
+            _mm256_unpackhi_pd(hv02, hv13),
+            _mm256_unpacklo_pd(d02, d13),
+        ]
+    }
+
+    #[inline(always)]
+    pub(super) unsafe fn accel4_each(laws: [&Fvdm; 4], x: super::Each4<'_>) -> Option<[f64; 4]> {
+        let [ha, va, dva] = gather(x.a);
+        let [hb, vb, dvb] = gather(x.b);
+        let w = load(&x.w);
+        // a lane of weight 0 is its newer row itself (an infinite input
+        // stays infinite)
+        let exact = _mm256_cmp_pd::<_CMP_EQ_OQ>(w, _mm256_setzero_pd());
+        let lerp = |a, b| {
+            let l = _mm256_add_pd(a, _mm256_mul_pd(w, _mm256_sub_pd(b, a)));
+            _mm256_blendv_pd(l, a, exact)
+        };
+        law(
+            laws,
+            lerp(ha, hb),
+            lerp(va, vb),
+            lerp(dva, dvb),
+            load(x.offset),
+        )
     }
 
     #[inline(always)]
@@ -296,5 +355,55 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn rows_of_four_delays_are_interpolated_as_each_line_does() {
+        if !AVAILABLE {
+            return;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let law = super::super::fvdm::TEST_LAW;
+        let offset = [law.offset(); 4];
+        let mut run = 0;
+        for n in 0..100_000 {
+            let mut row = || {
+                [
+                    rng.random_range(3.0..60.0),
+                    rng.random_range(0.0..20.0),
+                    rng.random_range(-8.0..8.0),
+                ]
+            };
+            let (mut a, b) = ([row(), row(), row(), row()], [row(), row(), row(), row()]);
+            let w: [f64; 4] = std::array::from_fn(|_| match rng.random_range(0..3) {
+                0 => 0.0,
+                _ => rng.random_range(0.0..1.0),
+            });
+            if n % 7 == 0 && w[2] == 0.0 {
+                // an infinite input read without weight stays infinite
+                // (interpolated, it would be NaN)
+                a[2][1] = f64::INFINITY;
+            }
+            let x = Each4 {
+                a: std::array::from_fn(|k| &a[k]),
+                b: std::array::from_fn(|k| &b[k]),
+                w,
+                offset: &offset,
+            };
+            let Some(got) = accel4_each([&law; 4], x) else {
+                continue;
+            };
+            run += 1;
+            for k in 0..4 {
+                // Lines::delayed's interpolation, then the scalar law
+                let c = |c: usize| match w[k] {
+                    0.0 => a[k][c],
+                    w => a[k][c] + w * (b[k][c] - a[k][c]),
+                };
+                let want = law.accel_with(c(0), c(1), c(2), offset[k]);
+                assert_eq!(got[k].to_bits(), want.to_bits(), "lane {k}");
+            }
+        }
+        assert!(run > 90_000, "{run} groups on the fast path");
     }
 }

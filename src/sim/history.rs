@@ -135,6 +135,9 @@ impl History {
     }
 }
 
+/// Four vehicles' newer and older stored steps ([`Lines::around4`]).
+pub type RowPairs4<'a> = ([&'a [f64; 3]; 4], [&'a [f64; 3]; 4]);
+
 /// A read-only view of the delay lines from one vehicle on
 /// ([`History::lines`]).
 #[derive(Debug, Clone, Copy)]
@@ -158,6 +161,25 @@ impl<'a> Lines<'a> {
     pub fn four(&self, back: usize, i: usize) -> &'a [[f64; 3]; 4] {
         let at = self.rows[back] + i;
         self.data[at..at + 4].try_into().expect("four rows")
+    }
+
+    /// The two stored steps around each of vehicles `i..i + 4`'s delays
+    /// `d`, the newer ones first ([`Lines::delayed`] of each, unweighted).
+    #[inline(always)]
+    pub fn around4(&self, i: usize, d: &[Delay; 4]) -> RowPairs4<'a> {
+        // written out: `array::from_fn` here is not inlined
+        let (rows, data) = (self.rows, self.data);
+        let row = |k: usize, back: usize| &data[rows[back] + i + k];
+        let s = d.map(|d| d.steps);
+        (
+            [row(0, s[0]), row(1, s[1]), row(2, s[2]), row(3, s[3])],
+            [
+                row(0, s[0] + 1),
+                row(1, s[1] + 1),
+                row(2, s[2] + 1),
+                row(3, s[3] + 1),
+            ],
+        )
     }
 
     /// Inputs of vehicle `i` delayed by `d`: the two stored steps around

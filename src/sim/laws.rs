@@ -3,9 +3,9 @@
 //! "Four laws at once"), each lane the scalar law to the last bit.
 
 use super::bound;
-use super::history::Lines;
+use super::history::{Delay, Lines};
 use super::pass::Pass;
-use crate::model::fvdm4::{self, Lanes4, Rows4};
+use crate::model::fvdm4::{self, Each4, Lanes4, Rows4};
 use crate::model::safety4::{self, Cap4};
 use crate::model::Model;
 
@@ -95,18 +95,13 @@ impl Pass<'_> {
                 let b = (d.frac != 0.0).then(|| (hs.four(d.steps + 1, i), d.frac));
                 fvdm4::accel4_rows(laws, Rows4 { a, b, offset })
             }
-            // each its own (drivers drawn from an inventory): read one by one
+            // each its own (drivers drawn from an inventory): four rows
+            // from four places of each slot
             Some(hs) if DELAYED => {
-                let mut x = Lanes4 {
-                    h: [0.0; 4],
-                    v: [0.0; 4],
-                    dv: [0.0; 4],
-                    offset: *offset,
-                };
-                for k in 0..4 {
-                    (x.h[k], x.v[k], x.dv[k]) = hs.delayed(i + k, self.delay[i + k]);
-                }
-                fvdm4::accel4(laws, &x)
+                let d: &[Delay; 4] = self.delay[i..i + 4].try_into().expect("four");
+                let (a, b) = hs.around4(i, d);
+                let w = d.map(|d| d.frac);
+                fvdm4::accel4_each(laws, Each4 { a, b, w, offset })
             }
             _ => {
                 let x = Lanes4 {

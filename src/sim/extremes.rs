@@ -16,9 +16,7 @@ pub const STOP_SPEED: f64 = 0.1;
 pub(super) struct Extremes {
     pub(super) vmin: Vec<f64>,
     pub(super) vmax: Vec<f64>,
-    /// `STOPPED` or 0 a vehicle: a lane mask, which four vehicles' test
-    /// forms and reads at once.
-    stopped: Vec<u64>,
+    stopped: Vec<bool>,
     pub(super) run: Totals,
 }
 
@@ -54,11 +52,8 @@ struct Part<'a> {
     leader_len: &'a [f64],
     vmin: &'a mut [f64],
     vmax: &'a mut [f64],
-    stopped: &'a mut [u64],
+    stopped: &'a mut [bool],
 }
-
-/// A stopped vehicle's entry in `stopped`.
-const STOPPED: u64 = u64::MAX;
 
 /// Fewest vehicles a part is split below (as the engine's step).
 const MIN_PART: usize = 10_000;
@@ -68,7 +63,7 @@ impl Extremes {
         Extremes {
             vmin: vec![f64::INFINITY; n],
             vmax: vec![f64::NEG_INFINITY; n],
-            stopped: vec![0; n],
+            stopped: vec![false; n],
             run: Totals::NONE,
         }
     }
@@ -119,10 +114,10 @@ impl Part<'_> {
             self.vmin[i] = self.vmin[i].min(v);
             self.vmax[i] = self.vmax[i].max(v);
             let stopped = v < STOP_SPEED;
-            if stopped && self.stopped[i] != STOPPED && !first {
+            if stopped && !self.stopped[i] && !first {
                 t.stops += 1;
             }
-            self.stopped[i] = if stopped { STOPPED } else { 0 };
+            self.stopped[i] = stopped;
             let h = self.h[i];
             if h.is_finite() {
                 t.min_h = t.min_h.min(h);
@@ -206,11 +201,17 @@ mod avx {
             let vmax = _mm256_blendv_pd(_mm256_max_pd(v, vmax), v, nan(vmax));
             _mm256_storeu_pd(p.vmin.as_mut_ptr().add(i), vmin);
             _mm256_storeu_pd(p.vmax.as_mut_ptr().add(i), vmax);
-            let stopped = _mm256_cmp_pd::<_CMP_LT_OQ>(v, stop);
-            let cell = p.stopped.as_mut_ptr().add(i) as *mut __m256i;
-            let was = _mm256_castsi256_pd(_mm256_loadu_si256(cell));
-            stops += (_mm256_movemask_pd(_mm256_andnot_pd(was, stopped)) as u32).count_ones();
-            _mm256_storeu_si256(cell, _mm256_castpd_si256(stopped));
+            // four flags as four bits: bit k vehicle i + k
+            let stopped = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(v, stop)) as u32;
+            let cell = p.stopped.as_mut_ptr().add(i) as *mut [u8; 4];
+            // bytes of 0 or 1 at bits 0, 8, 16, 24 to bits 25..=28 and back,
+            // by multiplications whose partial products never overlap
+            let was = u32::from_le_bytes(cell.read_unaligned());
+            let was = was.wrapping_mul(0x0204_0810) >> 25 & 0xF;
+            stops += (stopped & !was).count_ones();
+            // 0 or 1 a byte: valid bools
+            let bytes = stopped.wrapping_mul(0x0020_4081) & 0x0101_0101;
+            cell.write_unaligned(bytes.to_le_bytes());
             let h = at(p.h, i);
             let finite = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_and_pd(h, abs), inf);
             min_h = _mm256_min_pd(_mm256_blendv_pd(inf, h, finite), min_h);

@@ -102,12 +102,17 @@ impl Scenario {
             is_cav[i] = true;
         }
         let since_cav = since_cav(&is_cav, self.is_ring());
+        let h = &self.file.humans;
+        let law = h
+            .model
+            .as_deref()
+            .map(|name| draw::LawDraw::new(name, &h.params));
         (0..n)
             .map(|i| {
                 if is_cav[i] {
                     self.cav_spec()
                 } else {
-                    self.human_spec(since_cav[i], rng)
+                    self.human_spec(since_cav[i], law.as_ref(), rng)
                 }
             })
             .collect()
@@ -131,9 +136,14 @@ impl Scenario {
     /// A human `since_cav` places behind the nearest CAV ahead (see
     /// [`since_cav`]): its law and delay, with the `humans.behind_cav`
     /// overrides when it is close enough.
-    fn human_spec(&self, since_cav: usize, rng: &mut ChaCha8Rng) -> VehicleSpec {
+    fn human_spec(
+        &self,
+        since_cav: usize,
+        law: Option<&draw::LawDraw>,
+        rng: &mut ChaCha8Rng,
+    ) -> VehicleSpec {
         let h = &self.file.humans;
-        let (mut model, mut tau) = self.human_law(rng);
+        let (mut model, mut tau) = self.human_law(law, rng);
         if let Some(spec) = &h.tau {
             tau = draw::sample(spec, rng).max(0.0);
         }
@@ -158,8 +168,8 @@ impl Scenario {
     }
 
     /// A human's law and delay: an inventory driver (its best fit, or one of
-    /// its ensemble's), or a law drawn from `humans.params` with no delay.
-    fn human_law(&self, rng: &mut ChaCha8Rng) -> (Model, f64) {
+    /// its ensemble's), or `law` drawn from `humans.params` with no delay.
+    fn human_law(&self, law: Option<&draw::LawDraw>, rng: &mut ChaCha8Rng) -> (Model, f64) {
         match &self.inventory {
             Some(inv) => {
                 let e = draw::pick(&inv.entries, rng);
@@ -170,10 +180,7 @@ impl Scenario {
                     (e.params, e.tau)
                 }
             }
-            None => {
-                let name = self.file.humans.model.as_deref().unwrap();
-                (draw::model(name, &self.file.humans.params, rng), 0.0)
-            }
+            None => (law.expect("humans.model or an inventory").draw(rng), 0.0),
         }
     }
 

@@ -184,39 +184,75 @@ pub fn sample(spec: &ParamSpec, rng: &mut impl Rng) -> f64 {
 
 /// Draw a complete law of model `name` (checked by `check_params`).
 pub fn model(name: &str, params: &BTreeMap<String, ParamSpec>, rng: &mut impl Rng) -> Model {
-    let mut get = |k: &str, default: f64| params.get(k).map(|s| sample(s, rng)).unwrap_or(default);
-    match name {
-        "fvdm" | "ovm" => {
-            let alpha = get("alpha", 0.0);
-            let beta = if name == "fvdm" {
-                get("beta", 0.0)
-            } else {
-                0.0
-            };
-            Model::Fvdm(Fvdm {
-                alpha,
-                beta,
-                v0: get("v0", 0.0),
-                m: get("m", 0.0),
-                bf: get("bf", 0.0),
-                bc: get("bc", 0.0),
-            })
+    LawDraw::new(name, params).draw(rng)
+}
+
+/// A law of `humans.params` resolved once: its kind and the specs of its
+/// parameters in the order [`model`] draws them, so that drawing many
+/// vehicles looks no key up (the same draws in the same order; a million
+/// lookups of six keys were a fifth of a million-vehicle ring's set-up).
+pub struct LawDraw<'a> {
+    kind: LawKind,
+    /// Each parameter's spec, `None` for its default.
+    specs: [Option<&'a ParamSpec>; 6],
+}
+
+#[derive(Clone, Copy)]
+enum LawKind {
+    Fvdm,
+    Krauss,
+    Idm,
+}
+
+impl<'a> LawDraw<'a> {
+    pub fn new(name: &str, params: &'a BTreeMap<String, ParamSpec>) -> LawDraw<'a> {
+        let (kind, keys): (_, [&str; 6]) = match name {
+            // the OVM is the FVDM without its beta, which it never draws
+            "fvdm" => (LawKind::Fvdm, ["alpha", "beta", "v0", "m", "bf", "bc"]),
+            "ovm" => (LawKind::Fvdm, ["alpha", "", "v0", "m", "bf", "bc"]),
+            "krauss" => (
+                LawKind::Krauss,
+                ["accel", "decel", "tau", "minGap", "maxSpeed", ""],
+            ),
+            _ => (LawKind::Idm, ["v0", "T", "a", "b", "s0", "delta"]),
+        };
+        LawDraw {
+            kind,
+            specs: keys.map(|k| if k.is_empty() { None } else { params.get(k) }),
         }
-        "krauss" => Model::Krauss(Krauss::new(
-            get("accel", 0.0),
-            get("decel", 0.0),
-            get("tau", 0.0),
-            get("minGap", 0.0),
-            get("maxSpeed", 0.0),
-        )),
-        _ => Model::Idm(Idm {
-            v0: get("v0", 0.0),
-            t: get("T", 0.0),
-            a: get("a", 0.0),
-            b: get("b", 0.0),
-            s0: get("s0", 0.0),
-            delta: get("delta", 4.0),
-        }),
+    }
+
+    /// One vehicle's law.
+    pub fn draw(&self, rng: &mut impl Rng) -> Model {
+        // every default is 0 but the IDM's delta
+        let default = |k: usize| match (self.kind, k) {
+            (LawKind::Idm, 5) => 4.0,
+            _ => 0.0,
+        };
+        let mut x = [0.0; 6];
+        for (k, spec) in self.specs.iter().enumerate() {
+            x[k] = spec.map_or(default(k), |s| sample(s, rng));
+        }
+        let [p0, p1, p2, p3, p4, p5] = x;
+        match self.kind {
+            LawKind::Fvdm => Model::Fvdm(Fvdm {
+                alpha: p0,
+                beta: p1,
+                v0: p2,
+                m: p3,
+                bf: p4,
+                bc: p5,
+            }),
+            LawKind::Krauss => Model::Krauss(Krauss::new(p0, p1, p2, p3, p4)),
+            LawKind::Idm => Model::Idm(Idm {
+                v0: p0,
+                t: p1,
+                a: p2,
+                b: p3,
+                s0: p4,
+                delta: p5,
+            }),
+        }
     }
 }
 
@@ -298,6 +334,107 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    /// The law drawn key by key, as before [`LawDraw`]: the resolved
+    /// draw must give the same laws and leave the stream in the same place.
+    fn model_by_keys(
+        name: &str,
+        params: &BTreeMap<String, ParamSpec>,
+        rng: &mut impl Rng,
+    ) -> Model {
+        let mut get = |k: &str, d: f64| params.get(k).map(|s| sample(s, rng)).unwrap_or(d);
+        match name {
+            "fvdm" | "ovm" => {
+                let alpha = get("alpha", 0.0);
+                let beta = if name == "fvdm" {
+                    get("beta", 0.0)
+                } else {
+                    0.0
+                };
+                let (v0, m, bf, bc) = (
+                    get("v0", 0.0),
+                    get("m", 0.0),
+                    get("bf", 0.0),
+                    get("bc", 0.0),
+                );
+                Model::Fvdm(Fvdm {
+                    alpha,
+                    beta,
+                    v0,
+                    m,
+                    bf,
+                    bc,
+                })
+            }
+            "krauss" => {
+                let (a, d, t) = (get("accel", 0.0), get("decel", 0.0), get("tau", 0.0));
+                let (g, v) = (get("minGap", 0.0), get("maxSpeed", 0.0));
+                Model::Krauss(Krauss::new(a, d, t, g, v))
+            }
+            _ => {
+                let (v0, t, a) = (get("v0", 0.0), get("T", 0.0), get("a", 0.0));
+                let (b, s0, delta) = (get("b", 0.0), get("s0", 0.0), get("delta", 4.0));
+                Model::Idm(Idm {
+                    v0,
+                    t,
+                    a,
+                    b,
+                    s0,
+                    delta,
+                })
+            }
+        }
+    }
+
+    #[test]
+    fn a_resolved_law_draws_as_key_by_key() {
+        let keys = [
+            "alpha", "beta", "v0", "m", "bf", "bc", "accel", "decel", "tau", "minGap", "maxSpeed",
+            "T", "a", "b", "s0", "delta",
+        ];
+        let mut pick = ChaCha8Rng::seed_from_u64(9);
+        for case in 0..400 {
+            // a random half of the keys, each fixed or drawn
+            let chosen: Vec<&str> = keys.into_iter().filter(|_| pick.random::<bool>()).collect();
+            let params: BTreeMap<String, ParamSpec> = chosen
+                .into_iter()
+                .map(|k| {
+                    let spec = match pick.random_range(0..3) {
+                        0 => ParamSpec::Fixed(pick.random_range(0.1..5.0)),
+                        1 => ParamSpec::Dist(Dist::Uniform {
+                            low: 0.5,
+                            high: 2.0,
+                        }),
+                        _ => ParamSpec::Dist(Dist::Normal {
+                            mean: 1.0,
+                            std: 0.3,
+                            min: 0.2,
+                            max: 3.0,
+                        }),
+                    };
+                    (k.to_string(), spec)
+                })
+                .collect();
+            for name in ["fvdm", "ovm", "krauss", "idm"] {
+                let law = LawDraw::new(name, &params);
+                let (mut a, mut b) = (
+                    ChaCha8Rng::seed_from_u64(case),
+                    ChaCha8Rng::seed_from_u64(case),
+                );
+                for _ in 0..5 {
+                    // as text: a Krauss law's step is NaN until set, and the
+                    // shortest round-trip decimals are the bits
+                    let (got, want) = (law.draw(&mut a), model_by_keys(name, &params, &mut b));
+                    assert_eq!(format!("{got:?}"), format!("{want:?}"), "{name} {params:?}");
+                }
+                assert_eq!(
+                    a.random::<u64>(),
+                    b.random::<u64>(),
+                    "{name}: the streams parted"
+                );
+            }
+        }
+    }
 
     #[test]
     fn placements_have_the_right_count_and_shape() {

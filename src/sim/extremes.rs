@@ -250,7 +250,8 @@ mod tests {
             1 => f64::INFINITY,
             2 => f64::NEG_INFINITY,
             3 => 0.0,
-            4 => edge,
+            4 => -0.0,
+            5 => edge,
             _ => x,
         }
     }

@@ -191,8 +191,11 @@ mod avx {
         );
         let (mut min_h, mut min_ttc, mut stops) = (inf, inf, 0u32);
         let at = |x: &[f64], i: usize| _mm256_loadu_pd(x.as_ptr().add(i));
-        let last = (!n.is_multiple_of(4)).then_some(n - 4);
-        for i in (0..n / 4).map(|g| 4 * g).chain(last) {
+        let mut next = 0;
+        while next < n {
+            // the last group ends at n, overlapping the one before
+            let i = next.min(n - 4);
+            next += 4;
             let v = at(p.v, i);
             let vmin = _mm256_loadu_pd(p.vmin.as_ptr().add(i));
             let vmax = _mm256_loadu_pd(p.vmax.as_ptr().add(i));

@@ -19,15 +19,15 @@ pub struct Cap4 {
 /// [`SafeSpeed::cap`] of four vehicles, lane `k` with rule `rules[k]`.
 #[inline(always)]
 pub fn cap4(rules: &[SafeSpeed; 4], x: &Cap4, dt: f64) -> [f64; 4] {
-    if super::fvdm4::AVAILABLE {
+    if cfg!(lanes4) {
         // SAFETY: `avx` is compiled with the features its instructions need
-        // wherever AVAILABLE is true
+        // wherever cfg `lanes4` is set
         return unsafe { avx::cap4(rules, x, dt) };
     }
     std::array::from_fn(|k| rules[k].cap(x.a[k], x.s[k], x.v[k], x.vl[k], dt))
 }
 
-/// Without AVX2 and FMA: never called ([`super::fvdm4::AVAILABLE`] is false).
+/// Without AVX2 and FMA: never called (cfg `lanes4` is not set).
 #[cfg(not(lanes4))]
 mod avx {
     use super::{Cap4, SafeSpeed};

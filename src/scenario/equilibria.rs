@@ -95,8 +95,7 @@ impl<'a> Equilibria<'a> {
         m.equilibrium_headway(v, l, self.fixed_vstar.unwrap_or(v))
     }
 
-    /// Each class's equilibrium headway at `v`, and a last entry 0 for
-    /// the vehicles without one (class `NONE`); `None` marks a class
+    /// Each class's equilibrium headway at `v`; `None` marks a class
     /// without one at this speed.
     fn per_class(&self, v: f64) -> Vec<Option<f64>> {
         self.reps.iter().map(|&r| self.headway(r, v)).collect()
@@ -113,10 +112,15 @@ impl<'a> Equilibria<'a> {
     /// The mean equilibrium headway at `v` over the vehicles that have one,
     /// summed in vehicle order (the same bits as evaluating every vehicle).
     pub(super) fn mean(&self, v: f64) -> Option<f64> {
-        let per = self.per_class(v);
+        let (terms, count) = self.terms(&self.per_class(v));
+        self.ordered_mean(&terms, count)
+    }
+
+    /// The mean of the classes' `terms` ([`Equilibria::terms`]) over
+    /// `count` vehicles, summed in vehicle order.
+    fn ordered_mean(&self, terms: &[f64], count: usize) -> Option<f64> {
         // a vehicle without a headway adds 0, which leaves a positive sum's
         // bits as skipping it would
-        let (terms, count) = self.terms(&per);
         let mut s = 0.0;
         for &k in &self.class {
             s += terms[k.min(self.reps.len() as u32) as usize];
@@ -147,8 +151,7 @@ impl<'a> Equilibria<'a> {
     /// covers both with a margin; a bisection for `target` then takes
     /// the same path as with the vehicle-order sum alone, to the last bit.
     pub(super) fn mean_near(&self, v: f64, target: f64) -> Option<f64> {
-        let per = self.per_class(v);
-        let (terms, count) = self.terms(&per);
+        let (terms, count) = self.terms(&self.per_class(v));
         if count == 0 {
             return None;
         }
@@ -163,7 +166,7 @@ impl<'a> Equilibria<'a> {
         if (mean - target).abs() > bound {
             return Some(mean);
         }
-        self.mean(v)
+        self.ordered_mean(&terms, count)
     }
 }
 

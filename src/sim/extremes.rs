@@ -97,9 +97,9 @@ impl Part<'_> {
             );
             return ta.join(tb);
         }
-        if crate::model::fvdm4::AVAILABLE && n >= 4 {
+        if cfg!(lanes4) && n >= 4 {
             // SAFETY: `avx` is compiled with the features its instructions
-            // need wherever AVAILABLE is true
+            // need wherever cfg `lanes4` is set
             unsafe { avx::scan(&mut self, first) }
         } else {
             self.scan(first)
@@ -157,7 +157,7 @@ impl Part<'_> {
     }
 }
 
-/// Without AVX2 and FMA: never called (`fvdm4::AVAILABLE` is false).
+/// Without AVX2 and FMA: never called (cfg `lanes4` is not set).
 #[cfg(not(lanes4))]
 mod avx {
     pub(super) unsafe fn scan(_: &mut super::Part<'_>, _: bool) -> super::Totals {

@@ -249,11 +249,6 @@ mod tests {
             assert_eq!(hist.delayed(0, Delay::new(0.0, dt)), (h, v, dv));
         }
     }
-}
-
-#[cfg(test)]
-mod wrap_tests {
-    use super::*;
 
     /// Over many laps of a buffer whose slot count is no power of two, each
     /// of three vehicles with its own delay (the longest sizing the buffer)

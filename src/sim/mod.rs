@@ -260,8 +260,7 @@ impl Sim {
             }
         }
         for i in 1..n {
-            self.h[i] = self.x[i - 1] - self.x[i];
-            self.dv[i] = self.v[i - 1] - self.v[i];
+            (self.h[i], self.dv[i]) = road::sense(&self.x, &self.v, i);
         }
         for i in 0..n {
             let (ll, was) = (&self.leader_len, &mut self.in_collision[i]);

@@ -19,9 +19,9 @@ pub(super) const MODES: usize = 4;
 pub(super) fn ring_modes(x: &[f64], v: &[f64], mean: f64, length: f64) -> [(f64, f64); MODES] {
     let n = x.len().min(v.len());
     let to = n / 4 * 4;
-    let lanes = if crate::model::fvdm4::AVAILABLE {
+    let lanes = if cfg!(lanes4) {
         // SAFETY: `avx` is compiled with the features its instructions
-        // need wherever AVAILABLE is true
+        // need wherever cfg `lanes4` is set
         unsafe { avx::lanes(&x[..to], &v[..to], mean, length) }
     } else {
         scalar_lanes(&x[..to], &v[..to], mean, length)
@@ -115,7 +115,7 @@ fn scalar_lanes(x: &[f64], v: &[f64], mean: f64, length: f64) -> Lanes {
     })
 }
 
-/// Without AVX2 and FMA: never called (`fvdm4::AVAILABLE` is false).
+/// Without AVX2 and FMA: never called (cfg `lanes4` is not set).
 #[cfg(not(lanes4))]
 mod avx {
     pub(super) unsafe fn lanes(_: &[f64], _: &[f64], _: f64, _: f64) -> super::Lanes {
@@ -232,7 +232,7 @@ mod tests {
                 .collect();
             let v: Vec<f64> = (0..n).map(|_| rng.random_range(0.0..30.0)).collect();
             let want = scalar_lanes(&x, &v, 7.5, length);
-            if crate::model::fvdm4::AVAILABLE {
+            if cfg!(lanes4) {
                 // SAFETY: the build has AVX2 and FMA
                 let got = unsafe { avx::lanes(&x, &v, 7.5, length) };
                 let bits = |l: &Lanes| l.map(|(c, s)| (c.map(f64::to_bits), s.map(f64::to_bits)));

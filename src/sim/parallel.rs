@@ -7,7 +7,7 @@
 
 use super::history::Lines;
 use super::pass::{dispatch, Hits, Pass, Variant};
-use super::road::check_collision;
+use super::road::{check_collision, sense};
 use super::{Collision, History, UpdateRule};
 
 /// Fewest vehicles a threaded step splits: below, one thread is faster
@@ -176,7 +176,7 @@ impl Sense<'_> {
         let mut hits = Vec::new();
         for j in usize::from(base == 0)..h.len() {
             let i = base + j;
-            let (hi, dvi) = (x[i - 1] - x[i], v[i - 1] - v[i]);
+            let (hi, dvi) = sense(x, v, i);
             h[j] = hi;
             dv[j] = dvi;
             check_collision(self.leader_len[i], &mut was[j], &mut hits, n, i, hi, self.t);

@@ -5,7 +5,7 @@
 use super::driver::capped;
 use super::external::External;
 use super::history::Lines;
-use super::road::check_collision;
+use super::road::{self, check_collision};
 use super::{integrate, lanes, Collision, Delay, History, UpdateRule};
 use crate::model::{Model, SafeSpeed};
 
@@ -286,9 +286,9 @@ impl<'a> Pass<'a> {
         }
         for i in 1..n {
             update_at::<BALLISTIC>([x, v], a, self.dt, i);
-            let (xi, vi) = (x[i], v[i]);
-            let hi = x[i - 1] - xi;
-            let dvi = v[i - 1] - vi;
+            let (hi, dvi) = road::sense(x, v, i);
+            // read before the collision check's call, which may push
+            let vi = v[i];
             h[i] = hi;
             dv[i] = dvi;
             let was = &mut in_collision[i];

@@ -38,6 +38,14 @@ pub fn leader(ring: bool, n: usize, i: usize) -> Option<usize> {
     }
 }
 
+/// Vehicle `i >= 1`'s headway `x[i-1] - x[i]` and speed difference
+/// `v[i-1] - v[i]` to its leader `i - 1` (the ring's seam, vehicle 0, is the
+/// step's own: `close_ring`).
+#[inline(always)]
+pub fn sense(x: &[f64], v: &[f64], i: usize) -> (f64, f64) {
+    (x[i - 1] - x[i], v[i - 1] - v[i])
+}
+
 /// A vehicle whose headway fell below its leader's length.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Collision {

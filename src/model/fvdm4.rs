@@ -308,6 +308,15 @@ mod tests {
         assert!(lanes_run > 190_000, "{lanes_run} groups on the fast path");
     }
 
+    /// A delay line's stored `[h, v, dv]` of the bench ring's kind.
+    fn stored_row(rng: &mut impl Rng) -> [f64; 3] {
+        [
+            rng.random_range(3.0..60.0),
+            rng.random_range(0.0..20.0),
+            rng.random_range(-8.0..8.0),
+        ]
+    }
+
     #[test]
     fn rows_are_read_and_interpolated_as_the_delay_line_does() {
         if !AVAILABLE {
@@ -317,13 +326,7 @@ mod tests {
         let law = super::super::fvdm::TEST_LAW;
         let offset = [law.offset(); 4];
         for _ in 0..100_000 {
-            let mut row = || {
-                [
-                    rng.random_range(3.0..60.0),
-                    rng.random_range(0.0..20.0),
-                    rng.random_range(-8.0..8.0),
-                ]
-            };
+            let mut row = || stored_row(&mut rng);
             let a = [row(), row(), row(), row()];
             let b = [row(), row(), row(), row()];
             let w = if rng.random::<bool>() {
@@ -367,13 +370,7 @@ mod tests {
         let offset = [law.offset(); 4];
         let mut run = 0;
         for n in 0..100_000 {
-            let mut row = || {
-                [
-                    rng.random_range(3.0..60.0),
-                    rng.random_range(0.0..20.0),
-                    rng.random_range(-8.0..8.0),
-                ]
-            };
+            let mut row = || stored_row(&mut rng);
             let (mut a, b) = ([row(), row(), row(), row()], [row(), row(), row(), row()]);
             let w: [f64; 4] = std::array::from_fn(|_| match rng.random_range(0..3) {
                 0 => 0.0,

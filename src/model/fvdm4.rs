@@ -41,23 +41,55 @@ pub struct Each4<'a> {
     pub offset: &'a [f64; 4],
 }
 
-/// [`Fvdm::accel_with`] of four vehicles, lane `k` with law `laws[k]`.
+/// The laws of four lanes: four drivers' own (`[&Fvdm; 4]`, each parameter
+/// gathered from four places) or one driver's in every lane (`&Fvdm`,
+/// broadcast: a run of one kind of driver).
+pub trait Laws4<'a>: Copy {
+    /// Lane `k`'s law.
+    fn lane(self, k: usize) -> &'a Fvdm;
+    /// The law of every lane, if the lanes share one.
+    fn one(self) -> Option<&'a Fvdm>;
+}
+
+impl<'a> Laws4<'a> for [&'a Fvdm; 4] {
+    #[inline(always)]
+    fn lane(self, k: usize) -> &'a Fvdm {
+        self[k]
+    }
+    #[inline(always)]
+    fn one(self) -> Option<&'a Fvdm> {
+        None
+    }
+}
+
+impl<'a> Laws4<'a> for &'a Fvdm {
+    #[inline(always)]
+    fn lane(self, _: usize) -> &'a Fvdm {
+        self
+    }
+    #[inline(always)]
+    fn one(self) -> Option<&'a Fvdm> {
+        Some(self)
+    }
+}
+
+/// [`Fvdm::accel_with`] of four vehicles, lane `k` with law `laws.lane(k)`.
 #[inline(always)]
-pub fn accel4(laws: [&Fvdm; 4], x: &Lanes4) -> Option<[f64; 4]> {
+pub fn accel4<'a>(laws: impl Laws4<'a>, x: &Lanes4) -> Option<[f64; 4]> {
     // SAFETY: `avx` is compiled only with the features its instructions need
     four_lanes(|| unsafe { avx::accel4(laws, x) })
 }
 
 /// [`accel4`] from the delay line's rows.
 #[inline(always)]
-pub fn accel4_rows(laws: [&Fvdm; 4], x: Rows4<'_>) -> Option<[f64; 4]> {
+pub fn accel4_rows<'a>(laws: impl Laws4<'a>, x: Rows4<'_>) -> Option<[f64; 4]> {
     // SAFETY: as in `accel4`
     four_lanes(|| unsafe { avx::accel4_rows(laws, x) })
 }
 
 /// [`accel4`] from four delay lines of their own.
 #[inline(always)]
-pub fn accel4_each(laws: [&Fvdm; 4], x: Each4<'_>) -> Option<[f64; 4]> {
+pub fn accel4_each<'a>(laws: impl Laws4<'a>, x: Each4<'_>) -> Option<[f64; 4]> {
     // SAFETY: as in `accel4`
     four_lanes(|| unsafe { avx::accel4_each(laws, x) })
 }
@@ -75,17 +107,20 @@ fn four_lanes(f: impl FnOnce() -> Option<[f64; 4]>) -> Option<[f64; 4]> {
 /// Without AVX2 and FMA: never called ([`AVAILABLE`] is false).
 #[cfg(not(lanes4))]
 mod avx {
-    use super::{Fvdm, Lanes4, Rows4};
+    use super::{Lanes4, Laws4, Rows4};
 
-    pub(super) unsafe fn accel4(_: [&Fvdm; 4], _: &Lanes4) -> Option<[f64; 4]> {
+    pub(super) unsafe fn accel4<'a>(_: impl Laws4<'a>, _: &Lanes4) -> Option<[f64; 4]> {
         None
     }
 
-    pub(super) unsafe fn accel4_rows(_: [&Fvdm; 4], _: Rows4<'_>) -> Option<[f64; 4]> {
+    pub(super) unsafe fn accel4_rows<'a>(_: impl Laws4<'a>, _: Rows4<'_>) -> Option<[f64; 4]> {
         None
     }
 
-    pub(super) unsafe fn accel4_each(_: [&Fvdm; 4], _: super::Each4<'_>) -> Option<[f64; 4]> {
+    pub(super) unsafe fn accel4_each<'a>(
+        _: impl Laws4<'a>,
+        _: super::Each4<'_>,
+    ) -> Option<[f64; 4]> {
         None
     }
 }
@@ -95,7 +130,7 @@ mod avx {
     use super::super::exp::{
         C2, C3, C4, C5, FAST_FROM, FAST_TO, INV_LN2_N, NEG_LN2_HI_N, NEG_LN2_LO_N, SHIFT, TAB,
     };
-    use super::{Fvdm, Lanes4};
+    use super::{Fvdm, Lanes4, Laws4};
     use std::arch::x86_64::*;
 
     #[inline(always)]
@@ -103,10 +138,16 @@ mod avx {
         _mm256_loadu_pd(a.as_ptr())
     }
 
-    /// One parameter of the four laws, lane `k` from `laws[k]`.
+    /// One parameter of the four laws, lane `k` from `laws.lane(k)`.
     #[inline(always)]
-    unsafe fn param(laws: &[&Fvdm; 4], get: impl Fn(&Fvdm) -> f64) -> __m256d {
-        _mm256_set_pd(get(laws[3]), get(laws[2]), get(laws[1]), get(laws[0]))
+    unsafe fn param<'a>(laws: impl Laws4<'a>, get: impl Fn(&Fvdm) -> f64) -> __m256d {
+        match laws.one() {
+            Some(law) => _mm256_set1_pd(get(law)),
+            None => {
+                let lane = |k| get(laws.lane(k));
+                _mm256_set_pd(lane(3), lane(2), lane(1), lane(0))
+            }
+        }
     }
 
     /// `exp` of four lanes, all on the fast path: the operations of
@@ -154,7 +195,10 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn accel4_rows(laws: [&Fvdm; 4], x: super::Rows4<'_>) -> Option<[f64; 4]> {
+    pub(super) unsafe fn accel4_rows<'a>(
+        laws: impl Laws4<'a>,
+        x: super::Rows4<'_>,
+    ) -> Option<[f64; 4]> {
         let [mut h, mut v, mut dv] = columns(x.a);
         if let Some((b, w)) = x.b {
             let [hb, vb, dvb] = columns(b);
@@ -182,7 +226,10 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn accel4_each(laws: [&Fvdm; 4], x: super::Each4<'_>) -> Option<[f64; 4]> {
+    pub(super) unsafe fn accel4_each<'a>(
+        laws: impl Laws4<'a>,
+        x: super::Each4<'_>,
+    ) -> Option<[f64; 4]> {
         let [ha, va, dva] = gather(x.a);
         let [hb, vb, dvb] = gather(x.b);
         let w = load(&x.w);
@@ -203,21 +250,21 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn accel4(laws: [&Fvdm; 4], x: &Lanes4) -> Option<[f64; 4]> {
+    pub(super) unsafe fn accel4<'a>(laws: impl Laws4<'a>, x: &Lanes4) -> Option<[f64; 4]> {
         law(laws, load(&x.h), load(&x.v), load(&x.dv), load(&x.offset))
     }
 
     #[inline(always)]
-    unsafe fn law(
-        laws: [&Fvdm; 4],
+    unsafe fn law<'a>(
+        laws: impl Laws4<'a>,
         h: __m256d,
         v: __m256d,
         dv: __m256d,
         offset: __m256d,
     ) -> Option<[f64; 4]> {
         let arg = _mm256_mul_pd(
-            param(&laws, |f| f.m),
-            _mm256_sub_pd(h, param(&laws, |f| f.bf)),
+            param(laws, |f| f.m),
+            _mm256_sub_pd(h, param(laws, |f| f.bf)),
         );
         // fast_tanh: e = exp(-2 |x|), ((1 - e) / (1 + e)) with x's sign
         let sign = _mm256_set1_pd(-0.0);
@@ -237,10 +284,10 @@ mod avx {
         let t = _mm256_div_pd(_mm256_sub_pd(one, e), _mm256_add_pd(one, e));
         let t = _mm256_or_pd(_mm256_andnot_pd(sign, t), _mm256_and_pd(sign, arg));
         // ov = v0 (tanh - offset); alpha (ov - v) + beta dv
-        let ov = _mm256_mul_pd(param(&laws, |f| f.v0), _mm256_sub_pd(t, offset));
+        let ov = _mm256_mul_pd(param(laws, |f| f.v0), _mm256_sub_pd(t, offset));
         let acc = _mm256_add_pd(
-            _mm256_mul_pd(param(&laws, |f| f.alpha), _mm256_sub_pd(ov, v)),
-            _mm256_mul_pd(param(&laws, |f| f.beta), dv),
+            _mm256_mul_pd(param(laws, |f| f.alpha), _mm256_sub_pd(ov, v)),
+            _mm256_mul_pd(param(laws, |f| f.beta), dv),
         );
         let mut out = [0.0; 4];
         _mm256_storeu_pd(out.as_mut_ptr(), acc);
@@ -304,6 +351,17 @@ mod tests {
                     !(exp::FAST_FROM..exp::FAST_TO).contains(&y.abs())
                 })),
             }
+            // one driver's law broadcast to every lane (a run of one driver)
+            let one = Lanes4 {
+                offset: [laws[0].offset(); 4],
+                ..x
+            };
+            if let Some(got) = accel4(&laws[0], &one) {
+                for (k, got) in got.iter().enumerate() {
+                    let want = laws[0].accel_with(one.h[k], one.v[k], one.dv[k], one.offset[k]);
+                    assert_eq!(got.to_bits(), want.to_bits(), "one law, lane {k}");
+                }
+            }
         }
         assert!(lanes_run > 190_000, "{lanes_run} groups on the fast path");
     }
@@ -334,15 +392,19 @@ mod tests {
             } else {
                 rng.random_range(0.0..1.0)
             };
-            for b in [None, Some((&b, w))] {
-                let Some(got) = accel4_rows(
-                    [&law; 4],
-                    Rows4 {
-                        a: &a,
-                        b,
-                        offset: &offset,
-                    },
-                ) else {
+            for (b, one) in [(None, false), (Some((&b, w)), false), (Some((&b, w)), true)] {
+                let rows = Rows4 {
+                    a: &a,
+                    b,
+                    offset: &offset,
+                };
+                // the law gathered from four references, or broadcast
+                let got = if one {
+                    accel4_rows(&law, rows)
+                } else {
+                    accel4_rows([&law; 4], rows)
+                };
+                let Some(got) = got else {
                     continue;
                 };
                 for k in 0..4 {

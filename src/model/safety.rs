@@ -51,6 +51,13 @@ impl SafeSpeed {
         SafeSpeed::new(1.0, 1.0, f64::NEG_INFINITY, 0.0, 0.0)
     }
 
+    /// The rule's constants as bits, in field order (equal bits: the same
+    /// rule in every operation).
+    pub fn bits(&self) -> [u64; 6] {
+        let [k0, k1, k2, k3] = self.k;
+        [self.min_gap, k0, k1, k2, k3, self.b].map(f64::to_bits)
+    }
+
     pub fn is_none(&self) -> bool {
         self.min_gap == f64::NEG_INFINITY
     }

@@ -16,38 +16,89 @@ pub struct Cap4 {
     pub vl: [f64; 4],
 }
 
-/// [`SafeSpeed::cap`] of four vehicles, lane `k` with rule `rules[k]`.
+/// The rules of four lanes: four drivers' own (`&[SafeSpeed; 4]`,
+/// transposed) or one driver's in every lane (`&SafeSpeed`, broadcast: a
+/// run of one kind of driver).
+pub trait Rules4<'a>: Copy {
+    /// Lane `k`'s rule.
+    fn lane(self, k: usize) -> &'a SafeSpeed;
+    /// The rule of every lane, if the lanes share one.
+    fn one(self) -> Option<&'a SafeSpeed>;
+    /// The four lanes' rules, if each has its own.
+    fn four(self) -> Option<&'a [SafeSpeed; 4]>;
+}
+
+impl<'a> Rules4<'a> for &'a [SafeSpeed; 4] {
+    #[inline(always)]
+    fn lane(self, k: usize) -> &'a SafeSpeed {
+        &self[k]
+    }
+    #[inline(always)]
+    fn one(self) -> Option<&'a SafeSpeed> {
+        None
+    }
+    #[inline(always)]
+    fn four(self) -> Option<&'a [SafeSpeed; 4]> {
+        Some(self)
+    }
+}
+
+impl<'a> Rules4<'a> for &'a SafeSpeed {
+    #[inline(always)]
+    fn lane(self, _: usize) -> &'a SafeSpeed {
+        self
+    }
+    #[inline(always)]
+    fn one(self) -> Option<&'a SafeSpeed> {
+        Some(self)
+    }
+    #[inline(always)]
+    fn four(self) -> Option<&'a [SafeSpeed; 4]> {
+        None
+    }
+}
+
+/// [`SafeSpeed::cap`] of four vehicles, lane `k` with rule `rules.lane(k)`.
 #[inline(always)]
-pub fn cap4(rules: &[SafeSpeed; 4], x: &Cap4, dt: f64) -> [f64; 4] {
+pub fn cap4<'a>(rules: impl Rules4<'a>, x: &Cap4, dt: f64) -> [f64; 4] {
     if cfg!(lanes4) {
         // SAFETY: `avx` is compiled with the features its instructions need
         // wherever cfg `lanes4` is set
         return unsafe { avx::cap4(rules, x, dt) };
     }
-    std::array::from_fn(|k| rules[k].cap(x.a[k], x.s[k], x.v[k], x.vl[k], dt))
+    std::array::from_fn(|k| rules.lane(k).cap(x.a[k], x.s[k], x.v[k], x.vl[k], dt))
 }
 
 /// Without AVX2 and FMA: never called (cfg `lanes4` is not set).
 #[cfg(not(lanes4))]
 mod avx {
-    use super::{Cap4, SafeSpeed};
+    use super::{Cap4, Rules4};
 
-    pub(super) unsafe fn cap4(_: &[SafeSpeed; 4], _: &Cap4, _: f64) -> [f64; 4] {
+    pub(super) unsafe fn cap4<'a>(_: impl Rules4<'a>, _: &Cap4, _: f64) -> [f64; 4] {
         unreachable!("the four-lane cap without AVX2")
     }
 }
 
 #[cfg(lanes4)]
 mod avx {
-    use super::{Cap4, SafeSpeed};
+    use super::{Cap4, Rules4, SafeSpeed};
     use std::arch::x86_64::*;
 
-    /// The four rules' constants, lane `k` from `rules[k]`: `[s0, k0, k1,
-    /// k2, k3, b]` (the field order of `SafeSpeed`, `repr(C)`), read as
-    /// eight loads and a transposition rather than 24 scalar loads.
+    /// The four rules' constants, lane `k` from `rules.lane(k)`: `[s0, k0,
+    /// k1, k2, k3, b]` (the field order of `SafeSpeed`, `repr(C)`), one
+    /// rule's broadcast, or four read as eight loads and a transposition
+    /// rather than 24 scalar loads.
     #[inline(always)]
-    unsafe fn columns(rules: &[SafeSpeed; 4]) -> [__m256d; 6] {
+    unsafe fn columns<'a>(rules: impl Rules4<'a>) -> [__m256d; 6] {
         const _: () = assert!(std::mem::size_of::<SafeSpeed>() == 48);
+        let rules = match (rules.one(), rules.four()) {
+            (Some(r), _) => {
+                let [k0, k1, k2, k3] = r.k;
+                return [r.min_gap, k0, k1, k2, k3, r.b].map(|c| _mm256_set1_pd(c));
+            }
+            (None, Some(four)) => four,
+            (None, None) => unreachable!("a rule in every lane"),
+        };
         let p = rules.as_ptr() as *const f64;
         // rows [s0 k0 k1 k2] of each rule, transposed
         let (r0, r1, r2, r3) = (
@@ -77,7 +128,7 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn cap4(rules: &[SafeSpeed; 4], x: &Cap4, dt: f64) -> [f64; 4] {
+    pub(super) unsafe fn cap4<'a>(rules: impl Rules4<'a>, x: &Cap4, dt: f64) -> [f64; 4] {
         let load = |a: &[f64; 4]| _mm256_loadu_pd(a.as_ptr());
         let (a, s, v, vl) = (load(&x.a), load(&x.s), load(&x.v), load(&x.vl));
         let dt = _mm256_set1_pd(dt);
@@ -169,10 +220,18 @@ mod tests {
                 refs[3] = SafeSpeed::none();
             }
             let got = cap4(&refs, &x, 0.1);
+            // the first rule broadcast to every lane (a run of one driver)
+            let one = cap4(&refs[0], &x, 0.1);
             for k in 0..4 {
                 let want = refs[k].cap(x.a[k], x.s[k], x.v[k], x.vl[k], 0.1);
                 assert_eq!(got[k].to_bits(), want.to_bits(), "lane {k}: {x:?}");
                 binding += usize::from(want != x.a[k]);
+                let want = refs[0].cap(x.a[k], x.s[k], x.v[k], x.vl[k], 0.1);
+                assert_eq!(
+                    one[k].to_bits(),
+                    want.to_bits(),
+                    "one rule, lane {k}: {x:?}"
+                );
             }
         }
         // both branches of the rule were tried

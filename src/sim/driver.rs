@@ -130,6 +130,7 @@ impl Sim {
     /// [`SafeSpeed::none`] leaves a vehicle's law raw. Default: none.
     pub fn set_safety(&mut self, rules: Vec<SafeSpeed>) {
         self.extras.set_safety(rules);
+        self.renew_runs();
     }
 
     /// Add each vehicle's Ornstein-Uhlenbeck acceleration noise, drawn from

@@ -5,9 +5,9 @@
 use super::bound;
 use super::history::{Delay, Lines};
 use super::pass::Pass;
-use crate::model::fvdm4::{self, Each4, Lanes4, Rows4};
+use crate::model::fvdm4::{self, Each4, Lanes4, Laws4, Rows4};
 use crate::model::safety4::{self, Cap4};
-use crate::model::Model;
+use crate::model::{Model, SafeSpeed};
 
 impl Pass<'_> {
     /// The laws of vehicles `from..` into `a`, in groups of four where the
@@ -23,17 +23,15 @@ impl Pass<'_> {
         let mut i = from;
         if fvdm4::AVAILABLE {
             while i + 4 <= n {
-                match self.law4::<DELAYED, NOISE>(i, lines) {
-                    Some(acc) => {
-                        let acc = if CAP { self.cap4(i, acc) } else { acc };
-                        for (k, acc) in acc.into_iter().enumerate() {
-                            self.a[i + k] = bound(acc, self.a_lo[i + k], self.a_hi[i + k]);
-                        }
-                    }
-                    None => {
-                        for k in i..i + 4 {
-                            self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
-                        }
+                // a group inside a run of one driver reads its parameters once
+                let done = if self.runs[i] >= 4 {
+                    self.group::<DELAYED, CAP, NOISE, true>(i, lines)
+                } else {
+                    self.group::<DELAYED, CAP, NOISE, false>(i, lines)
+                };
+                if !done {
+                    for k in i..i + 4 {
+                        self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
                     }
                 }
                 i += 4;
@@ -42,6 +40,40 @@ impl Pass<'_> {
         for k in i..n {
             self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
         }
+    }
+
+    /// Vehicles `i..i + 4`'s laws, capped and bounded, into `a`, if
+    /// [`Pass::law4`] takes them; with `ONE`, the four are one driver
+    /// (`runs[i] >= 4`).
+    #[inline(always)]
+    fn group<const DELAYED: bool, const CAP: bool, const NOISE: bool, const ONE: bool>(
+        &mut self,
+        i: usize,
+        lines: Option<Lines<'_>>,
+    ) -> bool {
+        let Some(acc) = self.law4::<DELAYED, NOISE, ONE>(i, lines) else {
+            return false;
+        };
+        let acc = if CAP { self.cap4::<ONE>(i, acc) } else { acc };
+        let (lo, hi) = if ONE {
+            ([self.a_lo[i]; 4], [self.a_hi[i]; 4])
+        } else {
+            (four(self.a_lo, i), four(self.a_hi, i))
+        };
+        // `bound`'s first case in every lane, tested without a branch each
+        let mut inside = true;
+        for k in 0..4 {
+            inside &= (acc[k] >= lo[k]) & (acc[k] <= hi[k]);
+        }
+        let a = &mut self.a[i..i + 4];
+        if inside {
+            a.copy_from_slice(&acc);
+        } else {
+            for k in 0..4 {
+                a[k] = bound(acc[k], lo[k], hi[k]);
+            }
+        }
+        true
     }
 
     /// Vehicle `k`'s law, with `CAP` capped by its safety rule, bounded.
@@ -56,41 +88,76 @@ impl Pass<'_> {
         bound(acc, self.a_lo[k], self.a_hi[k])
     }
 
-    /// [`Pass::cap`] of vehicles `i..i + 4` with raw laws `a`. The rules
-    /// judge the present `h`, `v` and `dv`, which the laws run before any
-    /// update leaves as they are (docs/safety.md, "What the rule sees").
+    /// [`Pass::cap`] of vehicles `i..i + 4` with raw laws `a` (with `ONE`,
+    /// one driver's rule and leader length). The rules judge the present
+    /// `h`, `v` and `dv`, which the laws run before any update leaves as
+    /// they are (docs/safety.md, "What the rule sees").
     #[inline(always)]
-    fn cap4(&self, i: usize, a: [f64; 4]) -> [f64; 4] {
+    fn cap4<const ONE: bool>(&self, i: usize, a: [f64; 4]) -> [f64; 4] {
         let (h, v, dv) = (four(self.h, i), four(self.v, i), four(self.dv, i));
-        let ll = four(self.leader_len, i);
+        let ll = if ONE {
+            [self.leader_len[i]; 4]
+        } else {
+            four(self.leader_len, i)
+        };
         let x = Cap4 {
             a,
             s: std::array::from_fn(|k| h[k] - ll[k]),
             v,
             vl: std::array::from_fn(|k| v[k] + dv[k]),
         };
-        let rules = self.safety[i..i + 4].try_into().expect("four");
+        if ONE {
+            return safety4::cap4(&self.safety[i], &x, self.dt);
+        }
+        let rules: &[SafeSpeed; 4] = self.safety[i..i + 4].try_into().expect("four");
         safety4::cap4(rules, &x, self.dt)
     }
 
     /// [`Pass::raw_law`] of vehicles `i..i + 4` at once, if all four are
     /// FVDM drivers whose exponentials take the fast path; `None` otherwise.
+    /// With `ONE`, the four are one driver: its law, constant and delay.
     #[inline(always)]
-    fn law4<const DELAYED: bool, const NOISE: bool>(
+    fn law4<const DELAYED: bool, const NOISE: bool, const ONE: bool>(
         &self,
         i: usize,
         lines: Option<Lines<'_>>,
     ) -> Option<[f64; 4]> {
-        let laws = match &self.model[i..i + 4] {
-            [Model::Fvdm(a), Model::Fvdm(b), Model::Fvdm(c), Model::Fvdm(d)] => [a, b, c, d],
-            _ => return None,
-        };
-        // borrowed, not copied by `four`: a copy costs 3 % more instructions
-        let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
+        let mut acc = if ONE {
+            let Model::Fvdm(law) = &self.model[i] else {
+                return None;
+            };
+            self.inputs4::<DELAYED, true>(law, i, lines, &[self.constant_behind[i]; 4])
+        } else {
+            let laws = match &self.model[i..i + 4] {
+                [Model::Fvdm(a), Model::Fvdm(b), Model::Fvdm(c), Model::Fvdm(d)] => [a, b, c, d],
+                _ => return None,
+            };
+            // borrowed, not copied by `four`: a copy costs 3 % more instructions
+            let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
+            self.inputs4::<DELAYED, false>(laws, i, lines, offset)
+        }?;
+        if NOISE {
+            for (k, acc) in acc.iter_mut().enumerate() {
+                *acc += self.xi[i + k];
+            }
+        }
+        Some(acc)
+    }
+
+    /// [`Pass::law4`]'s laws `laws` from the four vehicles' (delayed)
+    /// inputs; with `ONE`, all of vehicle `i`'s delay.
+    #[inline(always)]
+    fn inputs4<'l, const DELAYED: bool, const ONE: bool>(
+        &self,
+        laws: impl Laws4<'l>,
+        i: usize,
+        lines: Option<Lines<'_>>,
+        offset: &[f64; 4],
+    ) -> Option<[f64; 4]> {
         let d = self.delay[i];
-        let acc = match lines {
+        match lines {
             // one delay for the four (one kind of driver), so one pair of rows
-            Some(hs) if DELAYED && self.delay[i + 1..i + 4].iter().all(|e| *e == d) => {
+            Some(hs) if DELAYED && (ONE || self.delay[i + 1..i + 4].iter().all(|e| *e == d)) => {
                 let a = hs.four(d.steps, i);
                 let b = (d.frac != 0.0).then(|| (hs.four(d.steps + 1, i), d.frac));
                 fvdm4::accel4_rows(laws, Rows4 { a, b, offset })
@@ -112,14 +179,7 @@ impl Pass<'_> {
                 };
                 fvdm4::accel4(laws, &x)
             }
-        };
-        let mut acc = acc?;
-        if NOISE {
-            for (k, acc) in acc.iter_mut().enumerate() {
-                *acc += self.xi[i + k];
-            }
         }
-        Some(acc)
     }
 }
 
@@ -133,7 +193,7 @@ fn four(x: &[f64], i: usize) -> [f64; 4] {
 mod tests {
     use super::super::tests::ring_of;
     use super::super::{bound, Kind, Sim, VehicleSpec};
-    use crate::model::{Fvdm, Idm, Model};
+    use crate::model::{Fvdm, Idm, Model, SafeSpeed};
 
     const LAW: Fvdm = crate::model::TEST_LAW;
     const IDM: Idm = Idm {
@@ -147,7 +207,7 @@ mod tests {
 
     /// Every vehicle's law as the scalar loop computes it, from the state
     /// and delay lines the next step reads.
-    fn scalar_laws(sim: &Sim) -> Vec<f64> {
+    fn scalar_laws(sim: &Sim, capped: &mut usize) -> Vec<f64> {
         (0..sim.n)
             .map(|i| {
                 let (h, v, dv) = match &sim.hist {
@@ -156,7 +216,13 @@ mod tests {
                 };
                 let s = h - sim.leader_len[i];
                 let a = sim.model[i].accel_with(h, s, v, dv, sim.v_star[i], sim.constant_behind[i]);
-                bound(a, sim.a_lo[i], sim.a_hi[i])
+                // the rule judges the present state
+                let (h, v, dv) = (sim.h[i], sim.v[i], sim.dv[i]);
+                let c = sim
+                    .safety_of(i)
+                    .cap(a, h - sim.leader_len[i], v, v + dv, sim.dt);
+                *capped += usize::from(c != a);
+                bound(c, sim.a_lo[i], sim.a_hi[i])
             })
             .collect()
     }
@@ -187,19 +253,33 @@ mod tests {
                     model,
                     tau,
                     length: 4.0,
-                    accel_min: if i % 3 == 0 { -3.0 } else { f64::NEG_INFINITY },
+                    accel_min: if i >= 20 && i % 3 == 0 {
+                        -3.0
+                    } else {
+                        f64::NEG_INFINITY
+                    },
                     accel_max: f64::INFINITY,
                     x0: base.x[i],
                     v0: base.v[i],
                 }
             })
             .collect();
-        for specs in [
-            specs.clone(),
-            specs
-                .iter()
-                .map(|s| VehicleSpec { tau: 0.0, ..*s })
-                .collect(),
+        let undelayed: Vec<VehicleSpec> = specs
+            .iter()
+            .map(|s| VehicleSpec { tau: 0.0, ..*s })
+            .collect();
+        // the first twenty one driver (groups of one driver's parameters,
+        // `runs`), with and without safety rules (one for those twenty,
+        // others of their own after)
+        let rule = |i: usize| match i {
+            0..=19 => SafeSpeed::new(3.0, 3.0, 2.0, 0.25, 0.1),
+            _ => SafeSpeed::new(2.0 + 0.1 * (i % 4) as f64, 3.0, 2.0, 0.3, 0.1),
+        };
+        for (specs, safety) in [
+            (specs.clone(), false),
+            (undelayed.clone(), false),
+            (specs, true),
+            (undelayed, true),
         ] {
             let mut sim = Sim::new(
                 super::super::Topology::Ring {
@@ -210,13 +290,20 @@ mod tests {
                 super::super::UpdateRule::Ballistic,
                 crate::model::VStarSource::MeanSpeed,
             );
+            if safety {
+                sim.set_safety((0..61).map(rule).collect());
+            }
+            assert!(sim.runs[0] >= 4 && sim.runs[16] == 4 && sim.runs[20] < 4);
+            let mut capped = 0;
             for _ in 0..3000 {
-                let want = scalar_laws(&sim);
+                let want = scalar_laws(&sim, &mut capped);
                 sim.step();
                 for (i, w) in want.iter().enumerate() {
                     assert_eq!(sim.a[i].to_bits(), w.to_bits(), "vehicle {i} at {}", sim.t);
                 }
             }
+            // the rules bound (or, without, never did)
+            assert_eq!(capped > 1000, safety, "{capped} laws capped");
         }
     }
 }

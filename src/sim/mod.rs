@@ -20,6 +20,7 @@ mod parallel;
 mod pass;
 pub mod road;
 pub mod run;
+mod runs;
 mod state;
 mod vstar;
 
@@ -108,6 +109,8 @@ pub struct Sim {
     external: external::External,
     /// Chunks a step of a large road is split into (`set_threads`).
     threads: usize,
+    /// Runs of one kind of driver (`runs`), renewed with the safety rules.
+    runs: Vec<u8>,
 }
 
 impl Sim {
@@ -173,8 +176,10 @@ impl Sim {
             extras: driver::Extras::off(n),
             external: external::External::new(&vehicles),
             threads: 1,
+            runs: Vec::new(),
             topology,
         };
+        sim.renew_runs();
         sim.perceive();
         if let Some(hist) = sim.hist.as_mut() {
             hist.fill(&sim.h, &sim.v, &sim.dv);
@@ -245,6 +250,18 @@ impl Sim {
         self.state().position(i)
     }
 
+    /// [`runs::runs`] of the present drivers.
+    fn renew_runs(&mut self) {
+        self.runs = runs::runs(self.n, |i| runs::Driver {
+            model: &self.model[i],
+            constant: self.constant_behind[i],
+            delay: self.delay[i],
+            bounds: (self.a_lo[i], self.a_hi[i]),
+            leader_len: self.leader_len[i],
+            safety: &self.extras.safety[i],
+        });
+    }
+
     /// Headways and speed differences of the current state, and collision
     /// bookkeeping. Runs once per step.
     fn perceive(&mut self) {
@@ -300,6 +317,7 @@ impl Sim {
             extras,
             external,
             threads,
+            runs,
             ..
         } = self;
         let (x, v, a, h, dv) = (
@@ -335,6 +353,7 @@ impl Sim {
             a_hi,
             safety: &extras.safety[..n],
             xi: &extras.xi[..n],
+            runs: &runs[..n],
             v_star,
             dt,
         };

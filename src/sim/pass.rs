@@ -25,6 +25,8 @@ pub(super) struct Pass<'a> {
     /// Each vehicle's safety rule and current noise term (`driver`).
     pub(super) safety: &'a [SafeSpeed],
     pub(super) xi: &'a [f64],
+    /// Runs of one kind of driver (sim/runs.rs).
+    pub(super) runs: &'a [u8],
     pub(super) v_star: &'a [f64],
     pub(super) dt: f64,
 }
@@ -182,6 +184,7 @@ impl<'a> Pass<'a> {
             a_hi: &self.a_hi[at..to],
             safety: &self.safety[at..to],
             xi: &self.xi[at..to],
+            runs: &self.runs[at..to],
             v_star: &self.v_star[at..to],
             dt: self.dt,
         };

@@ -1,0 +1,126 @@
+//! Runs of one kind of driver (docs/architecture.md, "Runs of one
+//! driver"): `runs[i]` counts the vehicles from `i` on (at most 255) whose
+//! FVDM law, law constant, delay, bounds, leader length and safety rule are
+//! vehicle `i`'s to the bit. A group of four inside a run reads one
+//! vehicle's parameters, broadcast to the lanes, instead of gathering four
+//! (the same values, so the same bits): three of every four vehicles' 104
+//! bytes of law, constant, delay, bounds and leader length, and 48 of
+//! safety rule, are no longer read.
+
+use super::Delay;
+use crate::model::{Model, SafeSpeed};
+
+/// What a vehicle's law pass reads besides its state, as bits.
+type Key = [u64; 18];
+
+/// One vehicle's parameters for [`runs`].
+pub(super) struct Driver<'a> {
+    pub model: &'a Model,
+    pub constant: f64,
+    pub delay: Delay,
+    pub bounds: (f64, f64),
+    pub leader_len: f64,
+    pub safety: &'a SafeSpeed,
+}
+
+/// The key of an FVDM driver; `None` for any other law (never grouped).
+fn key(d: &Driver<'_>) -> Option<Key> {
+    let Model::Fvdm(f) = d.model else {
+        return None;
+    };
+    let mut k = [0; 18];
+    let law = [f.alpha, f.beta, f.v0, f.m, f.bf, f.bc];
+    let rest = [
+        d.constant,
+        d.delay.frac,
+        d.bounds.0,
+        d.bounds.1,
+        d.leader_len,
+    ];
+    for (k, x) in k.iter_mut().zip(law.iter().chain(&rest)) {
+        *k = x.to_bits();
+    }
+    k[11] = d.delay.steps as u64;
+    k[12..].copy_from_slice(&d.safety.bits());
+    Some(k)
+}
+
+/// `runs[i]` for vehicles `0..n`, vehicle `i` described by `driver(i)`.
+pub(super) fn runs<'a>(n: usize, driver: impl Fn(usize) -> Driver<'a>) -> Vec<u8> {
+    let mut runs = vec![1u8; n];
+    let mut next = n.checked_sub(1).and_then(|j| key(&driver(j)));
+    for i in (0..n.saturating_sub(1)).rev() {
+        let me = key(&driver(i));
+        if me.is_some() && me == next {
+            runs[i] = runs[i + 1].saturating_add(1);
+        }
+        next = me;
+    }
+    runs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::TEST_LAW;
+
+    fn driver<'a>(model: &'a Model, tau_steps: usize, safety: &'a SafeSpeed) -> Driver<'a> {
+        Driver {
+            model,
+            constant: 0.5,
+            delay: Delay {
+                steps: tau_steps,
+                frac: 0.0,
+            },
+            bounds: (-9.0, f64::INFINITY),
+            leader_len: 4.5,
+            safety,
+        }
+    }
+
+    #[test]
+    fn a_run_ends_where_any_parameter_changes() {
+        let law = Model::Fvdm(TEST_LAW);
+        let other = Model::Fvdm(crate::model::Fvdm {
+            v0: TEST_LAW.v0 + 1.0,
+            ..TEST_LAW
+        });
+        let (off, on) = (SafeSpeed::none(), SafeSpeed::new(3.0, 3.0, 2.0, 0.5, 0.1));
+        let idm = Model::Idm(crate::model::Idm {
+            v0: 15.0,
+            t: 1.2,
+            a: 1.0,
+            b: 1.5,
+            s0: 2.0,
+            delta: 4.0,
+        });
+        // 0-2 one driver; 3 another delay; 4-5 another rule; 6 another
+        // law; 7-8 IDM (never a run); 9-10 the first driver again
+        let ds = [
+            driver(&law, 2, &off),
+            driver(&law, 2, &off),
+            driver(&law, 2, &off),
+            driver(&law, 3, &off),
+            driver(&law, 2, &on),
+            driver(&law, 2, &on),
+            driver(&other, 2, &on),
+            driver(&idm, 2, &on),
+            driver(&idm, 2, &on),
+            driver(&law, 2, &off),
+            driver(&law, 2, &off),
+        ];
+        let got = runs(ds.len(), |i| Driver { ..ds[i] });
+        assert_eq!(got, [3, 2, 1, 1, 2, 1, 1, 1, 1, 2, 1]);
+        assert!(runs(0, |i| Driver { ..ds[i] }).is_empty());
+    }
+
+    #[test]
+    fn a_long_run_saturates() {
+        let (law, off) = (Model::Fvdm(TEST_LAW), SafeSpeed::none());
+        let got = runs(600, |_| driver(&law, 2, &off));
+        assert_eq!(got[0], 255);
+        assert_eq!(got[600 - 255], 255);
+        assert_eq!(got[599], 1);
+        assert_eq!(got[590], 10);
+    }
+}

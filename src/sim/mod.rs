@@ -22,6 +22,7 @@ pub mod road;
 pub mod run;
 mod runs;
 mod state;
+mod update4;
 mod vstar;
 
 pub use driver::Noise;

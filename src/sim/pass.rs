@@ -6,7 +6,7 @@ use super::driver::capped;
 use super::external::External;
 use super::history::Lines;
 use super::road::{self, check_collision};
-use super::{integrate, lanes, Collision, Delay, History, UpdateRule};
+use super::{integrate, lanes, update4, Collision, Delay, History, UpdateRule};
 use crate::model::{Model, SafeSpeed};
 
 /// The slices one step works on.
@@ -287,7 +287,28 @@ impl<'a> Pass<'a> {
         if first == 0 {
             update_at::<BALLISTIC>([x, v], a, self.dt, 0);
         }
-        for i in 1..n {
+        let mut from = 1;
+        if BALLISTIC && n > 1 {
+            let rows = hist
+                .as_deref_mut()
+                .filter(|_| DELAYED)
+                .map(|hs| hs.row_mut(slot));
+            let u = update4::Updates {
+                x: &mut *x,
+                v: &mut *v,
+                a,
+                h: &mut *h,
+                dv: &mut *dv,
+                leader_len: ll,
+                in_collision: &mut *in_collision,
+                collisions: &mut *hits.collisions,
+                rows,
+                t_new: hits.t_new,
+                dt: self.dt,
+            };
+            from = update4::ballistic(u, 1);
+        }
+        for i in from..n {
             update_at::<BALLISTIC>([x, v], a, self.dt, i);
             let (hi, dvi) = road::sense(x, v, i);
             // read before the collision check's call, which may push

@@ -1,0 +1,241 @@
+//! The ballistic update pass four vehicles at a time, on x86-64 with AVX2
+//! (docs/architecture.md, "Updates four at a time"): each lane performs
+//! the scalar pass's operations in its order, `integrate::ballistic_to`,
+//! `road::sense`, `road::check_collision`'s test and the delay line's
+//! entry, so every value is the scalar pass's to the last bit (tested).
+//! Elsewhere, and for Euler's rule, the scalar pass does it all.
+
+use super::road::check_collision;
+use super::Collision;
+
+/// What the update pass reads and writes, every vehicle's (unread by a
+/// build without AVX2).
+#[cfg_attr(not(lanes4), allow(dead_code))]
+pub(super) struct Updates<'u> {
+    pub x: &'u mut [f64],
+    pub v: &'u mut [f64],
+    pub a: &'u [f64],
+    pub h: &'u mut [f64],
+    pub dv: &'u mut [f64],
+    pub leader_len: &'u [f64],
+    pub in_collision: &'u mut [bool],
+    pub collisions: &'u mut Vec<Collision>,
+    /// The delay lines' next entries (`History::row_mut`), if any.
+    pub rows: Option<&'u mut [[f64; 3]]>,
+    pub t_new: f64,
+    pub dt: f64,
+}
+
+/// The ballistic updates of vehicles `from..`, four at a time while four
+/// are left, each with its new headway, speed difference, collision check
+/// and delay-line entry; `from >= 1`, vehicle `from - 1` already updated.
+/// Returns the first vehicle not done, for the scalar pass.
+#[inline(always)]
+pub(super) fn ballistic(u: Updates<'_>, from: usize) -> usize {
+    if cfg!(lanes4) {
+        // SAFETY: `avx` is compiled with the features its instructions need
+        // wherever cfg `lanes4` is set
+        return unsafe { avx::ballistic(u, from) };
+    }
+    from
+}
+
+/// Whether any of vehicles `i..i + 4`'s overlap differs from its last
+/// check's, `hit` having lane `k`'s in bit `k`: each bit moved to its own
+/// byte by one multiplication, against the four flags read as one word.
+#[cfg_attr(not(lanes4), allow(dead_code))]
+#[inline(always)]
+fn changed4(in_collision: &[bool], i: usize, hit: i32) -> bool {
+    let w = &in_collision[i..i + 4];
+    let was = u32::from_le_bytes([w[0] as u8, w[1] as u8, w[2] as u8, w[3] as u8]);
+    (hit as u32).wrapping_mul(0x0020_4081) & 0x0101_0101 != was
+}
+
+/// The collision checks of vehicles `i..i + 4` with new headways `h`, in
+/// lane order, so that collisions are recorded in vehicle order.
+#[cfg_attr(not(lanes4), allow(dead_code))]
+#[inline(never)]
+fn check4(u: &mut Updates<'_>, i: usize, h: [f64; 4]) {
+    let n = u.x.len();
+    for (k, &h) in h.iter().enumerate() {
+        let (ll, was) = (u.leader_len[i + k], &mut u.in_collision[i + k]);
+        check_collision(ll, was, u.collisions, n, i + k, h, u.t_new);
+    }
+}
+
+/// Without AVX2: never called (cfg `lanes4` is not set).
+#[cfg(not(lanes4))]
+mod avx {
+    pub(super) unsafe fn ballistic(_: super::Updates<'_>, from: usize) -> usize {
+        from
+    }
+}
+
+#[cfg(lanes4)]
+mod avx {
+    use super::{changed4, check4, Updates};
+    use std::arch::x86_64::*;
+
+    /// Four vehicles' `[h, v, dv]` entries, as the delay line keeps them:
+    /// `[h0 v0 dv0 h1] [v1 dv1 h2 v2] [dv2 h3 v3 dv3]`.
+    #[inline(always)]
+    unsafe fn store_rows(rows: &mut [[f64; 3]; 4], h: __m256d, v: __m256d, dv: __m256d) {
+        let p = rows.as_mut_ptr() as *mut f64;
+        // [h0 v0 h2 v2], [dv0 h1 dv2 h3], [v1 dv1 v3 dv3]
+        let hv = _mm256_unpacklo_pd(h, v);
+        let dh = _mm256_blend_pd::<0b1010>(dv, h);
+        let vd = _mm256_unpackhi_pd(v, dv);
+        _mm256_storeu_pd(p, _mm256_permute2f128_pd::<0x20>(hv, dh));
+        _mm256_storeu_pd(p.add(4), _mm256_blend_pd::<0b1100>(vd, hv));
+        _mm256_storeu_pd(p.add(8), _mm256_permute2f128_pd::<0x31>(dh, vd));
+    }
+
+    /// Each lane's leader's value: lane `k - 1`'s of `y`, lane 0 the last
+    /// lane of the group before, `last`.
+    #[inline(always)]
+    unsafe fn leaders(y: __m256d, last: __m256d) -> __m256d {
+        const BACK: i32 = 0b10_01_00_11;
+        _mm256_blend_pd::<0b0001>(
+            _mm256_permute4x64_pd::<BACK>(y),
+            _mm256_permute4x64_pd::<BACK>(last),
+        )
+    }
+
+    #[inline(always)]
+    pub(super) unsafe fn ballistic(mut u: Updates<'_>, from: usize) -> usize {
+        let n = u.x.len();
+        let (dt, zero) = (_mm256_set1_pd(u.dt), _mm256_setzero_pd());
+        let load = |s: &[f64], i: usize| _mm256_loadu_pd(s[i..i + 4].as_ptr());
+        // lane 3 of the group before the first: its leader, already updated
+        let (mut last_x, mut last_v) =
+            (_mm256_set1_pd(u.x[from - 1]), _mm256_set1_pd(u.v[from - 1]));
+        let mut i = from;
+        while i + 4 <= n {
+            let (x, v, a) = (load(u.x, i), load(u.v, i), load(u.a, i));
+            // integrate::ballistic_to, its operations in order
+            let v1 = _mm256_add_pd(v, _mm256_mul_pd(a, dt));
+            let moved = _mm256_add_pd(
+                _mm256_add_pd(x, _mm256_mul_pd(v, dt)),
+                _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.5), a), dt), dt),
+            );
+            let stop = _mm256_cmp_pd::<_CMP_LT_OQ>(v1, zero);
+            let (x1, v1) = if _mm256_movemask_pd(stop) == 0 {
+                (moved, v1)
+            } else {
+                // stops within the step: x - v v / (2 a)
+                let two_a = _mm256_mul_pd(_mm256_set1_pd(2.0), a);
+                let stopped = _mm256_sub_pd(x, _mm256_div_pd(_mm256_mul_pd(v, v), two_a));
+                (
+                    _mm256_blendv_pd(moved, stopped, stop),
+                    _mm256_blendv_pd(v1, zero, stop),
+                )
+            };
+            _mm256_storeu_pd(u.x[i..i + 4].as_mut_ptr(), x1);
+            _mm256_storeu_pd(u.v[i..i + 4].as_mut_ptr(), v1);
+            // road::sense from the updated leaders
+            let h = _mm256_sub_pd(leaders(x1, last_x), x1);
+            let dv = _mm256_sub_pd(leaders(v1, last_v), v1);
+            _mm256_storeu_pd(u.h[i..i + 4].as_mut_ptr(), h);
+            _mm256_storeu_pd(u.dv[i..i + 4].as_mut_ptr(), dv);
+            let hit = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(h, load(u.leader_len, i)));
+            if changed4(u.in_collision, i, hit) {
+                let mut hs = [0.0; 4];
+                _mm256_storeu_pd(hs.as_mut_ptr(), h);
+                check4(&mut u, i, hs);
+            }
+            if let Some(rows) = u.rows.as_deref_mut() {
+                let rows: &mut [[f64; 3]; 4] = (&mut rows[i..i + 4]).try_into().expect("four");
+                store_rows(rows, h, v1, dv);
+            }
+            (last_x, last_v) = (x1, v1);
+            i += 4;
+        }
+        i
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::integrate::ballistic_to;
+    use super::super::road::{check_collision, sense};
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// A random road of `n` vehicles: headways around the leader length,
+    /// some overlapping, accelerations that stop some vehicles within the
+    /// step, and random overlap flags from the last check.
+    fn road(rng: &mut impl Rng, n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<bool>) {
+        let mut x = vec![0.0; n];
+        for i in 1..n {
+            x[i] = x[i - 1] - rng.random_range(2.0..9.0);
+        }
+        let v = (0..n).map(|_| rng.random_range(0.0..3.0)).collect();
+        let a = (0..n).map(|_| rng.random_range(-40.0..10.0)).collect();
+        let was = (0..n).map(|_| rng.random::<bool>()).collect();
+        (x, v, a, was)
+    }
+
+    #[test]
+    fn four_at_a_time_is_the_scalar_pass() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let (dt, t_new) = (0.1, 3.0);
+        let (mut stops, mut events) = (0, 0);
+        for n in [2, 5, 9, 30, 31, 64, 65] {
+            for _ in 0..300 {
+                let (x0, v0, a, was0) = road(&mut rng, n);
+                let ll = vec![4.5; n];
+                // the scalar pass: vehicles 1.. after vehicle 0's update
+                let (mut x, mut v, mut was) = (x0.clone(), v0.clone(), was0.clone());
+                let (mut h, mut dv) = (vec![0.0; n], vec![0.0; n]);
+                let (mut rows, mut hits) = (vec![[0.0; 3]; n], Vec::new());
+                for i in 0..n {
+                    (x[i], v[i]) = ballistic_to(x[i], v[i], a[i], v[i] + a[i] * dt, dt);
+                    if i == 0 {
+                        continue;
+                    }
+                    (h[i], dv[i]) = sense(&x, &v, i);
+                    check_collision(ll[i], &mut was[i], &mut hits, n, i, h[i], t_new);
+                    rows[i] = [h[i], v[i], dv[i]];
+                }
+                stops += v.iter().filter(|&&v| v == 0.0).count();
+                events += hits.len();
+                // the four-lane pass, vehicle 0 updated first
+                let (mut x4, mut v4, mut was4) = (x0.clone(), v0.clone(), was0.clone());
+                (x4[0], v4[0]) = ballistic_to(x4[0], v4[0], a[0], v4[0] + a[0] * dt, dt);
+                let (mut h4, mut dv4) = (vec![0.0; n], vec![0.0; n]);
+                let (mut rows4, mut hits4) = (vec![[0.0; 3]; n], Vec::new());
+                let u = Updates {
+                    x: &mut x4,
+                    v: &mut v4,
+                    a: &a,
+                    h: &mut h4,
+                    dv: &mut dv4,
+                    leader_len: &ll,
+                    in_collision: &mut was4,
+                    collisions: &mut hits4,
+                    rows: Some(&mut rows4),
+                    t_new,
+                    dt,
+                };
+                let done = ballistic(u, 1);
+                assert_eq!(done, if cfg!(lanes4) { 1 + (n - 1) / 4 * 4 } else { 1 });
+                // the scalar pass's rows past `done` are not the vector's
+                let bits = |s: &[f64]| s[..done].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&x4), bits(&x));
+                assert_eq!(bits(&v4), bits(&v));
+                assert_eq!(bits(&h4), bits(&h));
+                assert_eq!(bits(&dv4), bits(&dv));
+                assert_eq!(was4[..done], was[..done]);
+                assert_eq!(rows4[..done], rows[..done]);
+                let before = |c: &&Collision| c.follower < done;
+                let hits: Vec<_> = hits.iter().filter(before).collect();
+                assert_eq!(hits4.iter().collect::<Vec<_>>(), hits);
+            }
+        }
+        // vehicles stopped within the step and collisions both met
+        assert!(
+            stops > 1000 && events > 1000,
+            "{stops} stops, {events} collisions"
+        );
+    }
+}

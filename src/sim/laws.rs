@@ -23,22 +23,37 @@ impl Pass<'_> {
         let mut i = from;
         if fvdm4::AVAILABLE {
             while i + 4 <= n {
-                // a group inside a run of one driver reads its parameters once
-                let done = if self.runs[i] >= 4 {
-                    self.group::<DELAYED, CAP, NOISE, true>(i, lines)
-                } else {
-                    self.group::<DELAYED, CAP, NOISE, false>(i, lines)
-                };
-                if !done {
+                if !self.group_any::<DELAYED, CAP, NOISE>(i, lines) {
                     for k in i..i + 4 {
                         self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
                     }
                 }
                 i += 4;
             }
+            // the last four again rather than one at a time: a law reads
+            // only its vehicle's inputs, so one done twice writes its value
+            // again
+            if i < n && n - from >= 4 && self.group_any::<DELAYED, CAP, NOISE>(n - 4, lines) {
+                i = n;
+            }
         }
         for k in i..n {
             self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
+        }
+    }
+
+    /// [`Pass::group`] of vehicles `i..i + 4`, one driver's parameters read
+    /// once where they are a run of one driver.
+    #[inline(always)]
+    fn group_any<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+        &mut self,
+        i: usize,
+        lines: Option<Lines<'_>>,
+    ) -> bool {
+        if self.runs[i] >= 4 {
+            self.group::<DELAYED, CAP, NOISE, true>(i, lines)
+        } else {
+            self.group::<DELAYED, CAP, NOISE, false>(i, lines)
         }
     }
 

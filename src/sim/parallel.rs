@@ -8,7 +8,7 @@
 use super::history::Lines;
 use super::pass::{dispatch, Hits, Pass, Variant};
 use super::road::{check_collision, sense};
-use super::{Collision, History, UpdateRule};
+use super::{update4, Collision, History, UpdateRule};
 
 /// Fewest vehicles a threaded step splits: below, one thread is faster
 /// than the handing over (about 10 microseconds a step).
@@ -89,7 +89,11 @@ fn drive<const DELAYED: bool, const BALLISTIC: bool, const CAP: bool, const NOIS
     if parts <= 1 {
         let n = pass.x.len();
         pass.laws::<DELAYED, CAP, NOISE>(first, lines);
-        for i in first..n {
+        let mut from = first;
+        if BALLISTIC {
+            from = update4::positions([&mut *pass.x, &mut *pass.v], pass.a, pass.dt, first);
+        }
+        for i in from..n {
             pass.update::<BALLISTIC>(i);
         }
         return;
@@ -174,7 +178,19 @@ impl Sense<'_> {
         } = chunk;
         let (x, v, n) = (self.x, self.v, self.x.len());
         let mut hits = Vec::new();
-        for j in usize::from(base == 0)..h.len() {
+        let out = update4::Sensed {
+            h: &mut *h,
+            dv: &mut *dv,
+            leader_len: &self.leader_len[base..],
+            in_collision: &mut *was,
+            collisions: &mut hits,
+            rows: row.as_deref_mut(),
+            base,
+            n,
+            t_new: self.t,
+        };
+        let from = update4::headways([x, v], out, usize::from(base == 0));
+        for j in from..h.len() {
             let i = base + j;
             let (hi, dvi) = sense(x, v, i);
             h[j] = hi;

@@ -293,17 +293,22 @@ impl<'a> Pass<'a> {
                 .as_deref_mut()
                 .filter(|_| DELAYED)
                 .map(|hs| hs.row_mut(slot));
-            let u = update4::Updates {
-                x: &mut *x,
-                v: &mut *v,
-                a,
+            let out = update4::Sensed {
                 h: &mut *h,
                 dv: &mut *dv,
                 leader_len: ll,
                 in_collision: &mut *in_collision,
                 collisions: &mut *hits.collisions,
                 rows,
+                base: 0,
+                n,
                 t_new: hits.t_new,
+            };
+            let u = update4::Updates {
+                x: &mut *x,
+                v: &mut *v,
+                a,
+                out,
                 dt: self.dt,
             };
             from = update4::ballistic(u, 1);

@@ -8,21 +8,30 @@
 use super::road::check_collision;
 use super::Collision;
 
-/// What the update pass reads and writes, every vehicle's (unread by a
-/// build without AVX2).
+/// Where new headways go: vehicles `base..` of a road of `n`, indexed from
+/// `base` (the whole road: `base` 0), as `road::sense` and
+/// `road::check_collision` write them, and their delay-line entries
+/// (`History::row_mut`), if any. Unread by a build without AVX2.
+#[cfg_attr(not(lanes4), allow(dead_code))]
+pub(super) struct Sensed<'s> {
+    pub h: &'s mut [f64],
+    pub dv: &'s mut [f64],
+    pub leader_len: &'s [f64],
+    pub in_collision: &'s mut [bool],
+    pub collisions: &'s mut Vec<Collision>,
+    pub rows: Option<&'s mut [[f64; 3]]>,
+    pub base: usize,
+    pub n: usize,
+    pub t_new: f64,
+}
+
+/// What the fused update pass reads and writes, every vehicle's.
 #[cfg_attr(not(lanes4), allow(dead_code))]
 pub(super) struct Updates<'u> {
     pub x: &'u mut [f64],
     pub v: &'u mut [f64],
     pub a: &'u [f64],
-    pub h: &'u mut [f64],
-    pub dv: &'u mut [f64],
-    pub leader_len: &'u [f64],
-    pub in_collision: &'u mut [bool],
-    pub collisions: &'u mut Vec<Collision>,
-    /// The delay lines' next entries (`History::row_mut`), if any.
-    pub rows: Option<&'u mut [[f64; 3]]>,
-    pub t_new: f64,
+    pub out: Sensed<'u>,
     pub dt: f64,
 }
 
@@ -40,41 +49,85 @@ pub(super) fn ballistic(u: Updates<'_>, from: usize) -> usize {
     from
 }
 
-/// Whether any of vehicles `i..i + 4`'s overlap differs from its last
+/// The ballistic updates of vehicles `from..` of `[x, v]` with
+/// accelerations `a`, alone (a threaded step's first pass), four at a time;
+/// returns the first vehicle not done.
+#[inline(always)]
+pub(super) fn positions([x, v]: [&mut [f64]; 2], a: &[f64], dt: f64, from: usize) -> usize {
+    if cfg!(lanes4) {
+        // SAFETY: as in `ballistic`
+        return unsafe { avx::positions([x, v], a, dt, from) };
+    }
+    from
+}
+
+/// The new headways of `out`'s vehicles from its index `from` on (`base +
+/// from >= 1`) from every vehicle's new `x` and `v` (a threaded step's
+/// second pass), four at a time; returns the first index not done.
+#[inline(always)]
+pub(super) fn headways([x, v]: [&[f64]; 2], out: Sensed<'_>, from: usize) -> usize {
+    if cfg!(lanes4) {
+        // SAFETY: as in `ballistic`
+        return unsafe { avx::headways([x, v], out, from) };
+    }
+    from
+}
+
+/// Whether any of vehicles `j..j + 4`'s overlap differs from its last
 /// check's, `hit` having lane `k`'s in bit `k`: each bit moved to its own
 /// byte by one multiplication, against the four flags read as one word.
 #[cfg_attr(not(lanes4), allow(dead_code))]
 #[inline(always)]
-fn changed4(in_collision: &[bool], i: usize, hit: i32) -> bool {
-    let w = &in_collision[i..i + 4];
+fn changed4(in_collision: &[bool], j: usize, hit: i32) -> bool {
+    let w = &in_collision[j..j + 4];
     let was = u32::from_le_bytes([w[0] as u8, w[1] as u8, w[2] as u8, w[3] as u8]);
     (hit as u32).wrapping_mul(0x0020_4081) & 0x0101_0101 != was
 }
 
-/// The collision checks of vehicles `i..i + 4` with new headways `h`, in
-/// lane order, so that collisions are recorded in vehicle order.
+/// The collision checks of `out`'s vehicles `j..j + 4` with new headways
+/// `h`, in lane order, so that collisions are recorded in vehicle order.
 #[cfg_attr(not(lanes4), allow(dead_code))]
 #[inline(never)]
-fn check4(u: &mut Updates<'_>, i: usize, h: [f64; 4]) {
-    let n = u.x.len();
+fn check4(out: &mut Sensed<'_>, j: usize, h: [f64; 4]) {
     for (k, &h) in h.iter().enumerate() {
-        let (ll, was) = (u.leader_len[i + k], &mut u.in_collision[i + k]);
-        check_collision(ll, was, u.collisions, n, i + k, h, u.t_new);
+        let (ll, was) = (out.leader_len[j + k], &mut out.in_collision[j + k]);
+        let i = out.base + j + k;
+        check_collision(ll, was, out.collisions, out.n, i, h, out.t_new);
     }
 }
 
 /// Without AVX2: never called (cfg `lanes4` is not set).
 #[cfg(not(lanes4))]
 mod avx {
-    pub(super) unsafe fn ballistic(_: super::Updates<'_>, from: usize) -> usize {
+    use super::{Sensed, Updates};
+
+    pub(super) unsafe fn ballistic(_: Updates<'_>, from: usize) -> usize {
+        from
+    }
+
+    pub(super) unsafe fn positions(_: [&mut [f64]; 2], _: &[f64], _: f64, from: usize) -> usize {
+        from
+    }
+
+    pub(super) unsafe fn headways(_: [&[f64]; 2], _: Sensed<'_>, from: usize) -> usize {
         from
     }
 }
 
 #[cfg(lanes4)]
 mod avx {
-    use super::{changed4, check4, Updates};
+    use super::{changed4, check4, Sensed, Updates};
     use std::arch::x86_64::*;
+
+    #[inline(always)]
+    unsafe fn load(s: &[f64], i: usize) -> __m256d {
+        _mm256_loadu_pd(s[i..i + 4].as_ptr())
+    }
+
+    #[inline(always)]
+    unsafe fn store(s: &mut [f64], i: usize, y: __m256d) {
+        _mm256_storeu_pd(s[i..i + 4].as_mut_ptr(), y)
+    }
 
     /// Four vehicles' `[h, v, dv]` entries, as the delay line keeps them:
     /// `[h0 v0 dv0 h1] [v1 dv1 h2 v2] [dv2 h3 v3 dv3]`.
@@ -90,6 +143,55 @@ mod avx {
         _mm256_storeu_pd(p.add(8), _mm256_permute2f128_pd::<0x31>(dh, vd));
     }
 
+    /// `integrate::ballistic_to` of four vehicles, its operations in order:
+    /// the new positions and speeds.
+    #[inline(always)]
+    unsafe fn advance(x: __m256d, v: __m256d, a: __m256d, dt: __m256d) -> (__m256d, __m256d) {
+        let zero = _mm256_setzero_pd();
+        let v1 = _mm256_add_pd(v, _mm256_mul_pd(a, dt));
+        let moved = _mm256_add_pd(
+            _mm256_add_pd(x, _mm256_mul_pd(v, dt)),
+            _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.5), a), dt), dt),
+        );
+        let stop = _mm256_cmp_pd::<_CMP_LT_OQ>(v1, zero);
+        if _mm256_movemask_pd(stop) == 0 {
+            return (moved, v1);
+        }
+        // stops within the step: x - v v / (2 a)
+        let two_a = _mm256_mul_pd(_mm256_set1_pd(2.0), a);
+        let stopped = _mm256_sub_pd(x, _mm256_div_pd(_mm256_mul_pd(v, v), two_a));
+        (
+            _mm256_blendv_pd(moved, stopped, stop),
+            _mm256_blendv_pd(v1, zero, stop),
+        )
+    }
+
+    /// `out`'s vehicles `j..j + 4` at new positions `x1` and speeds `v1`,
+    /// their leaders at `lx` and `lv`: `road::sense`, the collision test
+    /// and the delay-line entries.
+    #[inline(always)]
+    unsafe fn sense(
+        out: &mut Sensed<'_>,
+        j: usize,
+        [x1, v1]: [__m256d; 2],
+        [lx, lv]: [__m256d; 2],
+    ) {
+        let h = _mm256_sub_pd(lx, x1);
+        let dv = _mm256_sub_pd(lv, v1);
+        store(out.h, j, h);
+        store(out.dv, j, dv);
+        let hit = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(h, load(out.leader_len, j)));
+        if changed4(out.in_collision, j, hit) {
+            let mut hs = [0.0; 4];
+            _mm256_storeu_pd(hs.as_mut_ptr(), h);
+            check4(out, j, hs);
+        }
+        if let Some(rows) = out.rows.as_deref_mut() {
+            let rows: &mut [[f64; 3]; 4] = (&mut rows[j..j + 4]).try_into().expect("four");
+            store_rows(rows, h, v1, dv);
+        }
+    }
+
     /// Each lane's leader's value: lane `k - 1`'s of `y`, lane 0 the last
     /// lane of the group before, `last`.
     #[inline(always)]
@@ -103,54 +205,52 @@ mod avx {
 
     #[inline(always)]
     pub(super) unsafe fn ballistic(mut u: Updates<'_>, from: usize) -> usize {
-        let n = u.x.len();
-        let (dt, zero) = (_mm256_set1_pd(u.dt), _mm256_setzero_pd());
-        let load = |s: &[f64], i: usize| _mm256_loadu_pd(s[i..i + 4].as_ptr());
+        let (n, dt) = (u.x.len(), _mm256_set1_pd(u.dt));
         // lane 3 of the group before the first: its leader, already updated
-        let (mut last_x, mut last_v) =
-            (_mm256_set1_pd(u.x[from - 1]), _mm256_set1_pd(u.v[from - 1]));
+        let mut last = [_mm256_set1_pd(u.x[from - 1]), _mm256_set1_pd(u.v[from - 1])];
         let mut i = from;
         while i + 4 <= n {
-            let (x, v, a) = (load(u.x, i), load(u.v, i), load(u.a, i));
-            // integrate::ballistic_to, its operations in order
-            let v1 = _mm256_add_pd(v, _mm256_mul_pd(a, dt));
-            let moved = _mm256_add_pd(
-                _mm256_add_pd(x, _mm256_mul_pd(v, dt)),
-                _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.5), a), dt), dt),
-            );
-            let stop = _mm256_cmp_pd::<_CMP_LT_OQ>(v1, zero);
-            let (x1, v1) = if _mm256_movemask_pd(stop) == 0 {
-                (moved, v1)
-            } else {
-                // stops within the step: x - v v / (2 a)
-                let two_a = _mm256_mul_pd(_mm256_set1_pd(2.0), a);
-                let stopped = _mm256_sub_pd(x, _mm256_div_pd(_mm256_mul_pd(v, v), two_a));
-                (
-                    _mm256_blendv_pd(moved, stopped, stop),
-                    _mm256_blendv_pd(v1, zero, stop),
-                )
-            };
-            _mm256_storeu_pd(u.x[i..i + 4].as_mut_ptr(), x1);
-            _mm256_storeu_pd(u.v[i..i + 4].as_mut_ptr(), v1);
-            // road::sense from the updated leaders
-            let h = _mm256_sub_pd(leaders(x1, last_x), x1);
-            let dv = _mm256_sub_pd(leaders(v1, last_v), v1);
-            _mm256_storeu_pd(u.h[i..i + 4].as_mut_ptr(), h);
-            _mm256_storeu_pd(u.dv[i..i + 4].as_mut_ptr(), dv);
-            let hit = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(h, load(u.leader_len, i)));
-            if changed4(u.in_collision, i, hit) {
-                let mut hs = [0.0; 4];
-                _mm256_storeu_pd(hs.as_mut_ptr(), h);
-                check4(&mut u, i, hs);
-            }
-            if let Some(rows) = u.rows.as_deref_mut() {
-                let rows: &mut [[f64; 3]; 4] = (&mut rows[i..i + 4]).try_into().expect("four");
-                store_rows(rows, h, v1, dv);
-            }
-            (last_x, last_v) = (x1, v1);
+            let (x1, v1) = advance(load(u.x, i), load(u.v, i), load(u.a, i), dt);
+            store(u.x, i, x1);
+            store(u.v, i, v1);
+            let lead = [leaders(x1, last[0]), leaders(v1, last[1])];
+            sense(&mut u.out, i, [x1, v1], lead);
+            last = [x1, v1];
             i += 4;
         }
         i
+    }
+
+    #[inline(always)]
+    pub(super) unsafe fn positions(
+        [x, v]: [&mut [f64]; 2],
+        a: &[f64],
+        dt: f64,
+        from: usize,
+    ) -> usize {
+        let (n, dt) = (x.len(), _mm256_set1_pd(dt));
+        let mut i = from;
+        while i + 4 <= n {
+            let (x1, v1) = advance(load(x, i), load(v, i), load(a, i), dt);
+            store(x, i, x1);
+            store(v, i, v1);
+            i += 4;
+        }
+        i
+    }
+
+    #[inline(always)]
+    pub(super) unsafe fn headways([x, v]: [&[f64]; 2], mut out: Sensed<'_>, from: usize) -> usize {
+        let (len, base) = (out.h.len(), out.base);
+        let mut j = from;
+        while j + 4 <= len {
+            let i = base + j;
+            // every position is new: the leaders' are the four before
+            let lead = [load(x, i - 1), load(v, i - 1)];
+            sense(&mut out, j, [load(x, i), load(v, i)], lead);
+            j += 4;
+        }
+        j
     }
 }
 
@@ -208,13 +308,17 @@ mod tests {
                     x: &mut x4,
                     v: &mut v4,
                     a: &a,
-                    h: &mut h4,
-                    dv: &mut dv4,
-                    leader_len: &ll,
-                    in_collision: &mut was4,
-                    collisions: &mut hits4,
-                    rows: Some(&mut rows4),
-                    t_new,
+                    out: Sensed {
+                        h: &mut h4,
+                        dv: &mut dv4,
+                        leader_len: &ll,
+                        in_collision: &mut was4,
+                        collisions: &mut hits4,
+                        rows: Some(&mut rows4),
+                        base: 0,
+                        n,
+                        t_new,
+                    },
                     dt,
                 };
                 let done = ballistic(u, 1);

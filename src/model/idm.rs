@@ -72,6 +72,17 @@ impl Idm {
     }
 }
 
+/// The engine's tests' IDM (a law that breaks the FVDM's groups of four).
+#[cfg(test)]
+pub(crate) const TEST_IDM: Idm = Idm {
+    v0: 15.0,
+    t: 1.2,
+    a: 1.0,
+    b: 1.5,
+    s0: 2.0,
+    delta: 4.0,
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -19,6 +19,8 @@ pub use cav::{CavController, VStarSource};
 pub(crate) use fvdm::TEST_LAW;
 pub use fvdm::{Fvdm, BENCH_LAW};
 pub use idm::Idm;
+#[cfg(test)]
+pub(crate) use idm::TEST_IDM;
 pub use krauss::{brake_gap_euler, Krauss};
 pub use params::{check_cav_gains, check_law, params_of, Param, MAX_CAV_GAIN, MAX_REACTION_DELAY};
 pub use safety::SafeSpeed;

@@ -211,14 +211,7 @@ mod tests {
     use crate::model::{Fvdm, Idm, Model, SafeSpeed};
 
     const LAW: Fvdm = crate::model::TEST_LAW;
-    const IDM: Idm = Idm {
-        v0: 15.0,
-        t: 1.2,
-        a: 1.0,
-        b: 1.5,
-        s0: 2.0,
-        delta: 4.0,
-    };
+    const IDM: Idm = crate::model::TEST_IDM;
 
     /// Every vehicle's law as the scalar loop computes it, from the state
     /// and delay lines the next step reads.

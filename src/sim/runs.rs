@@ -86,14 +86,7 @@ mod tests {
             ..TEST_LAW
         });
         let (off, on) = (SafeSpeed::none(), SafeSpeed::new(3.0, 3.0, 2.0, 0.5, 0.1));
-        let idm = Model::Idm(crate::model::Idm {
-            v0: 15.0,
-            t: 1.2,
-            a: 1.0,
-            b: 1.5,
-            s0: 2.0,
-            delta: 4.0,
-        });
+        let idm = Model::Idm(crate::model::TEST_IDM);
         // 0-2 one driver; 3 another delay; 4-5 another rule; 6 another
         // law; 7-8 IDM (never a run); 9-10 the first driver again
         let ds = [

@@ -125,6 +125,7 @@ impl History {
         Lines {
             data: &self.data[from..],
             rows: &self.rows,
+            width: self.n - from,
         }
     }
 
@@ -144,6 +145,9 @@ pub type RowPairs4<'a> = ([&'a [f64; 3]; 4], [&'a [f64; 3]; 4]);
 pub struct Lines<'a> {
     data: &'a [[f64; 3]],
     rows: &'a [usize],
+    /// Vehicles of a slot in the view: `data` ends `width` entries past
+    /// the largest entry of `rows`, where the last slot begins.
+    width: usize,
 }
 
 impl<'a> Lines<'a> {
@@ -151,6 +155,7 @@ impl<'a> Lines<'a> {
     pub fn from(self, from: usize) -> Lines<'a> {
         Lines {
             data: &self.data[from..],
+            width: self.width - from,
             ..self
         }
     }
@@ -169,8 +174,20 @@ impl<'a> Lines<'a> {
     pub fn around4(&self, i: usize, d: &[Delay; 4]) -> RowPairs4<'a> {
         // written out: `array::from_fn` here is not inlined
         let (rows, data) = (self.rows, self.data);
-        let row = |k: usize, back: usize| &data[rows[back] + i + k];
         let s = d.map(|d| d.steps);
+        // one test for the eight reads instead of two each (a tenth of a
+        // ring of inventory drivers' instructions): every step named is in
+        // `rows`, and vehicle `i + 3` in every slot
+        let inside = s
+            .iter()
+            .fold(i + 3 < self.width, |ok, &s| ok & (s + 1 < rows.len()));
+        assert!(inside, "a delay beyond the delay lines");
+        // SAFETY: `back <= s[k] + 1 < rows.len()`, and `rows[back] + i + k`
+        // is below the largest entry of `rows` plus `width`, the end of
+        // `data`
+        let row = |k: usize, back: usize| unsafe {
+            data.get_unchecked(*rows.get_unchecked(back) + i + k)
+        };
         (
             [row(0, s[0]), row(1, s[1]), row(2, s[2]), row(3, s[3])],
             [
@@ -292,5 +309,52 @@ mod tests {
                 assert_eq!(got, via);
             }
         }
+    }
+
+    /// Four vehicles' rows of their own delays are the rows `delayed`
+    /// interpolates, for every group of a view of the vehicles from the
+    /// second on, up to the last four; a delay deeper than the lines stops.
+    #[test]
+    fn rows_of_four_delays_are_each_vehicles_own() {
+        let dt = 0.1;
+        let taus = [0.0, 0.25, 0.5, 0.78, 0.1, 0.3, 0.65];
+        let delays: Vec<Delay> = taus.iter().map(|&t| Delay::new(t, dt)).collect();
+        let mut hist = History::new(taus.len(), Delay::new(0.78, dt));
+        let state = |k: usize, i: usize| (k as f64 + 10.0 * i as f64, k as f64 * 0.5, i as f64);
+        let col = |k: usize, c: usize| -> Vec<f64> {
+            let s = |i| state(k, i);
+            (0..taus.len())
+                .map(|i| [s(i).0, s(i).1, s(i).2][c])
+                .collect()
+        };
+        hist.fill(&col(0, 0), &col(0, 1), &col(0, 2));
+        for k in 1..40 {
+            hist.push(&col(k, 0), &col(k, 1), &col(k, 2));
+            let view = hist.lines(1);
+            for j in 0..=taus.len() - 1 - 4 {
+                let d: [Delay; 4] = delays[1 + j..5 + j].try_into().unwrap();
+                let (a, b) = view.around4(j, &d);
+                for l in 0..4 {
+                    let want = view.delayed(j + l, Delay { frac: 0.0, ..d[l] });
+                    assert_eq!((a[l][0], a[l][1], a[l][2]), want);
+                    let older = Delay {
+                        steps: d[l].steps + 1,
+                        frac: 0.0,
+                    };
+                    assert_eq!((b[l][0], b[l][1], b[l][2]), view.delayed(j + l, older));
+                }
+            }
+        }
+        let deep = [Delay {
+            steps: 9,
+            frac: 0.0,
+        }; 4];
+        let lines = hist.lines(0);
+        assert!(std::panic::catch_unwind(|| lines.around4(0, &deep)).is_err());
+        let fine = [Delay {
+            steps: 0,
+            frac: 0.0,
+        }; 4];
+        assert!(std::panic::catch_unwind(|| lines.around4(4, &fine)).is_err());
     }
 }

@@ -20,19 +20,23 @@ pub struct Cap4 {
 /// transposed) or one driver's in every lane (`&SafeSpeed`, broadcast: a
 /// run of one kind of driver).
 pub trait Rules4<'a>: Copy {
-    /// Lane `k`'s rule.
-    fn lane(self, k: usize) -> &'a SafeSpeed;
     /// The rule of every lane, if the lanes share one.
     fn one(self) -> Option<&'a SafeSpeed>;
     /// The four lanes' rules, if each has its own.
     fn four(self) -> Option<&'a [SafeSpeed; 4]>;
+
+    /// Lane `k`'s rule.
+    #[inline(always)]
+    fn lane(self, k: usize) -> &'a SafeSpeed {
+        match (self.one(), self.four()) {
+            (Some(r), _) => r,
+            (None, Some(four)) => &four[k],
+            (None, None) => unreachable!("a rule in every lane"),
+        }
+    }
 }
 
 impl<'a> Rules4<'a> for &'a [SafeSpeed; 4] {
-    #[inline(always)]
-    fn lane(self, k: usize) -> &'a SafeSpeed {
-        &self[k]
-    }
     #[inline(always)]
     fn one(self) -> Option<&'a SafeSpeed> {
         None
@@ -44,10 +48,6 @@ impl<'a> Rules4<'a> for &'a [SafeSpeed; 4] {
 }
 
 impl<'a> Rules4<'a> for &'a SafeSpeed {
-    #[inline(always)]
-    fn lane(self, _: usize) -> &'a SafeSpeed {
-        self
-    }
     #[inline(always)]
     fn one(self) -> Option<&'a SafeSpeed> {
         Some(self)

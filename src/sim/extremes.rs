@@ -175,6 +175,7 @@ mod avx {
 /// minimum (of a +0 and a -0, the sign kept may differ).
 #[cfg(lanes4)]
 mod avx {
+    use super::super::flags;
     use super::{Part, Totals, MIN_CLOSING_SPEED, STOP_SPEED};
     use std::arch::x86_64::*;
 
@@ -207,14 +208,9 @@ mod avx {
             // four flags as four bits: bit k vehicle i + k
             let stopped = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(v, stop)) as u32;
             let cell = p.stopped.as_mut_ptr().add(i) as *mut [u8; 4];
-            // bytes of 0 or 1 at bits 0, 8, 16, 24 to bits 25..=28 and back,
-            // by multiplications whose partial products never overlap
-            let was = u32::from_le_bytes(cell.read_unaligned());
-            let was = was.wrapping_mul(0x0204_0810) >> 25 & 0xF;
+            let was = flags::to_bits(u32::from_le_bytes(cell.read_unaligned()));
             stops += (stopped & !was).count_ones();
-            // 0 or 1 a byte: valid bools
-            let bytes = stopped.wrapping_mul(0x0020_4081) & 0x0101_0101;
-            cell.write_unaligned(bytes.to_le_bytes());
+            cell.write_unaligned(flags::to_bytes(stopped).to_le_bytes());
             let h = at(p.h, i);
             let finite = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_and_pd(h, abs), inf);
             min_h = _mm256_min_pd(_mm256_blendv_pd(inf, h, finite), min_h);

@@ -7,6 +7,7 @@
 mod driver;
 mod external;
 mod extremes;
+mod flags;
 mod history;
 pub mod integrate;
 mod lanes;

@@ -6,7 +6,7 @@
 //! Elsewhere, and for Euler's rule, the scalar pass does it all.
 
 use super::road::check_collision;
-use super::Collision;
+use super::{flags, Collision};
 
 /// Where new headways go: vehicles `base..` of a road of `n`, indexed from
 /// `base` (the whole road: `base` 0), as `road::sense` and
@@ -74,14 +74,14 @@ pub(super) fn headways([x, v]: [&[f64]; 2], out: Sensed<'_>, from: usize) -> usi
 }
 
 /// Whether any of vehicles `j..j + 4`'s overlap differs from its last
-/// check's, `hit` having lane `k`'s in bit `k`: each bit moved to its own
-/// byte by one multiplication, against the four flags read as one word.
+/// check's, `hit` having lane `k`'s in bit `k`, against the four flags
+/// read as one word.
 #[cfg_attr(not(lanes4), allow(dead_code))]
 #[inline(always)]
 fn changed4(in_collision: &[bool], j: usize, hit: i32) -> bool {
     let w = &in_collision[j..j + 4];
     let was = u32::from_le_bytes([w[0] as u8, w[1] as u8, w[2] as u8, w[3] as u8]);
-    (hit as u32).wrapping_mul(0x0020_4081) & 0x0101_0101 != was
+    flags::to_bytes(hit as u32) != was
 }
 
 /// The collision checks of `out`'s vehicles `j..j + 4` with new headways

@@ -288,7 +288,7 @@ impl<'a> Pass<'a> {
             update_at::<BALLISTIC>([x, v], a, self.dt, 0);
         }
         let mut from = 1;
-        if BALLISTIC && n > 1 {
+        if n > 1 {
             let rows = hist
                 .as_deref_mut()
                 .filter(|_| DELAYED)
@@ -311,7 +311,7 @@ impl<'a> Pass<'a> {
                 out,
                 dt: self.dt,
             };
-            from = update4::ballistic(u, 1);
+            from = update4::updates::<BALLISTIC>(u, 1);
         }
         for i in from..n {
             update_at::<BALLISTIC>([x, v], a, self.dt, i);

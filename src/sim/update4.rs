@@ -1,9 +1,9 @@
-//! The ballistic update pass four vehicles at a time, on x86-64 with AVX2
+//! The update pass four vehicles at a time, on x86-64 with AVX2
 //! (docs/architecture.md, "Updates four at a time"): each lane performs
-//! the scalar pass's operations in its order, `integrate::ballistic_to`,
-//! `road::sense`, `road::check_collision`'s test and the delay line's
-//! entry, so every value is the scalar pass's to the last bit (tested).
-//! Elsewhere, and for Euler's rule, the scalar pass does it all.
+//! the scalar pass's operations in its order, `integrate::ballistic_to`
+//! (or `integrate::euler_to`), `road::sense`, `road::check_collision`'s
+//! test and the delay line's entry, so every value is the scalar pass's to
+//! the last bit (tested). Elsewhere the scalar pass does it all.
 
 use super::road::check_collision;
 use super::{flags, Collision};
@@ -35,28 +35,34 @@ pub(super) struct Updates<'u> {
     pub dt: f64,
 }
 
-/// The ballistic updates of vehicles `from..`, four at a time while four
-/// are left, each with its new headway, speed difference, collision check
-/// and delay-line entry; `from >= 1`, vehicle `from - 1` already updated.
-/// Returns the first vehicle not done, for the scalar pass.
+/// The updates of vehicles `from..` (ballistic, or with `BALLISTIC` false
+/// Euler's), four at a time while four are left, each with its new
+/// headway, speed difference, collision check and delay-line entry, for
+/// `from` at least 1 (vehicle `from - 1` already updated). Returns the
+/// first vehicle not done, for the scalar pass.
 #[inline(always)]
-pub(super) fn ballistic(u: Updates<'_>, from: usize) -> usize {
+pub(super) fn updates<const BALLISTIC: bool>(u: Updates<'_>, from: usize) -> usize {
     if cfg!(lanes4) {
         // SAFETY: `avx` is compiled with the features its instructions need
         // wherever cfg `lanes4` is set
-        return unsafe { avx::ballistic(u, from) };
+        return unsafe { avx::updates::<BALLISTIC>(u, from) };
     }
     from
 }
 
-/// The ballistic updates of vehicles `from..` of `[x, v]` with
-/// accelerations `a`, alone (a threaded step's first pass), four at a time;
-/// returns the first vehicle not done.
+/// The updates of vehicles `from..` of `[x, v]` with accelerations `a`,
+/// alone (a threaded step's first pass), four at a time; returns the first
+/// vehicle not done.
 #[inline(always)]
-pub(super) fn positions([x, v]: [&mut [f64]; 2], a: &[f64], dt: f64, from: usize) -> usize {
+pub(super) fn positions<const BALLISTIC: bool>(
+    [x, v]: [&mut [f64]; 2],
+    a: &[f64],
+    dt: f64,
+    from: usize,
+) -> usize {
     if cfg!(lanes4) {
-        // SAFETY: as in `ballistic`
-        return unsafe { avx::positions([x, v], a, dt, from) };
+        // SAFETY: as in `updates`
+        return unsafe { avx::positions::<BALLISTIC>([x, v], a, dt, from) };
     }
     from
 }
@@ -67,7 +73,7 @@ pub(super) fn positions([x, v]: [&mut [f64]; 2], a: &[f64], dt: f64, from: usize
 #[inline(always)]
 pub(super) fn headways([x, v]: [&[f64]; 2], out: Sensed<'_>, from: usize) -> usize {
     if cfg!(lanes4) {
-        // SAFETY: as in `ballistic`
+        // SAFETY: as in `updates`
         return unsafe { avx::headways([x, v], out, from) };
     }
     from
@@ -101,11 +107,16 @@ fn check4(out: &mut Sensed<'_>, j: usize, h: [f64; 4]) {
 mod avx {
     use super::{Sensed, Updates};
 
-    pub(super) unsafe fn ballistic(_: Updates<'_>, from: usize) -> usize {
+    pub(super) unsafe fn updates<const B: bool>(_: Updates<'_>, from: usize) -> usize {
         from
     }
 
-    pub(super) unsafe fn positions(_: [&mut [f64]; 2], _: &[f64], _: f64, from: usize) -> usize {
+    pub(super) unsafe fn positions<const B: bool>(
+        _: [&mut [f64]; 2],
+        _: &[f64],
+        _: f64,
+        from: usize,
+    ) -> usize {
         from
     }
 
@@ -143,12 +154,24 @@ mod avx {
         _mm256_storeu_pd(p.add(8), _mm256_permute2f128_pd::<0x31>(dh, vd));
     }
 
-    /// `integrate::ballistic_to` of four vehicles, its operations in order:
-    /// the new positions and speeds.
+    /// `integrate::ballistic_to` (with `BALLISTIC` false,
+    /// `integrate::euler_to`) of four vehicles, its operations in order: the
+    /// new positions and speeds.
     #[inline(always)]
-    unsafe fn advance(x: __m256d, v: __m256d, a: __m256d, dt: __m256d) -> (__m256d, __m256d) {
+    unsafe fn advance<const BALLISTIC: bool>(
+        x: __m256d,
+        v: __m256d,
+        a: __m256d,
+        dt: __m256d,
+    ) -> (__m256d, __m256d) {
         let zero = _mm256_setzero_pd();
         let v1 = _mm256_add_pd(v, _mm256_mul_pd(a, dt));
+        if !BALLISTIC {
+            // `f64::max(v1, 0.0)`: 0 for a NaN, as `maxpd` gives its second
+            // operand
+            let v1 = _mm256_max_pd(v1, zero);
+            return (_mm256_add_pd(x, _mm256_mul_pd(v1, dt)), v1);
+        }
         let moved = _mm256_add_pd(
             _mm256_add_pd(x, _mm256_mul_pd(v, dt)),
             _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.5), a), dt), dt),
@@ -204,13 +227,13 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn ballistic(mut u: Updates<'_>, from: usize) -> usize {
+    pub(super) unsafe fn updates<const BALLISTIC: bool>(mut u: Updates<'_>, from: usize) -> usize {
         let (n, dt) = (u.x.len(), _mm256_set1_pd(u.dt));
         // lane 3 of the group before the first: its leader, already updated
         let mut last = [_mm256_set1_pd(u.x[from - 1]), _mm256_set1_pd(u.v[from - 1])];
         let mut i = from;
         while i + 4 <= n {
-            let (x1, v1) = advance(load(u.x, i), load(u.v, i), load(u.a, i), dt);
+            let (x1, v1) = advance::<BALLISTIC>(load(u.x, i), load(u.v, i), load(u.a, i), dt);
             store(u.x, i, x1);
             store(u.v, i, v1);
             let lead = [leaders(x1, last[0]), leaders(v1, last[1])];
@@ -222,7 +245,7 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn positions(
+    pub(super) unsafe fn positions<const BALLISTIC: bool>(
         [x, v]: [&mut [f64]; 2],
         a: &[f64],
         dt: f64,
@@ -231,7 +254,7 @@ mod avx {
         let (n, dt) = (x.len(), _mm256_set1_pd(dt));
         let mut i = from;
         while i + 4 <= n {
-            let (x1, v1) = advance(load(x, i), load(v, i), load(a, i), dt);
+            let (x1, v1) = advance::<BALLISTIC>(load(x, i), load(v, i), load(a, i), dt);
             store(x, i, x1);
             store(v, i, v1);
             i += 4;
@@ -256,7 +279,7 @@ mod avx {
 
 #[cfg(test)]
 mod tests {
-    use super::super::integrate::ballistic_to;
+    use super::super::integrate::{ballistic_to, euler_to};
     use super::super::road::{check_collision, sense};
     use super::*;
     use rand::{Rng, SeedableRng};
@@ -275,8 +298,26 @@ mod tests {
         (x, v, a, was)
     }
 
+    /// `integrate`'s rule for `updates::<BALLISTIC>`.
+    fn scalar<const BALLISTIC: bool>(x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
+        if BALLISTIC {
+            ballistic_to(x, v, a, v + a * dt, dt)
+        } else {
+            euler_to(x, v + a * dt, dt)
+        }
+    }
+
     #[test]
     fn four_at_a_time_is_the_scalar_pass() {
+        same_as_scalar::<true>();
+    }
+
+    #[test]
+    fn four_euler_updates_at_a_time_are_the_scalar_pass() {
+        same_as_scalar::<false>();
+    }
+
+    fn same_as_scalar<const BALLISTIC: bool>() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
         let (dt, t_new) = (0.1, 3.0);
         let (mut stops, mut events) = (0, 0);
@@ -289,7 +330,7 @@ mod tests {
                 let (mut h, mut dv) = (vec![0.0; n], vec![0.0; n]);
                 let (mut rows, mut hits) = (vec![[0.0; 3]; n], Vec::new());
                 for i in 0..n {
-                    (x[i], v[i]) = ballistic_to(x[i], v[i], a[i], v[i] + a[i] * dt, dt);
+                    (x[i], v[i]) = scalar::<BALLISTIC>(x[i], v[i], a[i], dt);
                     if i == 0 {
                         continue;
                     }
@@ -301,7 +342,7 @@ mod tests {
                 events += hits.len();
                 // the four-lane pass, vehicle 0 updated first
                 let (mut x4, mut v4, mut was4) = (x0.clone(), v0.clone(), was0.clone());
-                (x4[0], v4[0]) = ballistic_to(x4[0], v4[0], a[0], v4[0] + a[0] * dt, dt);
+                (x4[0], v4[0]) = scalar::<BALLISTIC>(x4[0], v4[0], a[0], dt);
                 let (mut h4, mut dv4) = (vec![0.0; n], vec![0.0; n]);
                 let (mut rows4, mut hits4) = (vec![[0.0; 3]; n], Vec::new());
                 let u = Updates {
@@ -321,7 +362,7 @@ mod tests {
                     },
                     dt,
                 };
-                let done = ballistic(u, 1);
+                let done = updates::<BALLISTIC>(u, 1);
                 assert_eq!(done, if cfg!(lanes4) { 1 + (n - 1) / 4 * 4 } else { 1 });
                 // the scalar pass's rows past `done` are not the vector's
                 let bits = |s: &[f64]| s[..done].iter().map(|x| x.to_bits()).collect::<Vec<_>>();

@@ -5,6 +5,7 @@
 //! (tested). `None` when a lane's exponential leaves glibc's fast path
 //! (`2^-54 <= |x| < 512`); the caller then runs the scalar laws.
 
+use super::four::{Laws4, AVAILABLE};
 use super::Fvdm;
 
 /// The delayed inputs and parameters of four vehicles, lane `k` vehicle `k`.
@@ -16,9 +17,6 @@ pub struct Lanes4 {
     /// Each law's `tanh(m (bc - bf))` ([`Fvdm::offset`]).
     pub offset: [f64; 4],
 }
-
-/// Whether this build has the four-lane law.
-pub const AVAILABLE: bool = cfg!(lanes4);
 
 /// Four vehicles' delayed inputs as the delay line stores them: each
 /// vehicle's `[h, v, dv]` in the newer step `a` and, with the older step's
@@ -41,55 +39,23 @@ pub struct Each4<'a> {
     pub offset: &'a [f64; 4],
 }
 
-/// The laws of four lanes: four drivers' own (`[&Fvdm; 4]`, each parameter
-/// gathered from four places) or one driver's in every lane (`&Fvdm`,
-/// broadcast: a run of one kind of driver).
-pub trait Laws4<'a>: Copy {
-    /// Lane `k`'s law.
-    fn lane(self, k: usize) -> &'a Fvdm;
-    /// The law of every lane, if the lanes share one.
-    fn one(self) -> Option<&'a Fvdm>;
-}
-
-impl<'a> Laws4<'a> for [&'a Fvdm; 4] {
-    #[inline(always)]
-    fn lane(self, k: usize) -> &'a Fvdm {
-        self[k]
-    }
-    #[inline(always)]
-    fn one(self) -> Option<&'a Fvdm> {
-        None
-    }
-}
-
-impl<'a> Laws4<'a> for &'a Fvdm {
-    #[inline(always)]
-    fn lane(self, _: usize) -> &'a Fvdm {
-        self
-    }
-    #[inline(always)]
-    fn one(self) -> Option<&'a Fvdm> {
-        Some(self)
-    }
-}
-
 /// [`Fvdm::accel_with`] of four vehicles, lane `k` with law `laws.lane(k)`.
 #[inline(always)]
-pub fn accel4<'a>(laws: impl Laws4<'a>, x: &Lanes4) -> Option<[f64; 4]> {
+pub fn accel4<'a>(laws: impl Laws4<'a, Fvdm>, x: &Lanes4) -> Option<[f64; 4]> {
     // SAFETY: `avx` is compiled only with the features its instructions need
     four_lanes(|| unsafe { avx::accel4(laws, x) })
 }
 
 /// [`accel4`] from the delay line's rows.
 #[inline(always)]
-pub fn accel4_rows<'a>(laws: impl Laws4<'a>, x: Rows4<'_>) -> Option<[f64; 4]> {
+pub fn accel4_rows<'a>(laws: impl Laws4<'a, Fvdm>, x: Rows4<'_>) -> Option<[f64; 4]> {
     // SAFETY: as in `accel4`
     four_lanes(|| unsafe { avx::accel4_rows(laws, x) })
 }
 
 /// [`accel4`] from four delay lines of their own.
 #[inline(always)]
-pub fn accel4_each<'a>(laws: impl Laws4<'a>, x: Each4<'_>) -> Option<[f64; 4]> {
+pub fn accel4_each<'a>(laws: impl Laws4<'a, Fvdm>, x: Each4<'_>) -> Option<[f64; 4]> {
     // SAFETY: as in `accel4`
     four_lanes(|| unsafe { avx::accel4_each(laws, x) })
 }
@@ -107,18 +73,21 @@ fn four_lanes(f: impl FnOnce() -> Option<[f64; 4]>) -> Option<[f64; 4]> {
 /// Without AVX2 and FMA: never called ([`AVAILABLE`] is false).
 #[cfg(not(lanes4))]
 mod avx {
-    use super::{Lanes4, Laws4, Rows4};
+    use super::{Fvdm, Lanes4, Laws4, Rows4};
 
-    pub(super) unsafe fn accel4<'a>(_: impl Laws4<'a>, _: &Lanes4) -> Option<[f64; 4]> {
+    pub(super) unsafe fn accel4<'a>(_: impl Laws4<'a, Fvdm>, _: &Lanes4) -> Option<[f64; 4]> {
         None
     }
 
-    pub(super) unsafe fn accel4_rows<'a>(_: impl Laws4<'a>, _: Rows4<'_>) -> Option<[f64; 4]> {
+    pub(super) unsafe fn accel4_rows<'a>(
+        _: impl Laws4<'a, Fvdm>,
+        _: Rows4<'_>,
+    ) -> Option<[f64; 4]> {
         None
     }
 
     pub(super) unsafe fn accel4_each<'a>(
-        _: impl Laws4<'a>,
+        _: impl Laws4<'a, Fvdm>,
         _: super::Each4<'_>,
     ) -> Option<[f64; 4]> {
         None
@@ -130,24 +99,13 @@ mod avx {
     use super::super::exp::{
         C2, C3, C4, C5, FAST_FROM, FAST_TO, INV_LN2_N, NEG_LN2_HI_N, NEG_LN2_LO_N, SHIFT, TAB,
     };
+    use super::super::four::avx::param;
     use super::{Fvdm, Lanes4, Laws4};
     use std::arch::x86_64::*;
 
     #[inline(always)]
     unsafe fn load(a: &[f64; 4]) -> __m256d {
         _mm256_loadu_pd(a.as_ptr())
-    }
-
-    /// One parameter of the four laws, lane `k` from `laws.lane(k)`.
-    #[inline(always)]
-    unsafe fn param<'a>(laws: impl Laws4<'a>, get: impl Fn(&Fvdm) -> f64) -> __m256d {
-        match laws.one() {
-            Some(law) => _mm256_set1_pd(get(law)),
-            None => {
-                let lane = |k| get(laws.lane(k));
-                _mm256_set_pd(lane(3), lane(2), lane(1), lane(0))
-            }
-        }
     }
 
     /// `exp` of four lanes, all on the fast path: the operations of
@@ -196,7 +154,7 @@ mod avx {
 
     #[inline(always)]
     pub(super) unsafe fn accel4_rows<'a>(
-        laws: impl Laws4<'a>,
+        laws: impl Laws4<'a, Fvdm>,
         x: super::Rows4<'_>,
     ) -> Option<[f64; 4]> {
         let [mut h, mut v, mut dv] = columns(x.a);
@@ -227,7 +185,7 @@ mod avx {
 
     #[inline(always)]
     pub(super) unsafe fn accel4_each<'a>(
-        laws: impl Laws4<'a>,
+        laws: impl Laws4<'a, Fvdm>,
         x: super::Each4<'_>,
     ) -> Option<[f64; 4]> {
         let [ha, va, dva] = gather(x.a);
@@ -250,13 +208,13 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn accel4<'a>(laws: impl Laws4<'a>, x: &Lanes4) -> Option<[f64; 4]> {
+    pub(super) unsafe fn accel4<'a>(laws: impl Laws4<'a, Fvdm>, x: &Lanes4) -> Option<[f64; 4]> {
         law(laws, load(&x.h), load(&x.v), load(&x.dv), load(&x.offset))
     }
 
     #[inline(always)]
     unsafe fn law<'a>(
-        laws: impl Laws4<'a>,
+        laws: impl Laws4<'a, Fvdm>,
         h: __m256d,
         v: __m256d,
         dv: __m256d,

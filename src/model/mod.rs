@@ -5,9 +5,11 @@
 
 mod cav;
 mod exp;
+pub mod four;
 mod fvdm;
 pub mod fvdm4;
 mod idm;
+pub mod idm4;
 mod krauss;
 mod linear;
 mod params;

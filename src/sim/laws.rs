@@ -5,9 +5,11 @@
 use super::bound;
 use super::history::{Delay, Lines};
 use super::pass::Pass;
-use crate::model::fvdm4::{self, Each4, Lanes4, Laws4, Rows4};
+use crate::model::four::{self, Laws4};
+use crate::model::fvdm4::{self, Each4, Lanes4, Rows4};
+use crate::model::idm4::{self, Gaps4};
 use crate::model::safety4::{self, Cap4};
-use crate::model::{Model, SafeSpeed};
+use crate::model::{Fvdm, Model, SafeSpeed};
 
 impl Pass<'_> {
     /// The laws of vehicles `from..` into `a`, in groups of four where the
@@ -21,7 +23,7 @@ impl Pass<'_> {
     ) {
         let n = self.x.len();
         let mut i = from;
-        if fvdm4::AVAILABLE {
+        if four::AVAILABLE {
             while i + 4 <= n {
                 if !self.group_any::<DELAYED, CAP, NOISE>(i, lines) {
                     for k in i..i + 4 {
@@ -129,27 +131,19 @@ impl Pass<'_> {
     }
 
     /// [`Pass::raw_law`] of vehicles `i..i + 4` at once, if all four are
-    /// FVDM drivers whose exponentials take the fast path; `None` otherwise.
-    /// With `ONE`, the four are one driver: its law, constant and delay.
+    /// FVDM drivers whose exponentials take the fast path, or undelayed IDM
+    /// drivers of exponent 4; `None` otherwise. With `ONE`, the four are one
+    /// driver: its law, constant and delay.
     #[inline(always)]
     fn law4<const DELAYED: bool, const NOISE: bool, const ONE: bool>(
         &self,
         i: usize,
         lines: Option<Lines<'_>>,
     ) -> Option<[f64; 4]> {
-        let mut acc = if ONE {
-            let Model::Fvdm(law) = &self.model[i] else {
-                return None;
-            };
-            self.inputs4::<DELAYED, true>(law, i, lines, &[self.constant_behind[i]; 4])
-        } else {
-            let laws = match &self.model[i..i + 4] {
-                [Model::Fvdm(a), Model::Fvdm(b), Model::Fvdm(c), Model::Fvdm(d)] => [a, b, c, d],
-                _ => return None,
-            };
-            // borrowed, not copied by `four`: a copy costs 3 % more instructions
-            let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
-            self.inputs4::<DELAYED, false>(laws, i, lines, offset)
+        let mut acc = match &self.model[i] {
+            Model::Fvdm(_) => self.fvdm4::<DELAYED, ONE>(i, lines),
+            Model::Idm(_) if !DELAYED || lines.is_none() => self.idm4::<ONE>(i),
+            _ => None,
         }?;
         if NOISE {
             for (k, acc) in acc.iter_mut().enumerate() {
@@ -159,12 +153,57 @@ impl Pass<'_> {
         Some(acc)
     }
 
+    /// [`Pass::law4`] of four FVDM drivers.
+    #[inline(always)]
+    fn fvdm4<const DELAYED: bool, const ONE: bool>(
+        &self,
+        i: usize,
+        lines: Option<Lines<'_>>,
+    ) -> Option<[f64; 4]> {
+        if ONE {
+            let Model::Fvdm(law) = &self.model[i] else {
+                return None;
+            };
+            return self.inputs4::<DELAYED, true>(law, i, lines, &[self.constant_behind[i]; 4]);
+        }
+        let laws = match &self.model[i..i + 4] {
+            [Model::Fvdm(a), Model::Fvdm(b), Model::Fvdm(c), Model::Fvdm(d)] => [a, b, c, d],
+            _ => return None,
+        };
+        // borrowed, not copied by `four`: a copy costs 3 % more instructions
+        let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
+        self.inputs4::<DELAYED, false>(laws, i, lines, offset)
+    }
+
+    /// [`Pass::law4`] of four IDM drivers on their present inputs.
+    #[inline(always)]
+    fn idm4<const ONE: bool>(&self, i: usize) -> Option<[f64; 4]> {
+        let (h, ll) = (four(self.h, i), four(self.leader_len, i));
+        let x = Gaps4 {
+            s: std::array::from_fn(|k| h[k] - ll[k]),
+            v: four(self.v, i),
+            dv: four(self.dv, i),
+        };
+        if ONE {
+            let Model::Idm(law) = &self.model[i] else {
+                return None;
+            };
+            return idm4::accel4(law, &x);
+        }
+        match &self.model[i..i + 4] {
+            [Model::Idm(a), Model::Idm(b), Model::Idm(c), Model::Idm(d)] => {
+                idm4::accel4([a, b, c, d], &x)
+            }
+            _ => None,
+        }
+    }
+
     /// [`Pass::law4`]'s laws `laws` from the four vehicles' (delayed)
     /// inputs; with `ONE`, all of vehicle `i`'s delay.
     #[inline(always)]
     fn inputs4<'l, const DELAYED: bool, const ONE: bool>(
         &self,
-        laws: impl Laws4<'l>,
+        laws: impl Laws4<'l, Fvdm>,
         i: usize,
         lines: Option<Lines<'_>>,
         offset: &[f64; 4],
@@ -238,7 +277,8 @@ mod tests {
     #[test]
     fn the_four_lane_laws_are_the_scalar_ones() {
         // runs of drivers of one delay and law, of drivers each with their
-        // own, and IDM drivers breaking the groups of four
+        // own, IDM drivers breaking the groups of four, a run of one IDM
+        // driver (44-51) and four IDM drivers of their own (52-55)
         let base = ring_of(61, 61.0 * 11.0, LAW, 0.25, 0.5);
         let specs: Vec<VehicleSpec> = (0..61)
             .map(|i| {
@@ -251,17 +291,19 @@ mod tests {
                 if i >= 20 {
                     law.alpha = 0.8 + 0.05 * (i % 5) as f64;
                 }
-                let model = if i % 13 == 12 {
-                    Model::Idm(IDM)
-                } else {
-                    Model::Fvdm(law)
+                let idm = |t| Model::Idm(Idm { t, ..IDM });
+                let model = match i {
+                    44..=51 => idm(IDM.t),
+                    52..=55 => idm(0.9 + 0.1 * (i % 4) as f64),
+                    _ if i % 13 == 12 => idm(IDM.t),
+                    _ => Model::Fvdm(law),
                 };
                 VehicleSpec {
                     kind: Kind::Hdv,
                     model,
                     tau,
                     length: 4.0,
-                    accel_min: if i >= 20 && i % 3 == 0 {
+                    accel_min: if (20..44).contains(&i) && i % 3 == 0 {
                         -3.0
                     } else {
                         f64::NEG_INFINITY
@@ -302,6 +344,8 @@ mod tests {
                 sim.set_safety((0..61).map(rule).collect());
             }
             assert!(sim.runs[0] >= 4 && sim.runs[16] == 4 && sim.runs[20] < 4);
+            // the IDM run, but for the rules of their own
+            assert_eq!(sim.runs[44], if safety { 1 } else { 8 });
             let mut capped = 0;
             for _ in 0..3000 {
                 let want = scalar_laws(&sim, &mut capped);

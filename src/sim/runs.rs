@@ -1,7 +1,7 @@
 //! Runs of one kind of driver (docs/architecture.md, "Runs of one
 //! driver"): `runs[i]` counts the vehicles from `i` on (at most 255) whose
-//! FVDM law, law constant, delay, bounds, leader length and safety rule are
-//! vehicle `i`'s to the bit. A group of four inside a run reads one
+//! FVDM or IDM law, law constant, delay, bounds, leader length and safety
+//! rule are vehicle `i`'s to the bit. A group of four inside a run reads one
 //! vehicle's parameters, broadcast to the lanes, instead of gathering four
 //! (the same values, so the same bits): three of every four vehicles' 104
 //! bytes of law, constant, delay, bounds and leader length, and 48 of
@@ -11,7 +11,7 @@ use super::Delay;
 use crate::model::{Model, SafeSpeed};
 
 /// What a vehicle's law pass reads besides its state, as bits.
-type Key = [u64; 18];
+type Key = [u64; 19];
 
 /// One vehicle's parameters for [`runs`].
 pub(super) struct Driver<'a> {
@@ -23,13 +23,15 @@ pub(super) struct Driver<'a> {
     pub safety: &'a SafeSpeed,
 }
 
-/// The key of an FVDM driver; `None` for any other law (never grouped).
+/// The key of an FVDM or IDM driver, its law's kind first; `None` for any
+/// other law (never grouped).
 fn key(d: &Driver<'_>) -> Option<Key> {
-    let Model::Fvdm(f) = d.model else {
-        return None;
+    let (kind, law) = match d.model {
+        Model::Fvdm(f) => (1, [f.alpha, f.beta, f.v0, f.m, f.bf, f.bc]),
+        Model::Idm(m) => (2, [m.v0, m.t, m.a, m.b, m.s0, m.delta]),
+        _ => return None,
     };
-    let mut k = [0; 18];
-    let law = [f.alpha, f.beta, f.v0, f.m, f.bf, f.bc];
+    let mut k = [0; 19];
     let rest = [
         d.constant,
         d.delay.frac,
@@ -41,7 +43,8 @@ fn key(d: &Driver<'_>) -> Option<Key> {
         *k = x.to_bits();
     }
     k[11] = d.delay.steps as u64;
-    k[12..].copy_from_slice(&d.safety.bits());
+    k[12..18].copy_from_slice(&d.safety.bits());
+    k[18] = kind;
     Some(k)
 }
 
@@ -87,8 +90,17 @@ mod tests {
         });
         let (off, on) = (SafeSpeed::none(), SafeSpeed::new(3.0, 3.0, 2.0, 0.5, 0.1));
         let idm = Model::Idm(crate::model::TEST_IDM);
+        // an IDM of the FVDM's six numbers: another law all the same
+        let twin = Model::Idm(crate::model::Idm {
+            v0: TEST_LAW.alpha,
+            t: TEST_LAW.beta,
+            a: TEST_LAW.v0,
+            b: TEST_LAW.m,
+            s0: TEST_LAW.bf,
+            delta: TEST_LAW.bc,
+        });
         // 0-2 one driver; 3 another delay; 4-5 another rule; 6 another
-        // law; 7-8 IDM (never a run); 9-10 the first driver again
+        // law; 7-8 IDM; 9-10 the first driver again; 11 its IDM twin
         let ds = [
             driver(&law, 2, &off),
             driver(&law, 2, &off),
@@ -101,9 +113,10 @@ mod tests {
             driver(&idm, 2, &on),
             driver(&law, 2, &off),
             driver(&law, 2, &off),
+            driver(&twin, 2, &off),
         ];
         let got = runs(ds.len(), |i| Driver { ..ds[i] });
-        assert_eq!(got, [3, 2, 1, 1, 2, 1, 1, 1, 1, 2, 1]);
+        assert_eq!(got, [3, 2, 1, 1, 2, 1, 1, 2, 1, 2, 1, 1]);
         assert!(runs(0, |i| Driver { ..ds[i] }).is_empty());
     }
 

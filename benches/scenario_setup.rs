@@ -10,6 +10,10 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::path::Path;
 use std::time::Duration;
 
+/// As the `cavsim` binary: large blocks on transparent huge pages.
+#[global_allocator]
+static ALLOC: cavsim::sim::HugePages = cavsim::sim::HugePages;
+
 fn bench(c: &mut Criterion) {
     let path = Path::new("scenarios/ring_i80.toml");
     let text = std::fs::read_to_string(path).unwrap();

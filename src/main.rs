@@ -3,6 +3,10 @@
 use clap::Parser;
 use std::process::ExitCode;
 
+/// Large blocks on transparent huge pages (a million vehicles' set-up).
+#[global_allocator]
+static ALLOC: cavsim::sim::HugePages = cavsim::sim::HugePages;
+
 fn main() -> ExitCode {
     #[cfg(unix)]
     // SAFETY: setting a signal disposition before any thread starts

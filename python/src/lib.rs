@@ -13,6 +13,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::path::Path;
 
+/// As the `cavsim` binary: large blocks on transparent huge pages.
+#[global_allocator]
+static ALLOC: cavsim::sim::HugePages = cavsim::sim::HugePages;
+
 pyo3::create_exception!(
     _cavsim,
     ScenarioError,

@@ -1,8 +1,6 @@
 //! Reaction delays: a ring buffer of the perceived inputs `(h, v, dv)` of
 //! every vehicle, read back `tau` seconds late with linear interpolation.
 
-use super::pages;
-
 /// Ring buffer of past steps for `n` vehicles. Slot-major, and within a
 /// slot each vehicle's `[h, v, dv]` together, so one delayed read touches
 /// one cache line per slot. As many slots as the longest delay needs, one
@@ -54,7 +52,7 @@ impl History {
             head: 0,
             rows: vec![0; cap],
             // a quarter of a gigabyte for a million vehicles
-            data: pages::huge_zeros(n * cap),
+            data: vec![[0.0; 3]; n * cap],
         };
         hist.renew_rows();
         hist

@@ -30,6 +30,7 @@ pub use driver::Noise;
 pub use history::{Delay, History};
 pub use integrate::UpdateRule;
 pub use leader::LeaderProfile;
+pub use pages::HugePages;
 pub use road::{Collision, LaneShapes, RoadLayout, Topology};
 pub use state::State;
 pub use vstar::VStarFeed;
@@ -125,7 +126,9 @@ impl Sim {
     ) -> Sim {
         let n = vehicles.len();
         assert!(n > 0, "a simulation needs at least one vehicle");
-        let col = |f: &dyn Fn(&VehicleSpec) -> f64| pages::huge_vec(n, |i| f(&vehicles[i]));
+        let col = |f: &dyn Fn(&VehicleSpec) -> f64| -> Vec<f64> {
+            (0..n).map(|i| f(&vehicles[i])).collect()
+        };
         let length = col(&|s| s.length);
         let leader_len = (0..n)
             .map(|i| road::leader(topology.is_ring(), n, i).map_or(0.0, |j| length[j]))
@@ -145,13 +148,13 @@ impl Sim {
             rule,
             x: col(&|s| s.x0),
             v: col(&|s| s.v0),
-            a: pages::huge_zeros(n),
-            h: pages::huge_zeros(n),
-            dv: pages::huge_zeros(n),
+            a: vec![0.0; n],
+            h: vec![0.0; n],
+            dv: vec![0.0; n],
             kind: vehicles.iter().map(|s| s.kind).collect(),
             length,
             leader_len,
-            model: pages::huge_vec(n, |i| vehicles[i].model.with_step(dt)),
+            model: (0..n).map(|i| vehicles[i].model.with_step(dt)).collect(),
             constant_behind: (0..n)
                 .map(|i| {
                     let leader = road::leader(topology.is_ring(), n, i).map(|j| &vehicles[j].model);

@@ -2,9 +2,9 @@
 //! FVDM drivers follow each other (model/fvdm4.rs; docs/architecture.md,
 //! "Four laws at once"), each lane the scalar law to the last bit.
 
-use super::bound;
 use super::history::{Delay, Lines};
 use super::pass::Pass;
+use super::{bound, bound4};
 use crate::model::four::{self, Laws4};
 use crate::model::fvdm4::{self, Each4, Lanes4, Rows4};
 use crate::model::idm4::{self, Gaps4};
@@ -77,19 +77,14 @@ impl Pass<'_> {
         } else {
             (four(self.a_lo, i), four(self.a_hi, i))
         };
-        // `bound`'s first case in every lane, tested without a branch each
+        // `bound`'s first case in every lane, tested without a branch each;
+        // a group with a lane outside takes `bound4`'s selects
         let mut inside = true;
         for k in 0..4 {
             inside &= (acc[k] >= lo[k]) & (acc[k] <= hi[k]);
         }
-        let a = &mut self.a[i..i + 4];
-        if inside {
-            a.copy_from_slice(&acc);
-        } else {
-            for k in 0..4 {
-                a[k] = bound(acc[k], lo[k], hi[k]);
-            }
-        }
+        let a = if inside { acc } else { bound4(acc, lo, hi) };
+        self.a[i..i + 4].copy_from_slice(&a);
         true
     }
 

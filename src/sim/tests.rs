@@ -69,3 +69,39 @@ fn collisions_are_recorded_and_state_stays_finite() {
     assert!(sim.x.iter().chain(&sim.v).all(|x| x.is_finite()));
     assert!(sim.v.iter().all(|&v| v >= 0.0));
 }
+
+#[test]
+fn bound4_is_bound_in_every_lane() {
+    let nan = f64::NAN;
+    let inf = f64::INFINITY;
+    let accs = [nan, -inf, -20.0, -9.0, -3.0, -0.0, 0.0, 5.0, 7.5, inf];
+    let los = [nan, -inf, -9.0, -3.0, 6.0];
+    let his = [nan, inf, 2.0, 5.0, -5.0];
+    let mut cases = Vec::new();
+    for &a in &accs {
+        for &lo in &los {
+            for &hi in &his {
+                cases.push((a, lo, hi));
+            }
+        }
+    }
+    // every case in every lane, beside each other case
+    for (j, c) in cases.chunks(3).enumerate() {
+        for shift in 0..4 {
+            let lane = |k: usize| c[(k + shift + j) % c.len()];
+            let got = bound4(
+                std::array::from_fn(|k| lane(k).0),
+                std::array::from_fn(|k| lane(k).1),
+                std::array::from_fn(|k| lane(k).2),
+            );
+            for (k, g) in got.iter().enumerate() {
+                let (a, lo, hi) = lane(k);
+                assert_eq!(
+                    g.to_bits(),
+                    bound(a, lo, hi).to_bits(),
+                    "{a} in [{lo}, {hi}]"
+                );
+            }
+        }
+    }
+}

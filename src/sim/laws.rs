@@ -77,9 +77,12 @@ impl Pass<'_> {
         } else {
             (four(self.a_lo, i), four(self.a_hi, i))
         };
-        // `bound`'s first case in every lane, tested without a branch each;
-        // a group with a lane outside takes `bound4`'s selects
-        let mut inside = true;
+        // one driver's four (the bench ring): `bound`'s first case in every
+        // lane, tested without a branch each, which rarely fails; four
+        // drivers of their own (drawn from an inventory), who brake at their
+        // bounds in the jam, take `bound4`'s selects, as such a group would
+        // mispredict the test
+        let mut inside = ONE;
         for k in 0..4 {
             inside &= (acc[k] >= lo[k]) & (acc[k] <= hi[k]);
         }

@@ -9,7 +9,7 @@ use crate::model::four::{self, Laws4};
 use crate::model::fvdm4::{self, Each4, Lanes4, Rows4};
 use crate::model::idm4::{self, Gaps4};
 use crate::model::safety4::{self, Cap4};
-use crate::model::{Fvdm, Model, SafeSpeed};
+use crate::model::{Fvdm, Idm, Model, SafeSpeed};
 
 impl Pass<'_> {
     /// The laws of vehicles `from..` into `a`, in groups of four where the
@@ -139,8 +139,8 @@ impl Pass<'_> {
         lines: Option<Lines<'_>>,
     ) -> Option<[f64; 4]> {
         let mut acc = match &self.model[i] {
-            Model::Fvdm(_) => self.fvdm4::<DELAYED, ONE>(i, lines),
-            Model::Idm(_) if !DELAYED || lines.is_none() => self.idm4::<ONE>(i),
+            Model::Fvdm(law) => self.fvdm4::<DELAYED, ONE>(law, i, lines),
+            Model::Idm(law) if !DELAYED || lines.is_none() => self.idm4::<ONE>(law, i),
             _ => None,
         }?;
         if NOISE {
@@ -151,17 +151,15 @@ impl Pass<'_> {
         Some(acc)
     }
 
-    /// [`Pass::law4`] of four FVDM drivers.
+    /// [`Pass::law4`] of four FVDM drivers, the first one's law `law`.
     #[inline(always)]
     fn fvdm4<const DELAYED: bool, const ONE: bool>(
         &self,
+        law: &Fvdm,
         i: usize,
         lines: Option<Lines<'_>>,
     ) -> Option<[f64; 4]> {
         if ONE {
-            let Model::Fvdm(law) = &self.model[i] else {
-                return None;
-            };
             return self.inputs4::<DELAYED, true>(law, i, lines, &[self.constant_behind[i]; 4]);
         }
         let laws = match &self.model[i..i + 4] {
@@ -173,9 +171,10 @@ impl Pass<'_> {
         self.inputs4::<DELAYED, false>(laws, i, lines, offset)
     }
 
-    /// [`Pass::law4`] of four IDM drivers on their present inputs.
+    /// [`Pass::law4`] of four IDM drivers on their present inputs, the first
+    /// one's law `law`.
     #[inline(always)]
-    fn idm4<const ONE: bool>(&self, i: usize) -> Option<[f64; 4]> {
+    fn idm4<const ONE: bool>(&self, law: &Idm, i: usize) -> Option<[f64; 4]> {
         let (h, ll) = (four(self.h, i), four(self.leader_len, i));
         let x = Gaps4 {
             s: std::array::from_fn(|k| h[k] - ll[k]),
@@ -183,9 +182,6 @@ impl Pass<'_> {
             dv: four(self.dv, i),
         };
         if ONE {
-            let Model::Idm(law) = &self.model[i] else {
-                return None;
-            };
             return idm4::accel4(law, &x);
         }
         match &self.model[i..i + 4] {

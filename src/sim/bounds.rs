@@ -1,6 +1,10 @@
 //! A vehicle's acceleration bounds, applied to its law's output: one vehicle
 //! at a time, or four lanes at once as selects.
 
+/// The braking a law without a finite output gets when its lower bound is
+/// not finite either (m/s^2).
+const NO_LAW: f64 = -9.0;
+
 /// Clamp to the vehicle's bounds; a non-finite law output (only possible from
 /// a degenerate parameter set) becomes the strongest braking, never NaN.
 #[inline(always)]
@@ -11,34 +15,60 @@ pub fn bound(a: f64, lo: f64, hi: f64) -> f64 {
         lo
     } else if a > hi {
         hi
-    } else {
-        no_law(lo)
-    }
-}
-
-/// [`bound`]'s last case: the lower bound, or -9 m/s^2 if it is not finite.
-#[inline(always)]
-fn no_law(lo: f64) -> f64 {
-    if lo.is_finite() {
+    } else if lo.is_finite() {
         lo
     } else {
-        -9.0
+        NO_LAW
     }
 }
 
 /// [`bound`] of four lanes, its cases taken in its order as selects rather
-/// than branches: drivers who brake at their bound in a quarter of the steps
-/// (drawn drivers under the safety rule in a jam) mispredict the branches.
+/// than branches (in vector lanes with AVX2): drivers who brake at their
+/// bound in a quarter of the steps (drawn drivers under the safety rule in a
+/// jam) mispredict the branches.
 #[inline(always)]
 pub(crate) fn bound4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> [f64; 4] {
-    std::array::from_fn(|k| {
-        let (a, lo, hi) = (a[k], lo[k], hi[k]);
-        let out = if a > hi { hi } else { no_law(lo) };
-        let out = if a < lo { lo } else { out };
-        if a >= lo && a <= hi {
-            a
-        } else {
-            out
-        }
-    })
+    if cfg!(lanes4) {
+        // SAFETY: `avx` is compiled with the features its instructions need
+        // wherever cfg `lanes4` is set
+        return unsafe { avx::bound4(a, lo, hi) };
+    }
+    std::array::from_fn(|k| bound(a[k], lo[k], hi[k]))
+}
+
+/// Without AVX2: never called (cfg `lanes4` is not set).
+#[cfg(not(lanes4))]
+mod avx {
+    pub(super) unsafe fn bound4(_: [f64; 4], _: [f64; 4], _: [f64; 4]) -> [f64; 4] {
+        unreachable!("the four-lane bound without AVX2")
+    }
+}
+
+#[cfg(lanes4)]
+mod avx {
+    use super::NO_LAW;
+    use std::arch::x86_64::*;
+
+    #[inline(always)]
+    pub(super) unsafe fn bound4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> [f64; 4] {
+        let load = |x: &[f64; 4]| _mm256_loadu_pd(x.as_ptr());
+        let (a, lo, hi) = (load(&a), load(&lo), load(&hi));
+        // each comparison false for a NaN, as `bound`'s
+        let inside = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GE_OQ>(a, lo),
+            _mm256_cmp_pd::<_CMP_LE_OQ>(a, hi),
+        );
+        let below = _mm256_cmp_pd::<_CMP_LT_OQ>(a, lo);
+        let above = _mm256_cmp_pd::<_CMP_GT_OQ>(a, hi);
+        let abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), lo);
+        let finite = _mm256_cmp_pd::<_CMP_LT_OQ>(abs, _mm256_set1_pd(f64::INFINITY));
+        // the cases from the last to the first, each overriding the later
+        let out = _mm256_blendv_pd(_mm256_set1_pd(NO_LAW), lo, finite);
+        let out = _mm256_blendv_pd(out, hi, above);
+        let out = _mm256_blendv_pd(out, lo, below);
+        let out = _mm256_blendv_pd(out, a, inside);
+        let mut r = [0.0; 4];
+        _mm256_storeu_pd(r.as_mut_ptr(), out);
+        r
+    }
 }

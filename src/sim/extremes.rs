@@ -1,6 +1,6 @@
-//! The measures taken after every step: each vehicle's speed range and
-//! whether it is stopped, and the run's stops, least headway and least time
-//! to collision. Minima, maxima and a count do not depend on the order the
+//! The measures taken after every step: whether each vehicle is stopped,
+//! the first and last vehicles' speed ranges (a platoon's amplification),
+//! and the run's stops, least headway and least time to collision. Minima, maxima and a count do not depend on the order the
 //! vehicles are visited in, so a threaded run splits them into chunks of
 //! vehicles with the same result (docs/architecture.md, "Threads").
 
@@ -12,12 +12,40 @@ pub const MIN_CLOSING_SPEED: f64 = 1e-3;
 /// Speed below which a vehicle counts as stopped (m/s).
 pub const STOP_SPEED: f64 = 0.1;
 
-/// What every step adds to.
+/// What every step adds to. Only the first and last vehicles' speed ranges
+/// are kept: the amplification is the only measure made of ranges, and it
+/// compares those two (a range for every vehicle was 32 bytes a
+/// vehicle-step read and written for nothing).
 pub(super) struct Extremes {
-    pub(super) vmin: Vec<f64>,
-    pub(super) vmax: Vec<f64>,
+    pub(super) head: Range,
+    pub(super) tail: Range,
     stopped: Vec<bool>,
     pub(super) run: Totals,
+}
+
+/// The least and greatest speed seen (a NaN speed is ignored, as
+/// `f64::min` and `f64::max` ignore it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Range {
+    pub(super) min: f64,
+    pub(super) max: f64,
+}
+
+impl Range {
+    const NONE: Range = Range {
+        min: f64::INFINITY,
+        max: f64::NEG_INFINITY,
+    };
+
+    fn add(&mut self, v: f64) {
+        self.min = self.min.min(v);
+        self.max = self.max.max(v);
+    }
+
+    /// Half the range: the amplitude of the speed's oscillation.
+    pub(super) fn amplitude(&self) -> f64 {
+        0.5 * (self.max - self.min)
+    }
 }
 
 /// The run-wide part: stops, least headway and least time to collision.
@@ -50,8 +78,6 @@ struct Part<'a> {
     h: &'a [f64],
     dv: &'a [f64],
     leader_len: &'a [f64],
-    vmin: &'a mut [f64],
-    vmax: &'a mut [f64],
     stopped: &'a mut [bool],
 }
 
@@ -61,8 +87,8 @@ const MIN_PART: usize = 10_000;
 impl Extremes {
     pub(super) fn new(n: usize) -> Extremes {
         Extremes {
-            vmin: vec![f64::INFINITY; n],
-            vmax: vec![f64::NEG_INFINITY; n],
+            head: Range::NONE,
+            tail: Range::NONE,
             stopped: vec![false; n],
             run: Totals::NONE,
         }
@@ -73,13 +99,15 @@ impl Extremes {
     /// not stopped).
     pub(super) fn observe(&mut self, sim: &State<'_>, first: bool, parts: usize) {
         let n = sim.n();
+        if n > 0 {
+            self.head.add(sim.v[0]);
+            self.tail.add(sim.v[n - 1]);
+        }
         let part = Part {
             v: &sim.v[..n],
             h: &sim.h[..n],
             dv: &sim.dv[..n],
             leader_len: &sim.leader_len[..n],
-            vmin: &mut self.vmin[..n],
-            vmax: &mut self.vmax[..n],
             stopped: &mut self.stopped[..n],
         };
         self.run = self.run.join(part.observe(first, parts));
@@ -111,8 +139,6 @@ impl Part<'_> {
         let mut t = Totals::NONE;
         for i in 0..self.v.len() {
             let v = self.v[i];
-            self.vmin[i] = self.vmin[i].min(v);
-            self.vmax[i] = self.vmax[i].max(v);
             let stopped = v < STOP_SPEED;
             if stopped && !self.stopped[i] && !first {
                 t.stops += 1;
@@ -132,16 +158,12 @@ impl Part<'_> {
     }
 
     fn split(self, mid: usize) -> (Self, Self) {
-        let (vmin0, vmin1) = self.vmin.split_at_mut(mid);
-        let (vmax0, vmax1) = self.vmax.split_at_mut(mid);
         let (s0, s1) = self.stopped.split_at_mut(mid);
         let left = Part {
             v: &self.v[..mid],
             h: &self.h[..mid],
             dv: &self.dv[..mid],
             leader_len: &self.leader_len[..mid],
-            vmin: vmin0,
-            vmax: vmax0,
             stopped: s0,
         };
         let right = Part {
@@ -149,8 +171,6 @@ impl Part<'_> {
             h: &self.h[mid..],
             dv: &self.dv[mid..],
             leader_len: &self.leader_len[mid..],
-            vmin: vmin1,
-            vmax: vmax1,
             stopped: s1,
         };
         (left, right)
@@ -168,9 +188,8 @@ mod avx {
 /// [`Part::scan`] of every vehicle, four at a time, the last four again
 /// where their count is not a multiple of four (a vehicle seen twice in a
 /// step changes nothing: its range holds its speed already, and its stop
-/// was counted the first time). Every lane's
-/// minimum, maximum and tests are the scalar loop's (x86-64's `f64::min(a,
-/// b)` is `b < a ? b : a`, and `b` where `a` is NaN), and the run's minima
+/// was counted the first time). Every lane's tests are the scalar loop's,
+/// and the run's minima
 /// are the same values, found lane by lane, whose order does not change a
 /// minimum (of a +0 and a -0, the sign kept may differ).
 #[cfg(lanes4)]
@@ -182,7 +201,7 @@ mod avx {
     #[inline(always)]
     pub(super) unsafe fn scan(p: &mut Part<'_>, first: bool) -> Totals {
         let n = p.v.len();
-        assert!(n >= 4 && n <= p.stopped.len() && n <= p.vmin.len() && n <= p.vmax.len());
+        assert!(n >= 4 && n <= p.stopped.len());
         assert!(n <= p.h.len() && n <= p.dv.len() && n <= p.leader_len.len());
         let inf = _mm256_set1_pd(f64::INFINITY);
         let abs = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
@@ -198,13 +217,6 @@ mod avx {
             let i = next.min(n - 4);
             next += 4;
             let v = at(p.v, i);
-            let vmin = _mm256_loadu_pd(p.vmin.as_ptr().add(i));
-            let vmax = _mm256_loadu_pd(p.vmax.as_ptr().add(i));
-            let nan = |x| _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x);
-            let vmin = _mm256_blendv_pd(_mm256_min_pd(v, vmin), v, nan(vmin));
-            let vmax = _mm256_blendv_pd(_mm256_max_pd(v, vmax), v, nan(vmax));
-            _mm256_storeu_pd(p.vmin.as_mut_ptr().add(i), vmin);
-            _mm256_storeu_pd(p.vmax.as_mut_ptr().add(i), vmax);
             // four flags as four bits: bit k vehicle i + k
             let stopped = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(v, stop)) as u32;
             let cell = p.stopped.as_mut_ptr().add(i) as *mut [u8; 4];
@@ -238,6 +250,7 @@ mod avx {
 
 #[cfg(test)]
 mod tests {
+    use super::super::Topology;
     use super::*;
     use rand::{Rng, SeedableRng};
 
@@ -280,8 +293,6 @@ mod tests {
                         h: &h,
                         dv: &dv,
                         leader_len: &len,
-                        vmin: &mut e.vmin,
-                        vmax: &mut e.vmax,
                         stopped: &mut e.stopped,
                     };
                     *t = if k == 0 {
@@ -291,12 +302,59 @@ mod tests {
                     };
                 }
                 let [a, b] = &state;
-                let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&a.vmin), bits(&b.vmin), "n {n} step {step}");
-                assert_eq!(bits(&a.vmax), bits(&b.vmax), "n {n} step {step}");
                 assert_eq!(a.stopped, b.stopped, "n {n} step {step}");
                 assert_eq!(totals[0], totals[1], "n {n} step {step}");
             }
+        }
+    }
+
+    #[test]
+    fn head_and_tail_ranges_are_the_speeds_seen() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let topology = Topology::Straight {
+            leader: super::super::LeaderProfile::Constant { speed: 10.0 },
+        };
+        for n in [1, 2, 5, 22] {
+            let mut e = Extremes::new(n);
+            let (mut first, mut last) = (Vec::new(), Vec::new());
+            for step in 0..300 {
+                let v: Vec<f64> = (0..n)
+                    .map(|_| {
+                        let x = rng.random_range(-1.0..30.0);
+                        odd(&mut rng, x, STOP_SPEED)
+                    })
+                    .collect();
+                let z = vec![10.0; n];
+                let state = State {
+                    t: step as f64,
+                    dt: 1.0,
+                    topology: &topology,
+                    x: &z,
+                    v: &v,
+                    h: &z,
+                    dv: &z,
+                    leader_len: &z,
+                    kind: &[],
+                    collisions: &[],
+                };
+                e.observe(&state, step == 0, 1);
+                first.push(v[0]);
+                last.push(v[n - 1]);
+            }
+            let range = |x: &[f64]| {
+                let seen: Vec<f64> = x.iter().copied().filter(|v| !v.is_nan()).collect();
+                let min = seen
+                    .iter()
+                    .copied()
+                    .fold(f64::INFINITY, |a, b| if b < a { b } else { a });
+                let max = seen
+                    .iter()
+                    .copied()
+                    .fold(f64::NEG_INFINITY, |a, b| if b > a { b } else { a });
+                Range { min, max }
+            };
+            assert_eq!(e.head, range(&first), "n {n}");
+            assert_eq!(e.tail, range(&last), "n {n}");
         }
     }
 }

@@ -183,9 +183,8 @@ impl Observer {
         let std = var.sqrt();
         let amplification = match sim.topology {
             Topology::Straight { .. } if sim.n() > 1 => {
-                let amp = |i: usize| 0.5 * (self.extremes.vmax[i] - self.extremes.vmin[i]);
-                let a0 = amp(0);
-                (a0 > 0.0).then(|| amp(sim.n() - 1) / a0)
+                let a0 = self.extremes.head.amplitude();
+                (a0 > 0.0).then(|| self.extremes.tail.amplitude() / a0)
             }
             _ => None,
         };

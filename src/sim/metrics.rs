@@ -154,14 +154,20 @@ impl Observer {
         if !self.active(sim) {
             return;
         }
+        // in locals: kept in fields, they were stored and reloaded at
+        // every vehicle
+        let (mut sum_v, mut sum_v2) = (self.sum_v, self.sum_v2);
+        let (mut min_v, mut max_v) = (self.min_v, self.max_v);
         let mut s = 0.0;
         for &v in sim.v {
-            self.sum_v += v;
-            self.sum_v2 += v * v;
-            self.min_v = self.min_v.min(v);
-            self.max_v = self.max_v.max(v);
+            sum_v += v;
+            sum_v2 += v * v;
+            min_v = min_v.min(v);
+            max_v = max_v.max(v);
             s += v;
         }
+        (self.sum_v, self.sum_v2) = (sum_v, sum_v2);
+        (self.min_v, self.max_v) = (min_v, max_v);
         self.count += sim.n() as u64;
         if let Some(p) = self.per_vehicle.as_mut() {
             p.add(&sim.v[..sim.n()]);

@@ -3,11 +3,11 @@
 //! set ([`super::Sim::set_safety`], [`super::Sim::set_noise`]); with both
 //! off the engine runs a loop without this code.
 
+use super::normals::Normals;
 use super::Sim;
 use crate::model::SafeSpeed;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
 /// `acc` capped by `rule` from a vehicle's present `[h, v, dv]` and its
@@ -57,7 +57,9 @@ pub(super) struct Extras {
     /// The current noise term of each vehicle (m/s^2).
     pub xi: Vec<f64>,
     ou: Vec<Ou>,
-    rng: ChaCha8Rng,
+    normals: Normals,
+    /// One step's draws, one per process with noise, in vehicle order.
+    z: Vec<f64>,
     noisy: bool,
     pub on: bool,
 }
@@ -68,7 +70,8 @@ impl Extras {
             safety: vec![SafeSpeed::none(); n],
             xi: vec![0.0; n],
             ou: vec![Ou::default(); n],
-            rng: ChaCha8Rng::seed_from_u64(0),
+            normals: Normals::new(ChaCha8Rng::seed_from_u64(0)),
+            z: Vec::new(),
             noisy: false,
             on: false,
         }
@@ -86,18 +89,19 @@ impl Extras {
 
     pub fn set_noise(&mut self, noise: &[Noise], dt: f64, seed: u64) {
         assert_eq!(noise.len(), self.ou.len(), "one noise process per vehicle");
-        self.rng = ChaCha8Rng::seed_from_u64(seed);
-        self.rng.set_stream(2);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(2);
+        self.normals = Normals::new(rng);
         self.ou = noise.iter().map(|&n| Ou::new(n, dt)).collect();
         // each process starts from its stationary distribution
         for (i, n) in noise.iter().enumerate() {
             self.xi[i] = if self.ou[i].q > 0.0 {
-                let z: f64 = StandardNormal.sample(&mut self.rng);
-                n.sigma * z
+                n.sigma * self.normals.draw()
             } else {
                 0.0
             };
         }
+        self.z = vec![0.0; self.ou.iter().filter(|o| o.q > 0.0).count()];
         self.update_on();
     }
 
@@ -116,10 +120,18 @@ impl Extras {
         if !self.noisy {
             return;
         }
+        self.normals.fill(&mut self.z);
+        if self.z.len() == self.xi.len() {
+            // every driver has noise: no test
+            for ((xi, ou), &z) in self.xi.iter_mut().zip(&self.ou).zip(&self.z) {
+                *xi = ou.rho * *xi + ou.q * z;
+            }
+            return;
+        }
+        let mut z = self.z.iter();
         for (xi, ou) in self.xi.iter_mut().zip(&self.ou) {
             if ou.q > 0.0 {
-                let z: f64 = StandardNormal.sample(&mut self.rng);
-                *xi = ou.rho * *xi + ou.q * z;
+                *xi = ou.rho * *xi + ou.q * z.next().expect("a draw per process");
             }
         }
     }

@@ -17,6 +17,7 @@ pub mod leader;
 pub mod local;
 pub mod metrics;
 mod modes;
+mod normals;
 mod pages;
 mod parallel;
 mod pass;

@@ -77,7 +77,18 @@ impl VStarFeed {
 
     fn ahead(&mut self, v: &[f64], h: &[f64], count: usize, range: f64, out: &mut [f64]) {
         let s = self.slots;
-        self.head = (self.head + 1) % s;
+        self.head = if self.head + 1 == s { 0 } else { self.head + 1 };
+        // the slots `k` steps back, the same for every CAV (`k < s`: no
+        // division)
+        let back = |k: usize| {
+            if self.head >= k {
+                self.head - k
+            } else {
+                self.head + s - k
+            }
+        };
+        let d = self.delay;
+        let (late0, late1) = (back(d.steps), back(d.steps + 1));
         for (c, &i) in self.cavs.iter().enumerate() {
             let m = heard(v, h, i, count, range);
             let ring = &mut self.raw[c * s..(c + 1) * s];
@@ -88,9 +99,7 @@ impl VStarFeed {
                 self.filtered[c] = m;
             }
             ring[self.head] = m;
-            let late = |k: usize| ring[(self.head + s - k) % s];
-            let d = self.delay;
-            let received = (1.0 - d.frac) * late(d.steps) + d.frac * late(d.steps + 1);
+            let received = (1.0 - d.frac) * ring[late0] + d.frac * ring[late1];
             self.filtered[c] += self.gain * (received - self.filtered[c]);
             out[i] = self.filtered[c];
         }

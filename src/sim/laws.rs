@@ -61,14 +61,15 @@ impl Pass<'_> {
 
     /// Vehicles `i..i + 4`'s laws, capped and bounded, into `a`, if
     /// [`Pass::law4`] takes them; with `ONE`, the four are one driver
-    /// (`runs[i] >= 4`).
+    /// (`runs[i] >= 4`). The lanes of strangers (see `fvdm4`) are then each
+    /// vehicle's own law, one at a time.
     #[inline(always)]
     fn group<const DELAYED: bool, const CAP: bool, const NOISE: bool, const ONE: bool>(
         &mut self,
         i: usize,
         lines: Option<Lines<'_>>,
     ) -> bool {
-        let Some(acc) = self.law4::<DELAYED, NOISE, ONE>(i, lines) else {
+        let Some((acc, strangers)) = self.law4::<DELAYED, NOISE, ONE>(i, lines) else {
             return false;
         };
         let acc = if CAP { self.cap4::<ONE>(i, acc) } else { acc };
@@ -88,6 +89,11 @@ impl Pass<'_> {
         }
         let a = if inside { acc } else { bound4(acc, lo, hi) };
         self.a[i..i + 4].copy_from_slice(&a);
+        if !ONE && strangers != 0 {
+            for k in (0..4).filter(|k| strangers & 1 << k != 0) {
+                self.a[i + k] = self.law::<DELAYED, CAP, NOISE>(i + k, lines);
+            }
+        }
         true
     }
 
@@ -129,46 +135,74 @@ impl Pass<'_> {
     }
 
     /// [`Pass::raw_law`] of vehicles `i..i + 4` at once, if all four are
-    /// FVDM drivers whose exponentials take the fast path, or undelayed IDM
-    /// drivers of exponent 4; `None` otherwise. With `ONE`, the four are one
-    /// driver: its law, constant and delay.
+    /// FVDM drivers whose exponentials take the fast path (or all but
+    /// strangers, `fvdm4`), or undelayed IDM drivers of exponent 4; `None`
+    /// otherwise. With `ONE`, the four are one driver: its law, constant and
+    /// delay. Also the lanes of strangers, bit `k` lane `k`.
     #[inline(always)]
     fn law4<const DELAYED: bool, const NOISE: bool, const ONE: bool>(
         &self,
         i: usize,
         lines: Option<Lines<'_>>,
-    ) -> Option<[f64; 4]> {
-        let mut acc = match &self.model[i] {
-            Model::Fvdm(law) => self.fvdm4::<DELAYED, ONE>(law, i, lines),
-            Model::Idm(law) if !DELAYED || lines.is_none() => self.idm4::<ONE>(law, i),
-            _ => None,
-        }?;
+    ) -> Option<([f64; 4], u32)> {
+        let (mut acc, strangers) = match &self.model[i] {
+            Model::Fvdm(law) if ONE => (self.fvdm4::<DELAYED>(law, i, lines)?, 0),
+            Model::Idm(law) if !DELAYED || lines.is_none() => (self.idm4::<ONE>(law, i)?, 0),
+            _ if ONE => return None,
+            _ => self.mixed4::<DELAYED>(i, lines)?,
+        };
         if NOISE {
             for (k, acc) in acc.iter_mut().enumerate() {
                 *acc += self.xi[i + k];
             }
         }
-        Some(acc)
+        Some((acc, strangers))
     }
 
-    /// [`Pass::law4`] of four FVDM drivers, the first one's law `law`.
+    /// [`Pass::law4`] of four drivers of their own, FVDM drivers but for at
+    /// most two strangers (CAVs among the humans of a mixed ring, say).
+    /// A stranger's lane computes an FVDM driver's law (the group's first)
+    /// on the stranger's inputs, a value [`Pass::group`] replaces by the
+    /// stranger's own law: every lane's operations are its own, so the
+    /// others' are those of four FVDM drivers, and the group costs one law
+    /// of four and the strangers' rather than four laws one at a time.
     #[inline(always)]
-    fn fvdm4<const DELAYED: bool, const ONE: bool>(
+    fn mixed4<const DELAYED: bool>(
+        &self,
+        i: usize,
+        lines: Option<Lines<'_>>,
+    ) -> Option<([f64; 4], u32)> {
+        let group = &self.model[i..i + 4];
+        let stand_in = group.iter().find_map(|m| match m {
+            Model::Fvdm(law) => Some(law),
+            _ => None,
+        })?;
+        let mut strangers = 0u32;
+        let laws: [&Fvdm; 4] = std::array::from_fn(|k| match &group[k] {
+            Model::Fvdm(law) => law,
+            _ => {
+                strangers |= 1 << k;
+                stand_in
+            }
+        });
+        if strangers.count_ones() > 2 {
+            return None;
+        }
+        // borrowed, not copied by `four`: a copy costs 3 % more instructions
+        let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
+        let acc = self.inputs4::<DELAYED, false>(laws, i, lines, offset)?;
+        Some((acc, strangers))
+    }
+
+    /// [`Pass::law4`] of a run of one FVDM driver, `law`.
+    #[inline(always)]
+    fn fvdm4<const DELAYED: bool>(
         &self,
         law: &Fvdm,
         i: usize,
         lines: Option<Lines<'_>>,
     ) -> Option<[f64; 4]> {
-        if ONE {
-            return self.inputs4::<DELAYED, true>(law, i, lines, &[self.constant_behind[i]; 4]);
-        }
-        let laws = match &self.model[i..i + 4] {
-            [Model::Fvdm(a), Model::Fvdm(b), Model::Fvdm(c), Model::Fvdm(d)] => [a, b, c, d],
-            _ => return None,
-        };
-        // borrowed, not copied by `four`: a copy costs 3 % more instructions
-        let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
-        self.inputs4::<DELAYED, false>(laws, i, lines, offset)
+        self.inputs4::<DELAYED, true>(law, i, lines, &[self.constant_behind[i]; 4])
     }
 
     /// [`Pass::law4`] of four IDM drivers on their present inputs, the first
@@ -241,10 +275,17 @@ fn four(x: &[f64], i: usize) -> [f64; 4] {
 mod tests {
     use super::super::tests::ring_of;
     use super::super::{bound, Kind, Sim, VehicleSpec};
-    use crate::model::{Fvdm, Idm, Model, SafeSpeed};
+    use crate::model::{CavController, Fvdm, Idm, Model, SafeSpeed};
 
     const LAW: Fvdm = crate::model::TEST_LAW;
     const IDM: Idm = crate::model::TEST_IDM;
+    const CAV: CavController = CavController {
+        k1: 0.2,
+        k2: 0.5,
+        k3: 0.1,
+        lambda2: 1.0,
+        lambda3: 6.0,
+    };
 
     /// Every vehicle's law as the scalar loop computes it, from the state
     /// and delay lines the next step reads.
@@ -256,7 +297,9 @@ mod tests {
                     None => (sim.h[i], sim.v[i], sim.dv[i]),
                 };
                 let s = h - sim.leader_len[i];
-                let a = sim.model[i].accel_with(h, s, v, dv, sim.v_star[i], sim.constant_behind[i]);
+                // the CAVs' v* of the step (`VStarSource::MeanSpeed`)
+                let v_star = sim.v.iter().sum::<f64>() / sim.n as f64;
+                let a = sim.model[i].accel_with(h, s, v, dv, v_star, sim.constant_behind[i]);
                 // the rule judges the present state
                 let (h, v, dv) = (sim.h[i], sim.v[i], sim.dv[i]);
                 let c = sim
@@ -271,7 +314,7 @@ mod tests {
     #[test]
     fn the_four_lane_laws_are_the_scalar_ones() {
         // runs of drivers of one delay and law, of drivers each with their
-        // own, IDM drivers breaking the groups of four, a run of one IDM
+        // own, IDM drivers and CAVs breaking the groups of four, a run of one IDM
         // driver (44-51) and four IDM drivers of their own (52-55)
         let base = ring_of(61, 61.0 * 11.0, LAW, 0.25, 0.5);
         let specs: Vec<VehicleSpec> = (0..61)
@@ -287,13 +330,16 @@ mod tests {
                 }
                 let idm = |t| Model::Idm(Idm { t, ..IDM });
                 let model = match i {
+                    // CAVs among drivers of their own: one, two and three
+                    // to a group of four (30, 33, 36-39, 40-43)
+                    30 | 33 | 36 | 38 | 40..=42 => Model::Cav(CAV),
                     44..=51 => idm(IDM.t),
                     52..=55 => idm(0.9 + 0.1 * (i % 4) as f64),
                     _ if i % 13 == 12 => idm(IDM.t),
                     _ => Model::Fvdm(law),
                 };
                 VehicleSpec {
-                    kind: Kind::Hdv,
+                    kind: if model.is_cav() { Kind::Cav } else { Kind::Hdv },
                     model,
                     tau,
                     length: 4.0,

@@ -14,9 +14,26 @@ use crate::model::{Fvdm, Idm, Model, SafeSpeed};
 impl Pass<'_> {
     /// The laws of vehicles `from..` into `a`, in groups of four where the
     /// build has the four-lane law; with `CAP`, capped by the safety rule
-    /// (four at a time with the four laws); then bounded.
+    /// (four at a time with the four laws); then bounded. A road of FVDM
+    /// drivers and others (`Pass::mixed`) takes a loop of its own, which
+    /// takes groups with strangers four at a time too (`group_mixed`): in
+    /// the one loop of all roads, that code made the groups of one driver
+    /// 8 % slower.
     #[inline(always)]
     pub(super) fn laws<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+        &mut self,
+        from: usize,
+        lines: Option<Lines<'_>>,
+    ) {
+        if self.mixed {
+            self.laws_in::<DELAYED, CAP, NOISE, true>(from, lines)
+        } else {
+            self.laws_in::<DELAYED, CAP, NOISE, false>(from, lines)
+        }
+    }
+
+    #[inline(always)]
+    fn laws_in<const DELAYED: bool, const CAP: bool, const NOISE: bool, const MIXED: bool>(
         &mut self,
         from: usize,
         lines: Option<Lines<'_>>,
@@ -25,7 +42,9 @@ impl Pass<'_> {
         let mut i = from;
         if four::AVAILABLE {
             while i + 4 <= n {
-                if !self.group_any::<DELAYED, CAP, NOISE>(i, lines) {
+                let done = self.group_any::<DELAYED, CAP, NOISE>(i, lines)
+                    || (MIXED && self.group_mixed::<DELAYED, CAP, NOISE>(i, lines));
+                if !done {
                     for k in i..i + 4 {
                         self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
                     }
@@ -61,15 +80,14 @@ impl Pass<'_> {
 
     /// Vehicles `i..i + 4`'s laws, capped and bounded, into `a`, if
     /// [`Pass::law4`] takes them; with `ONE`, the four are one driver
-    /// (`runs[i] >= 4`). The lanes of strangers (see `fvdm4`) are then each
-    /// vehicle's own law, one at a time.
+    /// (`runs[i] >= 4`).
     #[inline(always)]
     fn group<const DELAYED: bool, const CAP: bool, const NOISE: bool, const ONE: bool>(
         &mut self,
         i: usize,
         lines: Option<Lines<'_>>,
     ) -> bool {
-        let Some((acc, strangers)) = self.law4::<DELAYED, NOISE, ONE>(i, lines) else {
+        let Some(acc) = self.law4::<DELAYED, NOISE, ONE>(i, lines) else {
             return false;
         };
         let acc = if CAP { self.cap4::<ONE>(i, acc) } else { acc };
@@ -89,12 +107,69 @@ impl Pass<'_> {
         }
         let a = if inside { acc } else { bound4(acc, lo, hi) };
         self.a[i..i + 4].copy_from_slice(&a);
-        if !ONE && strangers != 0 {
-            for k in (0..4).filter(|k| strangers & 1 << k != 0) {
-                self.a[i + k] = self.law::<DELAYED, CAP, NOISE>(i + k, lines);
+        true
+    }
+
+    /// Vehicles `i..i + 4`'s laws, capped and bounded, into `a`, where
+    /// [`Pass::mixed4`] takes them: the four-lane law, then the strangers'
+    /// lanes each vehicle's own law.
+    #[inline(always)]
+    fn group_mixed<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+        &mut self,
+        i: usize,
+        lines: Option<Lines<'_>>,
+    ) -> bool {
+        let Some((mut acc, strangers)) = self.mixed4::<DELAYED>(i, lines) else {
+            return false;
+        };
+        if NOISE {
+            for (k, acc) in acc.iter_mut().enumerate() {
+                *acc += self.xi[i + k];
             }
         }
+        let acc = if CAP { self.cap4::<false>(i, acc) } else { acc };
+        let a = bound4(acc, four(self.a_lo, i), four(self.a_hi, i));
+        self.a[i..i + 4].copy_from_slice(&a);
+        for k in (0..4).filter(|k| strangers & 1 << k != 0) {
+            self.a[i + k] = self.law::<DELAYED, CAP, NOISE>(i + k, lines);
+        }
         true
+    }
+
+    /// The raw laws of vehicles `i..i + 4`, FVDM drivers of their own but
+    /// for one or two strangers (CAVs in a mixed ring, say), and the lanes of
+    /// the strangers, bit `k` lane `k`; `None` for other groups or where an
+    /// exponential leaves the fast path. A stranger's lane computes the
+    /// group's first FVDM driver's law on the stranger's inputs, a value
+    /// [`Pass::group_mixed`] replaces by the stranger's own law: every
+    /// lane's operations are its own, so the others' are those of four FVDM
+    /// drivers, and the group costs one law of four and the strangers'
+    /// rather than four laws one at a time.
+    #[inline(always)]
+    fn mixed4<const DELAYED: bool>(
+        &self,
+        i: usize,
+        lines: Option<Lines<'_>>,
+    ) -> Option<([f64; 4], u32)> {
+        let group = &self.model[i..i + 4];
+        let stand_in = group.iter().find_map(|m| match m {
+            Model::Fvdm(law) => Some(law),
+            _ => None,
+        })?;
+        let mut strangers = 0u32;
+        let laws: [&Fvdm; 4] = std::array::from_fn(|k| match &group[k] {
+            Model::Fvdm(law) => law,
+            _ => {
+                strangers |= 1 << k;
+                stand_in
+            }
+        });
+        if strangers == 0 || strangers.count_ones() > 2 {
+            return None;
+        }
+        let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
+        let acc = self.inputs4::<DELAYED, false>(laws, i, lines, offset)?;
+        Some((acc, strangers))
     }
 
     /// Vehicle `k`'s law, with `CAP` capped by its safety rule, bounded.
@@ -135,74 +210,46 @@ impl Pass<'_> {
     }
 
     /// [`Pass::raw_law`] of vehicles `i..i + 4` at once, if all four are
-    /// FVDM drivers whose exponentials take the fast path (or all but
-    /// strangers, `fvdm4`), or undelayed IDM drivers of exponent 4; `None`
-    /// otherwise. With `ONE`, the four are one driver: its law, constant and
-    /// delay. Also the lanes of strangers, bit `k` lane `k`.
+    /// FVDM drivers whose exponentials take the fast path, or undelayed IDM
+    /// drivers of exponent 4; `None` otherwise. With `ONE`, the four are one
+    /// driver: its law, constant and delay.
     #[inline(always)]
     fn law4<const DELAYED: bool, const NOISE: bool, const ONE: bool>(
         &self,
         i: usize,
         lines: Option<Lines<'_>>,
-    ) -> Option<([f64; 4], u32)> {
-        let (mut acc, strangers) = match &self.model[i] {
-            Model::Fvdm(law) if ONE => (self.fvdm4::<DELAYED>(law, i, lines)?, 0),
-            Model::Idm(law) if !DELAYED || lines.is_none() => (self.idm4::<ONE>(law, i)?, 0),
-            _ if ONE => return None,
-            _ => self.mixed4::<DELAYED>(i, lines)?,
-        };
+    ) -> Option<[f64; 4]> {
+        let mut acc = match &self.model[i] {
+            Model::Fvdm(law) => self.fvdm4::<DELAYED, ONE>(law, i, lines),
+            Model::Idm(law) if !DELAYED || lines.is_none() => self.idm4::<ONE>(law, i),
+            _ => None,
+        }?;
         if NOISE {
             for (k, acc) in acc.iter_mut().enumerate() {
                 *acc += self.xi[i + k];
             }
         }
-        Some((acc, strangers))
+        Some(acc)
     }
 
-    /// [`Pass::law4`] of four drivers of their own, FVDM drivers but for at
-    /// most two strangers (CAVs among the humans of a mixed ring, say).
-    /// A stranger's lane computes an FVDM driver's law (the group's first)
-    /// on the stranger's inputs, a value [`Pass::group`] replaces by the
-    /// stranger's own law: every lane's operations are its own, so the
-    /// others' are those of four FVDM drivers, and the group costs one law
-    /// of four and the strangers' rather than four laws one at a time.
+    /// [`Pass::law4`] of four FVDM drivers, the first one's law `law`.
     #[inline(always)]
-    fn mixed4<const DELAYED: bool>(
-        &self,
-        i: usize,
-        lines: Option<Lines<'_>>,
-    ) -> Option<([f64; 4], u32)> {
-        let group = &self.model[i..i + 4];
-        let stand_in = group.iter().find_map(|m| match m {
-            Model::Fvdm(law) => Some(law),
-            _ => None,
-        })?;
-        let mut strangers = 0u32;
-        let laws: [&Fvdm; 4] = std::array::from_fn(|k| match &group[k] {
-            Model::Fvdm(law) => law,
-            _ => {
-                strangers |= 1 << k;
-                stand_in
-            }
-        });
-        if strangers.count_ones() > 2 {
-            return None;
-        }
-        // borrowed, not copied by `four`: a copy costs 3 % more instructions
-        let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
-        let acc = self.inputs4::<DELAYED, false>(laws, i, lines, offset)?;
-        Some((acc, strangers))
-    }
-
-    /// [`Pass::law4`] of a run of one FVDM driver, `law`.
-    #[inline(always)]
-    fn fvdm4<const DELAYED: bool>(
+    fn fvdm4<const DELAYED: bool, const ONE: bool>(
         &self,
         law: &Fvdm,
         i: usize,
         lines: Option<Lines<'_>>,
     ) -> Option<[f64; 4]> {
-        self.inputs4::<DELAYED, true>(law, i, lines, &[self.constant_behind[i]; 4])
+        if ONE {
+            return self.inputs4::<DELAYED, true>(law, i, lines, &[self.constant_behind[i]; 4]);
+        }
+        let laws = match &self.model[i..i + 4] {
+            [Model::Fvdm(a), Model::Fvdm(b), Model::Fvdm(c), Model::Fvdm(d)] => [a, b, c, d],
+            _ => return None,
+        };
+        // borrowed, not copied by `four`: a copy costs 3 % more instructions
+        let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
+        self.inputs4::<DELAYED, false>(laws, i, lines, offset)
     }
 
     /// [`Pass::law4`] of four IDM drivers on their present inputs, the first

@@ -118,6 +118,9 @@ pub struct Sim {
     threads: usize,
     /// Runs of one kind of driver (`runs`), renewed with the safety rules.
     runs: Vec<u8>,
+    /// Whether FVDM drivers share the road with drivers of other laws
+    /// (`laws`).
+    mixed: bool,
 }
 
 impl Sim {
@@ -144,6 +147,8 @@ impl Sim {
             .max_by(|a, b| (a.steps as f64 + a.frac).total_cmp(&(b.steps as f64 + b.frac)))
             .unwrap();
         let any_delay = delay.iter().any(|d| d.steps > 0 || d.frac > 0.0);
+        let fvdm = |s: &VehicleSpec| matches!(s.model, Model::Fvdm(_));
+        let mixed = vehicles.iter().any(fvdm) && !vehicles.iter().all(fvdm);
         let mut sim = Sim {
             n,
             dt,
@@ -186,6 +191,7 @@ impl Sim {
             external: external::External::new(&vehicles),
             threads: 1,
             runs: Vec::new(),
+            mixed,
             topology,
         };
         sim.renew_runs();
@@ -327,6 +333,7 @@ impl Sim {
             external,
             threads,
             runs,
+            mixed,
             ..
         } = self;
         let (x, v, a, h, dv) = (
@@ -363,6 +370,7 @@ impl Sim {
             safety: &extras.safety[..n],
             xi: &extras.xi[..n],
             runs: &runs[..n],
+            mixed: *mixed,
             v_star,
             dt,
         };

@@ -27,6 +27,9 @@ pub(super) struct Pass<'a> {
     pub(super) xi: &'a [f64],
     /// Runs of one kind of driver (sim/runs.rs).
     pub(super) runs: &'a [u8],
+    /// Whether FVDM drivers share the road with drivers of other laws
+    /// (`laws`).
+    pub(super) mixed: bool,
     pub(super) v_star: &'a [f64],
     pub(super) dt: f64,
 }
@@ -185,6 +188,7 @@ impl<'a> Pass<'a> {
             safety: &self.safety[at..to],
             xi: &self.xi[at..to],
             runs: &self.runs[at..to],
+            mixed: self.mixed,
             v_star: &self.v_star[at..to],
             dt: self.dt,
         };

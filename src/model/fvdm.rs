@@ -4,8 +4,11 @@ use serde::{Deserialize, Serialize};
 /// seed paper: `a = alpha (V(h) - v) + beta dv` with
 /// `V(h) = v0 (tanh(m (h - bf)) - tanh(m (bc - bf)))`. The reaction delay is
 /// not part of the law: the simulator feeds it delayed inputs.
+/// `repr(C)`: the four-lane law reads `alpha`, `beta`, `v0` and `m` of a
+/// driver as one load, in this order (model/fvdm4.rs).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[repr(C)]
 pub struct Fvdm {
     /// Sensitivity to the optimal-velocity deviation (1/s).
     pub alpha: f64,

@@ -117,11 +117,18 @@ mod avx {
         let kd = _mm256_sub_pd(z, _mm256_set1_pd(SHIFT));
         let r = _mm256_fmadd_pd(kd, _mm256_set1_pd(NEG_LN2_HI_N), x);
         let r = _mm256_fmadd_pd(kd, _mm256_set1_pd(NEG_LN2_LO_N), r);
-        // 2 (k mod 128): the tail's index; the scale's bits follow it
+        // 2 (k mod 128): the tail's index; the scale's bits follow it, so
+        // a lane's pair is one 16-byte load (two gathers were slower)
         let idx = _mm256_slli_epi64::<1>(_mm256_and_si256(ki, _mm256_set1_epi64x(127)));
-        let tab = TAB.as_ptr() as *const i64;
-        let tail = _mm256_castsi256_pd(_mm256_i64gather_epi64::<8>(tab, idx));
-        let sbits = _mm256_i64gather_epi64::<8>(tab.add(1), idx);
+        let mut at = [0u64; 4];
+        _mm256_storeu_si256(at.as_mut_ptr() as *mut __m256i, idx);
+        let pair = |k: usize| _mm_loadu_si128(TAB.as_ptr().add(at[k] as usize) as *const __m128i);
+        let (p02, p13) = (
+            _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(pair(0)), pair(2)),
+            _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(pair(1)), pair(3)),
+        );
+        let tail = _mm256_castsi256_pd(_mm256_unpacklo_epi64(p02, p13));
+        let sbits = _mm256_unpackhi_epi64(p02, p13);
         let scale = _mm256_castsi256_pd(_mm256_add_epi64(sbits, _mm256_slli_epi64::<45>(ki)));
         let r2 = _mm256_mul_pd(r, r);
         let p1 = _mm256_fmadd_pd(r, _mm256_set1_pd(C3), _mm256_set1_pd(C2));
@@ -212,6 +219,25 @@ mod avx {
         law(laws, load(&x.h), load(&x.v), load(&x.dv), load(&x.offset))
     }
 
+    /// `alpha`, `beta`, `v0` and `m` of four drivers' laws, lane `k` from
+    /// `laws.lane(k)`: one 32-byte load each (`Fvdm` is `repr(C)`, those
+    /// four fields first), transposed, rather than sixteen loads and twelve
+    /// inserts.
+    #[inline(always)]
+    unsafe fn head<'a>(laws: impl Laws4<'a, Fvdm>) -> [__m256d; 4] {
+        let row = |k: usize| _mm256_loadu_pd(laws.lane(k) as *const Fvdm as *const f64);
+        // row k: [alpha, beta, v0, m] of lane k
+        let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+        let (lo01, hi01) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+        let (lo23, hi23) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+        [
+            _mm256_permute2f128_pd::<0x20>(lo01, lo23),
+            _mm256_permute2f128_pd::<0x20>(hi01, hi23),
+            _mm256_permute2f128_pd::<0x31>(lo01, lo23),
+            _mm256_permute2f128_pd::<0x31>(hi01, hi23),
+        ]
+    }
+
     #[inline(always)]
     unsafe fn law<'a>(
         laws: impl Laws4<'a, Fvdm>,
@@ -220,10 +246,15 @@ mod avx {
         dv: __m256d,
         offset: __m256d,
     ) -> Option<[f64; 4]> {
-        let arg = _mm256_mul_pd(
-            param(laws, |f| f.m),
-            _mm256_sub_pd(h, param(laws, |f| f.bf)),
-        );
+        // four drivers' first four parameters transposed at once; one
+        // driver's broadcast where they are used (hoisted, the broadcasts
+        // made the bench ring's law 5 % slower)
+        let four = laws.one().is_none().then(|| head(laws));
+        let p = |k: usize, get: fn(&Fvdm) -> f64| match four {
+            Some(rows) => rows[k],
+            None => param(laws, get),
+        };
+        let arg = _mm256_mul_pd(p(3, |f| f.m), _mm256_sub_pd(h, param(laws, |f| f.bf)));
         // fast_tanh: e = exp(-2 |x|), ((1 - e) / (1 + e)) with x's sign
         let sign = _mm256_set1_pd(-0.0);
         let ax = _mm256_andnot_pd(sign, arg);
@@ -242,10 +273,10 @@ mod avx {
         let t = _mm256_div_pd(_mm256_sub_pd(one, e), _mm256_add_pd(one, e));
         let t = _mm256_or_pd(_mm256_andnot_pd(sign, t), _mm256_and_pd(sign, arg));
         // ov = v0 (tanh - offset); alpha (ov - v) + beta dv
-        let ov = _mm256_mul_pd(param(laws, |f| f.v0), _mm256_sub_pd(t, offset));
+        let ov = _mm256_mul_pd(p(2, |f| f.v0), _mm256_sub_pd(t, offset));
         let acc = _mm256_add_pd(
-            _mm256_mul_pd(param(laws, |f| f.alpha), _mm256_sub_pd(ov, v)),
-            _mm256_mul_pd(param(laws, |f| f.beta), dv),
+            _mm256_mul_pd(p(0, |f| f.alpha), _mm256_sub_pd(ov, v)),
+            _mm256_mul_pd(p(1, |f| f.beta), dv),
         );
         let mut out = [0.0; 4];
         _mm256_storeu_pd(out.as_mut_ptr(), acc);

@@ -38,7 +38,7 @@ impl<'a, L> Laws4<'a, L> for &'a L {
 }
 
 #[cfg(lanes4)]
-pub(super) mod avx {
+pub(crate) mod avx {
     use super::Laws4;
     use std::arch::x86_64::*;
 
@@ -55,5 +55,20 @@ pub(super) mod avx {
                 _mm256_set_pd(lane(3), lane(2), lane(1), lane(0))
             }
         }
+    }
+
+    /// Four pairs `[a, b]` of table entries side by side, lane `k`'s at
+    /// `at[k]`, as the lanes of the `a`s and of the `b`s: one 16-byte load a
+    /// lane, two inserts and two unpacks (two gathers were slower on this
+    /// project's AMD Zen 3). The caller keeps each `at[k]` and the entry
+    /// after it within its table.
+    #[inline(always)]
+    pub(crate) unsafe fn pairs(at: [*const f64; 4]) -> (__m256d, __m256d) {
+        let pair = |k: usize| _mm_loadu_pd(at[k]);
+        let (p02, p13) = (
+            _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(0)), pair(2)),
+            _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(1)), pair(3)),
+        );
+        (_mm256_unpacklo_pd(p02, p13), _mm256_unpackhi_pd(p02, p13))
     }
 }

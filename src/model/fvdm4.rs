@@ -99,7 +99,7 @@ mod avx {
     use super::super::exp::{
         C2, C3, C4, C5, FAST_FROM, FAST_TO, INV_LN2_N, NEG_LN2_HI_N, NEG_LN2_LO_N, SHIFT, TAB,
     };
-    use super::super::four::avx::param;
+    use super::super::four::avx::{pairs, param};
     use super::{Fvdm, Lanes4, Laws4};
     use std::arch::x86_64::*;
 
@@ -117,18 +117,14 @@ mod avx {
         let kd = _mm256_sub_pd(z, _mm256_set1_pd(SHIFT));
         let r = _mm256_fmadd_pd(kd, _mm256_set1_pd(NEG_LN2_HI_N), x);
         let r = _mm256_fmadd_pd(kd, _mm256_set1_pd(NEG_LN2_LO_N), r);
-        // 2 (k mod 128): the tail's index; the scale's bits follow it, so
-        // a lane's pair is one 16-byte load (two gathers were slower)
+        // 2 (k mod 128): the tail's index; the scale's bits follow it
         let idx = _mm256_slli_epi64::<1>(_mm256_and_si256(ki, _mm256_set1_epi64x(127)));
         let mut at = [0u64; 4];
         _mm256_storeu_si256(at.as_mut_ptr() as *mut __m256i, idx);
-        let pair = |k: usize| _mm_loadu_si128(TAB.as_ptr().add(at[k] as usize) as *const __m128i);
-        let (p02, p13) = (
-            _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(pair(0)), pair(2)),
-            _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(pair(1)), pair(3)),
-        );
-        let tail = _mm256_castsi256_pd(_mm256_unpacklo_epi64(p02, p13));
-        let sbits = _mm256_unpackhi_epi64(p02, p13);
+        // idx <= 254: each pair within TAB's 256 entries
+        let tab = TAB.as_ptr() as *const f64;
+        let (tail, sbits) = pairs(at.map(|i| tab.add(i as usize)));
+        let sbits = _mm256_castpd_si256(sbits);
         let scale = _mm256_castsi256_pd(_mm256_add_epi64(sbits, _mm256_slli_epi64::<45>(ki)));
         let r2 = _mm256_mul_pd(r, r);
         let p1 = _mm256_fmadd_pd(r, _mm256_set1_pd(C3), _mm256_set1_pd(C2));

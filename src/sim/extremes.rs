@@ -1,7 +1,7 @@
 //! The measures taken after every step: whether each vehicle is stopped,
 //! the first and last vehicles' speed ranges (a platoon's amplification),
-//! and the run's stops, least headway and least time to collision. Minima, maxima and a count do not depend on the order the
-//! vehicles are visited in, so a threaded run splits them into chunks of
+//! and the run's stops, least headway and least time to collision. Minima
+//! and a count do not depend on the order the vehicles are visited in, so a threaded run splits them into chunks of
 //! vehicles with the same result (docs/architecture.md, "Threads").
 
 use super::State;
@@ -187,7 +187,7 @@ mod avx {
 
 /// [`Part::scan`] of every vehicle, four at a time, the last four again
 /// where their count is not a multiple of four (a vehicle seen twice in a
-/// step changes nothing: its range holds its speed already, and its stop
+/// step changes nothing: a minimum seen twice is the same, and its stop
 /// was counted the first time). Every lane's tests are the scalar loop's,
 /// and the run's minima
 /// are the same values, found lane by lane, whose order does not change a

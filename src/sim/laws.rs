@@ -119,14 +119,10 @@ impl Pass<'_> {
         i: usize,
         lines: Option<Lines<'_>>,
     ) -> bool {
-        let Some((mut acc, strangers)) = self.mixed4::<DELAYED>(i, lines) else {
+        let Some((acc, strangers)) = self.mixed4::<DELAYED>(i, lines) else {
             return false;
         };
-        if NOISE {
-            for (k, acc) in acc.iter_mut().enumerate() {
-                *acc += self.xi[i + k];
-            }
-        }
+        let acc = self.noise4::<NOISE>(i, acc);
         let acc = if CAP { self.cap4::<false>(i, acc) } else { acc };
         let a = bound4(acc, four(self.a_lo, i), four(self.a_hi, i));
         self.a[i..i + 4].copy_from_slice(&a);
@@ -219,17 +215,24 @@ impl Pass<'_> {
         i: usize,
         lines: Option<Lines<'_>>,
     ) -> Option<[f64; 4]> {
-        let mut acc = match &self.model[i] {
+        let acc = match &self.model[i] {
             Model::Fvdm(law) => self.fvdm4::<DELAYED, ONE>(law, i, lines),
             Model::Idm(law) if !DELAYED || lines.is_none() => self.idm4::<ONE>(law, i),
             _ => None,
         }?;
+        Some(self.noise4::<NOISE>(i, acc))
+    }
+
+    /// With `NOISE`, vehicles `i..i + 4`'s noise terms added to their laws
+    /// `acc`.
+    #[inline(always)]
+    fn noise4<const NOISE: bool>(&self, i: usize, mut acc: [f64; 4]) -> [f64; 4] {
         if NOISE {
             for (k, acc) in acc.iter_mut().enumerate() {
                 *acc += self.xi[i + k];
             }
         }
-        Some(acc)
+        acc
     }
 
     /// [`Pass::law4`] of four FVDM drivers, the first one's law `law`.

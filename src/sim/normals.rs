@@ -188,8 +188,7 @@ const X: [f64; 257] = [
     0.000000000000000000,
 ];
 
-/// `(X[i], X[i + 1])` side by side: one 16-byte load a lane (gathers are
-/// slow on some processors).
+/// `(X[i], X[i + 1])` side by side, for `four::avx::pairs`.
 #[cfg_attr(not(lanes4), allow(dead_code))]
 static PAIRS: [[f64; 2]; 256] = {
     let mut p = [[0.0; 2]; 256];
@@ -212,6 +211,7 @@ mod avx {
 #[cfg(lanes4)]
 mod avx {
     use super::PAIRS;
+    use crate::model::four::avx::pairs;
     use std::arch::x86_64::*;
 
     /// The ziggurat's first test of four words in lanes (its operations,
@@ -221,12 +221,9 @@ mod avx {
     pub(super) unsafe fn four(words: &[u8; 32], out: &mut [f64; 4]) -> u32 {
         let bits = _mm256_loadu_si256(words.as_ptr() as *const __m256i);
         // each word's low byte (little-endian) is its layer
-        let pair = |k: usize| _mm_loadu_pd(PAIRS[words[8 * k] as usize].as_ptr());
-        let (p02, p13) = (
-            _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(0)), pair(2)),
-            _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(1)), pair(3)),
-        );
-        let (edge, next) = (_mm256_unpacklo_pd(p02, p13), _mm256_unpackhi_pd(p02, p13));
+        let (edge, next) = pairs(std::array::from_fn(|k| {
+            PAIRS[words[8 * k] as usize].as_ptr()
+        }));
         // the top 52 bits with the exponent of [2, 4), less 3: [-1, 1)
         let exponent = _mm256_set1_epi64x(1024 << 52);
         let two_four =

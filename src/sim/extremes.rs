@@ -1,8 +1,11 @@
 //! The measures taken after every step: whether each vehicle is stopped,
 //! the first and last vehicles' speed ranges (a platoon's amplification),
 //! and the run's stops, least headway and least time to collision. Minima
-//! and a count do not depend on the order the vehicles are visited in, so a threaded run splits them into chunks of
-//! vehicles with the same result (docs/architecture.md, "Threads").
+//! and a count do not depend on the order the vehicles are visited in, so
+//! a threaded run splits them into chunks of vehicles with the same result
+//! (docs/architecture.md, "Threads"), and the engine may take them in its
+//! update pass instead of a pass of their own (a [`Watch`];
+//! docs/architecture.md, "Measures in the update pass").
 
 use super::State;
 
@@ -21,6 +24,33 @@ pub(super) struct Extremes {
     pub(super) tail: Range,
     stopped: Vec<bool>,
     pub(super) run: Totals,
+    /// What the vehicles of a watched step add (`watch`).
+    step: Totals,
+}
+
+/// Where the engine puts a step's per-vehicle measures when it takes them
+/// in its update pass: each vehicle's stopped flag of the last state
+/// observed, renewed, and the totals the vehicles add to
+/// ([`Totals::add`]).
+pub(super) struct Watch<'w> {
+    pub(super) stopped: &'w mut [bool],
+    pub(super) seen: &'w mut Totals,
+}
+
+impl Watch<'_> {
+    /// The same watch, borrowed for a shorter while.
+    pub(super) fn reborrow(&mut self) -> Watch<'_> {
+        Watch {
+            stopped: &mut *self.stopped,
+            seen: &mut *self.seen,
+        }
+    }
+
+    /// Vehicle `i`'s measures ([`Totals::add`]).
+    #[inline(always)]
+    pub(super) fn add(&mut self, i: usize, vhd: [f64; 4]) {
+        self.seen.add(vhd, &mut self.stopped[i]);
+    }
 }
 
 /// The least and greatest speed seen (a NaN speed is ignored, as
@@ -57,17 +87,38 @@ pub(super) struct Totals {
 }
 
 impl Totals {
-    const NONE: Totals = Totals {
+    pub(super) const NONE: Totals = Totals {
         stops: 0,
         min_h: f64::INFINITY,
         min_ttc: f64::INFINITY,
     };
 
-    fn join(self, o: Totals) -> Totals {
+    pub(super) fn join(self, o: Totals) -> Totals {
         Totals {
             stops: self.stops + o.stops,
             min_h: self.min_h.min(o.min_h),
             min_ttc: self.min_ttc.min(o.min_ttc),
+        }
+    }
+
+    /// One vehicle's speed, headway, speed difference and leader's length
+    /// `[v, h, dv, ll]`, its flag `stopped` of the last state observed
+    /// renewed: a stop where it was moving, the headway where finite, and
+    /// the time to collision where it closes in.
+    #[inline(always)]
+    pub(super) fn add(&mut self, [v, h, dv, ll]: [f64; 4], stopped: &mut bool) {
+        let now = v < STOP_SPEED;
+        if now && !*stopped {
+            self.stops += 1;
+        }
+        *stopped = now;
+        if h.is_finite() {
+            self.min_h = self.min_h.min(h);
+            let closing = -dv;
+            if closing > MIN_CLOSING_SPEED {
+                let gap = (h - ll).max(0.0);
+                self.min_ttc = self.min_ttc.min(gap / closing);
+            }
         }
     }
 }
@@ -91,6 +142,7 @@ impl Extremes {
             tail: Range::NONE,
             stopped: vec![false; n],
             run: Totals::NONE,
+            step: Totals::NONE,
         }
     }
 
@@ -99,10 +151,6 @@ impl Extremes {
     /// not stopped).
     pub(super) fn observe(&mut self, sim: &State<'_>, first: bool, parts: usize) {
         let n = sim.n();
-        if n > 0 {
-            self.head.add(sim.v[0]);
-            self.tail.add(sim.v[n - 1]);
-        }
         let part = Part {
             v: &sim.v[..n],
             h: &sim.h[..n],
@@ -110,49 +158,68 @@ impl Extremes {
             leader_len: &sim.leader_len[..n],
             stopped: &mut self.stopped[..n],
         };
-        self.run = self.run.join(part.observe(first, parts));
+        self.step = part.tally(parts);
+        self.watched(sim, first);
+    }
+
+    /// Where the engine's next step puts its vehicles' measures; then
+    /// [`Extremes::watched`] with the new state.
+    pub(super) fn watch(&mut self) -> Watch<'_> {
+        self.step = Totals::NONE;
+        Watch {
+            stopped: &mut self.stopped,
+            seen: &mut self.step,
+        }
+    }
+
+    pub(super) fn vehicles(&self) -> usize {
+        self.stopped.len()
+    }
+
+    /// Each vehicle's stopped flag of the last state observed.
+    #[cfg(test)]
+    pub(super) fn stopped(&self) -> &[bool] {
+        &self.stopped
+    }
+
+    /// Add the state `sim`, whose vehicles' measures are taken (the first
+    /// state observed counts no stop).
+    pub(super) fn watched(&mut self, sim: &State<'_>, first: bool) {
+        let n = sim.n();
+        if n > 0 {
+            self.head.add(sim.v[0]);
+            self.tail.add(sim.v[n - 1]);
+        }
+        if first {
+            self.step.stops = 0;
+        }
+        self.run = self.run.join(self.step);
     }
 }
 
 impl Part<'_> {
-    fn observe(mut self, first: bool, parts: usize) -> Totals {
+    fn tally(mut self, parts: usize) -> Totals {
         let n = self.v.len();
         if parts > 1 && n >= 2 * MIN_PART {
             let (a, b) = self.split(n * (parts / 2) / parts);
-            let (ta, tb) = rayon::join(
-                || a.observe(first, parts / 2),
-                || b.observe(first, parts - parts / 2),
-            );
+            let (ta, tb) = rayon::join(|| a.tally(parts / 2), || b.tally(parts - parts / 2));
             return ta.join(tb);
         }
         if cfg!(lanes4) && n >= 4 {
             // SAFETY: `avx` is compiled with the features its instructions
             // need wherever cfg `lanes4` is set
-            unsafe { avx::scan(&mut self, first) }
+            unsafe { avx::scan(&mut self) }
         } else {
-            self.scan(first)
+            self.scan()
         }
     }
 
     /// Every vehicle, one at a time.
-    fn scan(&mut self, first: bool) -> Totals {
+    fn scan(&mut self) -> Totals {
         let mut t = Totals::NONE;
         for i in 0..self.v.len() {
-            let v = self.v[i];
-            let stopped = v < STOP_SPEED;
-            if stopped && !self.stopped[i] && !first {
-                t.stops += 1;
-            }
-            self.stopped[i] = stopped;
-            let h = self.h[i];
-            if h.is_finite() {
-                t.min_h = t.min_h.min(h);
-                let closing = -self.dv[i];
-                if closing > MIN_CLOSING_SPEED {
-                    let gap = (h - self.leader_len[i]).max(0.0);
-                    t.min_ttc = t.min_ttc.min(gap / closing);
-                }
-            }
+            let vhd = [self.v[i], self.h[i], self.dv[i], self.leader_len[i]];
+            t.add(vhd, &mut self.stopped[i]);
         }
         t
     }
@@ -180,71 +247,104 @@ impl Part<'_> {
 /// Without AVX2 and FMA: never called (cfg `lanes4` is not set).
 #[cfg(not(lanes4))]
 mod avx {
-    pub(super) unsafe fn scan(_: &mut super::Part<'_>, _: bool) -> super::Totals {
+    pub(super) unsafe fn scan(_: &mut super::Part<'_>) -> super::Totals {
         unreachable!("the four-lane scan without AVX2")
     }
 }
 
-/// [`Part::scan`] of every vehicle, four at a time, the last four again
-/// where their count is not a multiple of four (a vehicle seen twice in a
-/// step changes nothing: a minimum seen twice is the same, and its stop
-/// was counted the first time). Every lane's tests are the scalar loop's,
-/// and the run's minima
-/// are the same values, found lane by lane, whose order does not change a
-/// minimum (of a +0 and a -0, the sign kept may differ).
+/// [`Totals::add`] four vehicles at a time: every lane's tests are the
+/// scalar one's, and the minima are the same values, found lane by lane,
+/// whose order does not change a minimum (of a +0 and a -0, the sign kept
+/// may differ).
 #[cfg(lanes4)]
-mod avx {
+pub(super) mod avx {
     use super::super::flags;
     use super::{Part, Totals, MIN_CLOSING_SPEED, STOP_SPEED};
     use std::arch::x86_64::*;
 
+    /// The lanes' minima and the stops counted.
+    pub(in super::super) struct Acc {
+        min_h: __m256d,
+        min_ttc: __m256d,
+        stops: u32,
+    }
+
+    impl Acc {
+        #[inline(always)]
+        pub(in super::super) unsafe fn new() -> Acc {
+            let inf = _mm256_set1_pd(f64::INFINITY);
+            Acc {
+                min_h: inf,
+                min_ttc: inf,
+                stops: 0,
+            }
+        }
+
+        /// Vehicles `i..i + 4`, their flags in `stopped[i..i + 4]`: each
+        /// lane [`Totals::add`] of `[v, h, dv, ll]`.
+        #[inline(always)]
+        pub(in super::super) unsafe fn add4(
+            &mut self,
+            stopped: &mut [bool],
+            i: usize,
+            [v, h, dv, ll]: [__m256d; 4],
+        ) {
+            let inf = _mm256_set1_pd(f64::INFINITY);
+            let abs = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
+            // four flags as four bits: bit k vehicle i + k
+            let now = _mm256_cmp_pd::<_CMP_LT_OQ>(v, _mm256_set1_pd(STOP_SPEED));
+            let now = _mm256_movemask_pd(now) as u32;
+            let cell = stopped[i..i + 4].as_mut_ptr() as *mut [u8; 4];
+            let was = flags::to_bits(u32::from_le_bytes(cell.read_unaligned()));
+            self.stops += (now & !was).count_ones();
+            cell.write_unaligned(flags::to_bytes(now).to_le_bytes());
+            let finite = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_and_pd(h, abs), inf);
+            self.min_h = _mm256_min_pd(_mm256_blendv_pd(inf, h, finite), self.min_h);
+            // -dv as Rust negates: the sign bit flipped
+            let closing = _mm256_xor_pd(dv, _mm256_set1_pd(-0.0));
+            let close = _mm256_set1_pd(MIN_CLOSING_SPEED);
+            let counted = _mm256_and_pd(finite, _mm256_cmp_pd::<_CMP_GT_OQ>(closing, close));
+            // (h - len).max(0.0): `0 > x ? 0 : x` (x is not NaN where counted)
+            let gap = _mm256_max_pd(_mm256_setzero_pd(), _mm256_sub_pd(h, ll));
+            let ttc = _mm256_div_pd(gap, closing);
+            self.min_ttc = _mm256_min_pd(_mm256_blendv_pd(inf, ttc, counted), self.min_ttc);
+        }
+
+        #[inline(always)]
+        pub(in super::super) unsafe fn totals(self) -> Totals {
+            let least = |x: __m256d| {
+                let mut l = [0.0; 4];
+                _mm256_storeu_pd(l.as_mut_ptr(), x);
+                l.into_iter().fold(f64::INFINITY, f64::min)
+            };
+            Totals {
+                stops: self.stops as usize,
+                min_h: least(self.min_h),
+                min_ttc: least(self.min_ttc),
+            }
+        }
+    }
+
+    /// [`Part::scan`] of every vehicle, four at a time, the last four again
+    /// where their count is not a multiple of four (a vehicle seen twice
+    /// in a step changes nothing: a minimum seen twice is the same, and its
+    /// stop was counted the first time).
     #[inline(always)]
-    pub(super) unsafe fn scan(p: &mut Part<'_>, first: bool) -> Totals {
+    pub(super) unsafe fn scan(p: &mut Part<'_>) -> Totals {
         let n = p.v.len();
         assert!(n >= 4 && n <= p.stopped.len());
         assert!(n <= p.h.len() && n <= p.dv.len() && n <= p.leader_len.len());
-        let inf = _mm256_set1_pd(f64::INFINITY);
-        let abs = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
-        let (stop, close) = (
-            _mm256_set1_pd(STOP_SPEED),
-            _mm256_set1_pd(MIN_CLOSING_SPEED),
-        );
-        let (mut min_h, mut min_ttc, mut stops) = (inf, inf, 0u32);
         let at = |x: &[f64], i: usize| _mm256_loadu_pd(x.as_ptr().add(i));
+        let mut acc = Acc::new();
         let mut next = 0;
         while next < n {
             // the last group ends at n, overlapping the one before
             let i = next.min(n - 4);
             next += 4;
-            let v = at(p.v, i);
-            // four flags as four bits: bit k vehicle i + k
-            let stopped = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(v, stop)) as u32;
-            let cell = p.stopped.as_mut_ptr().add(i) as *mut [u8; 4];
-            let was = flags::to_bits(u32::from_le_bytes(cell.read_unaligned()));
-            stops += (stopped & !was).count_ones();
-            cell.write_unaligned(flags::to_bytes(stopped).to_le_bytes());
-            let h = at(p.h, i);
-            let finite = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_and_pd(h, abs), inf);
-            min_h = _mm256_min_pd(_mm256_blendv_pd(inf, h, finite), min_h);
-            // -dv as Rust negates: the sign bit flipped
-            let closing = _mm256_xor_pd(at(p.dv, i), _mm256_set1_pd(-0.0));
-            let counted = _mm256_and_pd(finite, _mm256_cmp_pd::<_CMP_GT_OQ>(closing, close));
-            // (h - len).max(0.0): `0 > x ? 0 : x` (x is not NaN where counted)
-            let zero = _mm256_setzero_pd();
-            let gap = _mm256_max_pd(zero, _mm256_sub_pd(h, at(p.leader_len, i)));
-            let ttc = _mm256_div_pd(gap, closing);
-            min_ttc = _mm256_min_pd(_mm256_blendv_pd(inf, ttc, counted), min_ttc);
+            let vhd = [at(p.v, i), at(p.h, i), at(p.dv, i), at(p.leader_len, i)];
+            acc.add4(p.stopped, i, vhd);
         }
-        let least = |x: __m256d| {
-            let mut l = [0.0; 4];
-            _mm256_storeu_pd(l.as_mut_ptr(), x);
-            l.into_iter().fold(f64::INFINITY, f64::min)
-        };
-        Totals {
-            stops: if first { 0 } else { stops as usize },
-            min_h: least(min_h),
-            min_ttc: least(min_ttc),
-        }
+        acc.totals()
     }
 }
 
@@ -295,11 +395,7 @@ mod tests {
                         leader_len: &len,
                         stopped: &mut e.stopped,
                     };
-                    *t = if k == 0 {
-                        part.scan(step == 0)
-                    } else {
-                        part.observe(step == 0, 1)
-                    };
+                    *t = if k == 0 { part.scan() } else { part.tally(1) };
                 }
                 let [a, b] = &state;
                 assert_eq!(a.stopped, b.stopped, "n {n} step {step}");

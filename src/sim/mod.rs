@@ -40,6 +40,7 @@ pub use state::State;
 pub use vstar::VStarFeed;
 
 use crate::model::{Model, VStarSource};
+use extremes::Watch;
 use pass::{Hits, Pass};
 use road::check_collision;
 use serde::{Deserialize, Serialize};
@@ -304,10 +305,29 @@ impl Sim {
     /// law, update, then the new headway (its leader, `i - 1`, is already
     /// updated), so the state is read and written once.
     pub fn step(&mut self) {
+        self.step_in::<false>(None)
+    }
+
+    /// The time the next step reaches (s).
+    fn next_t(&self) -> f64 {
+        (self.steps + 1) as f64 * self.dt
+    }
+
+    /// [`Sim::step`], taking the new state's per-vehicle measures in the
+    /// update pass (`metrics::Observer::watch`).
+    fn step_watched(&mut self, watch: Watch<'_>) {
+        self.step_in::<true>(Some(watch))
+    }
+
+    /// The step, `WATCHED` or not: two copies of the code, so that the
+    /// plain step's has no trace of the watch (one copy with a branch on
+    /// it made the sweeps' steps 6 % slower).
+    fn step_in<const WATCHED: bool>(&mut self, watch: Option<Watch<'_>>) {
+        let mut watch = if WATCHED { watch } else { None };
         self.v_star_feed.update(&self.v, &self.h, &mut self.v_star);
         let n = self.n;
         let dt = self.dt;
-        let t_new = (self.steps + 1) as f64 * dt;
+        let t_new = self.next_t();
         let Sim {
             x,
             v,
@@ -383,6 +403,7 @@ impl Sim {
             in_collision: &mut *in_collision,
             collisions: &mut *collisions,
             t_new,
+            watch: watch.as_mut().map(Watch::reborrow),
         };
         let on = (hist.as_mut(), hits);
         match view.as_ref() {
@@ -391,7 +412,7 @@ impl Sim {
             None if *threads > 1 && n >= parallel::MIN_VEHICLES => {
                 pass = parallel::run(pass, first, on, (rule, *threads), (cap, noisy))
             }
-            None => pass.run_any(first, on, rule, (cap, noisy), none),
+            None => pass.run_any::<WATCHED>(first, on, rule, (cap, noisy), none),
             Some(view) => {
                 pass = pass.run_viewed(first, on, rule, |st| {
                     view.constrain(st, length, kind, first)
@@ -400,7 +421,11 @@ impl Sim {
         }
         let Pass { x, v, h, dv, .. } = pass;
         let collide = (leader_len, in_collision, collisions);
-        close_ring(topology, x, v, h, dv, collide, t_new);
+        close_ring(topology, [x, v, h, dv], collide, t_new);
+        if let Some(w) = watch.as_mut() {
+            // vehicle 0 last: its headway is new only now
+            w.add(0, [v[0], h[0], dv[0], leader_len[0]]);
+        }
         if let Some(hist) = hist.as_mut() {
             let slot = hist.next_slot();
             hist.write(slot, 0, h[0], v[0], dv[0]);
@@ -445,10 +470,7 @@ fn move_head(
 #[inline(always)]
 fn close_ring(
     topology: &Topology,
-    x: &[f64],
-    v: &[f64],
-    h: &mut [f64],
-    dv: &mut [f64],
+    [x, v, h, dv]: [&mut [f64]; 4],
     (leader_len, in_collision, collisions): (&[f64], &mut [bool], &mut Vec<Collision>),
     t_new: f64,
 ) {

@@ -5,6 +5,7 @@
 //! updates side by side, then, once every position is new, the headways
 //! (docs/architecture.md, "Threads").
 
+use super::extremes::Totals;
 use super::history::Lines;
 use super::pass::{dispatch, Hits, Pass, Variant};
 use super::road::{check_collision, sense};
@@ -15,8 +16,9 @@ use super::{update4, Collision, History, UpdateRule};
 pub const MIN_VEHICLES: usize = 20_000;
 
 /// Step `pass` in `threads` chunks: laws and updates, then headways,
-/// collisions and the delay lines' new entries (vehicle 0 excepted, which
-/// the ring's seam gives after; as [`Pass::run`]).
+/// collisions, the delay lines' new entries and the measures if watched
+/// (vehicle 0 excepted, which the ring's seam gives after; as
+/// [`Pass::run`]).
 pub(super) fn run<'a>(
     mut pass: Pass<'a>,
     first: usize,
@@ -41,6 +43,7 @@ pub(super) fn run<'a>(
         in_collision,
         collisions,
         t_new,
+        mut watch,
     } = hits;
     let sense = Sense {
         x: &*pass.x,
@@ -53,9 +56,14 @@ pub(super) fn run<'a>(
         dv: &mut *pass.dv,
         was: in_collision,
         row,
+        stopped: watch.as_mut().map(|w| &mut *w.stopped),
         base: 0,
     };
-    collisions.extend(sense.headways(chunk, threads));
+    let (hits, seen) = sense.headways(chunk, threads);
+    collisions.extend(hits);
+    if let Some(w) = watch {
+        *w.seen = w.seen.join(seen);
+    }
     pass
 }
 
@@ -120,6 +128,7 @@ struct Chunk<'c> {
     dv: &'c mut [f64],
     was: &'c mut [bool],
     row: Option<&'c mut [[f64; 3]]>,
+    stopped: Option<&'c mut [bool]>,
     base: usize,
 }
 
@@ -128,18 +137,14 @@ impl Chunk<'_> {
         let (h0, h1) = self.h.split_at_mut(mid);
         let (dv0, dv1) = self.dv.split_at_mut(mid);
         let (w0, w1) = self.was.split_at_mut(mid);
-        let (r0, r1) = match self.row {
-            Some(r) => {
-                let (r0, r1) = r.split_at_mut(mid);
-                (Some(r0), Some(r1))
-            }
-            None => (None, None),
-        };
+        let (r0, r1) = halves(self.row, mid);
+        let (s0, s1) = halves(self.stopped, mid);
         let left = Chunk {
             h: h0,
             dv: dv0,
             was: w0,
             row: r0,
+            stopped: s0,
             base: self.base,
         };
         let right = Chunk {
@@ -147,31 +152,45 @@ impl Chunk<'_> {
             dv: dv1,
             was: w1,
             row: r1,
+            stopped: s1,
             base: self.base + mid,
         };
         (left, right)
     }
 }
 
+/// An optional slice's two halves at `mid`.
+fn halves<T>(s: Option<&mut [T]>, mid: usize) -> (Option<&mut [T]>, Option<&mut [T]>) {
+    match s {
+        Some(s) => {
+            let (a, b) = s.split_at_mut(mid);
+            (Some(a), Some(b))
+        }
+        None => (None, None),
+    }
+}
+
 impl Sense<'_> {
-    /// Headways, speed differences, collisions (in vehicle order) and delay
-    /// entries of the chunk's vehicles with a leader before them.
-    fn headways(self, chunk: Chunk<'_>, parts: usize) -> Vec<Collision> {
+    /// Headways, speed differences, collisions (in vehicle order), delay
+    /// entries and, if watched, measures of the chunk's vehicles with a
+    /// leader before them.
+    fn headways(self, chunk: Chunk<'_>, parts: usize) -> (Vec<Collision>, Totals) {
         if parts > 1 {
             let mid = chunk.h.len() * (parts / 2) / parts;
             let (left, right) = chunk.split(mid);
-            let (mut a, b) = rayon::join(
+            let ((mut a, ta), (b, tb)) = rayon::join(
                 || self.headways(left, parts / 2),
                 || self.headways(right, parts - parts / 2),
             );
             a.extend(b);
-            return a;
+            return (a, ta.join(tb));
         }
         let Chunk {
             h,
             dv,
             was,
             mut row,
+            mut stopped,
             base,
         } = chunk;
         let (x, v, n) = (self.x, self.v, self.x.len());
@@ -183,11 +202,12 @@ impl Sense<'_> {
             in_collision: &mut *was,
             collisions: &mut hits,
             rows: row.as_deref_mut(),
+            stopped: stopped.as_deref_mut(),
             base,
             n,
             t_new: self.t,
         };
-        let from = update4::headways([x, v], out, usize::from(base == 0));
+        let (from, mut seen) = update4::headways([x, v], out, usize::from(base == 0));
         for j in from..h.len() {
             let i = base + j;
             let (hi, dvi) = sense(x, v, i);
@@ -197,7 +217,10 @@ impl Sense<'_> {
             if let Some(row) = row.as_deref_mut() {
                 row[j] = [hi, v[i], dvi];
             }
+            if let Some(stopped) = stopped.as_deref_mut() {
+                seen.add([v[i], hi, dvi, self.leader_len[i]], &mut stopped[j]);
+            }
         }
-        hits
+        (hits, seen)
     }
 }

@@ -4,6 +4,7 @@
 
 use super::driver::capped;
 use super::external::External;
+use super::extremes::Watch;
 use super::history::Lines;
 use super::road::{self, check_collision};
 use super::{integrate, lanes, update4, Collision, Delay, History, UpdateRule};
@@ -35,11 +36,13 @@ pub(super) struct Pass<'a> {
 }
 
 /// Where a step's headway checks go: whether each vehicle was overlapping
-/// its leader, the new collisions, and the time they begin.
+/// its leader, the new collisions, and the time they begin; and its
+/// measures, if the step is watched.
 pub(super) struct Hits<'a> {
     pub(super) in_collision: &'a mut [bool],
     pub(super) collisions: &'a mut Vec<Collision>,
     pub(super) t_new: f64,
+    pub(super) watch: Option<Watch<'a>>,
 }
 
 /// A way of running a step's passes, generic in the loop's variant, so
@@ -76,8 +79,8 @@ pub(super) fn dispatch(
     }
 }
 
-/// The one-thread step: [`Pass::run`] with its hook.
-struct Seq<'p, 'a, 'h, F> {
+/// The one-thread step: [`Pass::run`] with its hook, `WATCHED` or not.
+struct Seq<'p, 'a, 'h, F, const WATCHED: bool> {
     pass: &'p mut Pass<'a>,
     first: usize,
     hist: Option<&'h mut History>,
@@ -85,7 +88,7 @@ struct Seq<'p, 'a, 'h, F> {
     between: F,
 }
 
-impl<F: FnOnce(lanes::ViewIn<'_>)> Variant for Seq<'_, '_, '_, F> {
+impl<F: FnOnce(lanes::ViewIn<'_>), const W: bool> Variant for Seq<'_, '_, '_, F, W> {
     #[inline(always)]
     fn go<const DELAYED: bool, const BALLISTIC: bool, const CAP: bool, const NOISE: bool>(self) {
         let Seq {
@@ -95,7 +98,7 @@ impl<F: FnOnce(lanes::ViewIn<'_>)> Variant for Seq<'_, '_, '_, F> {
             hits,
             between,
         } = self;
-        pass.run::<DELAYED, BALLISTIC, CAP, NOISE>(first, hist, hits, between)
+        pass.run::<DELAYED, BALLISTIC, CAP, NOISE, W>(first, hist, hits, between)
     }
 }
 
@@ -111,7 +114,10 @@ impl<'a> Pass<'a> {
         see: impl Fn(lanes::ViewIn<'_>),
     ) -> Self {
         // SUMO's drivers have no cavsim safety rule or noise: raw laws
-        self.run_any(first, (hist, hits), rule, (false, false), &see);
+        match hits.watch.is_some() {
+            true => self.run_any::<true>(first, (hist, hits), rule, (false, false), &see),
+            false => self.run_any::<false>(first, (hist, hits), rule, (false, false), &see),
+        }
         self
     }
 
@@ -127,14 +133,18 @@ impl<'a> Pass<'a> {
         flags: (bool, bool),
         external: &External,
     ) -> Self {
-        self.run_any(first, (hist, hits), rule, flags, |st| external.impose(st));
+        let impose = |st: lanes::ViewIn<'_>| external.impose(st);
+        match hits.watch.is_some() {
+            true => self.run_any::<true>(first, (hist, hits), rule, flags, impose),
+            false => self.run_any::<false>(first, (hist, hits), rule, flags, impose),
+        }
         self
     }
 
     /// [`Pass::run`] in the loop for the delay, update rule and flags
-    /// ([`dispatch`]).
+    /// ([`dispatch`]), with the measures if `WATCHED`.
     #[inline(always)]
-    pub(super) fn run_any(
+    pub(super) fn run_any<const WATCHED: bool>(
         &mut self,
         first: usize,
         (hist, hits): (Option<&mut History>, Hits<'_>),
@@ -143,7 +153,7 @@ impl<'a> Pass<'a> {
         between: impl FnOnce(lanes::ViewIn<'_>),
     ) {
         let delayed = hist.is_some();
-        let seq = Seq {
+        let seq = Seq::<_, WATCHED> {
             pass: self,
             first,
             hist,
@@ -250,13 +260,16 @@ impl<'a> Pass<'a> {
     /// Two passes: every law first (independent iterations, so the
     /// processor overlaps their exponentials), then every update, with
     /// vehicle `i >= 1` getting its new headway right after its update (its
-    /// leader `i - 1` being already updated).
+    /// leader `i - 1` being already updated), and its measures if
+    /// `WATCHED` (the watch in `hits`; a constant, so that the plain pass
+    /// has no trace of it).
     #[inline(always)]
     pub(super) fn run<
         const DELAYED: bool,
         const BALLISTIC: bool,
         const CAP: bool,
         const NOISE: bool,
+        const WATCHED: bool,
     >(
         &mut self,
         first: usize,
@@ -288,6 +301,7 @@ impl<'a> Pass<'a> {
         let (x, v, a) = (&mut self.x[..n], &mut self.v[..n], &self.a[..n]);
         let (h, dv, ll) = (&mut self.h[..n], &mut self.dv[..n], &self.leader_len[..n]);
         let in_collision = &mut hits.in_collision[..n];
+        let mut watch = if WATCHED { hits.watch } else { None };
         if first == 0 {
             update_at::<BALLISTIC>([x, v], a, self.dt, 0);
         }
@@ -304,6 +318,7 @@ impl<'a> Pass<'a> {
                 in_collision: &mut *in_collision,
                 collisions: &mut *hits.collisions,
                 rows,
+                stopped: watch.as_mut().map(|w| &mut *w.stopped),
                 base: 0,
                 n,
                 t_new: hits.t_new,
@@ -315,7 +330,11 @@ impl<'a> Pass<'a> {
                 out,
                 dt: self.dt,
             };
-            from = update4::updates::<BALLISTIC>(u, 1);
+            let seen;
+            (from, seen) = update4::updates::<BALLISTIC, WATCHED>(u, 1);
+            if let Some(w) = watch.as_mut() {
+                *w.seen = w.seen.join(seen);
+            }
         }
         for i in from..n {
             update_at::<BALLISTIC>([x, v], a, self.dt, i);
@@ -330,6 +349,9 @@ impl<'a> Pass<'a> {
                 if let Some(hs) = hist.as_deref_mut() {
                     hs.write(slot, i, hi, vi, dvi);
                 }
+            }
+            if let Some(w) = watch.as_mut() {
+                w.add(i, [vi, hi, dvi, ll[i]]);
             }
         }
     }

@@ -62,9 +62,18 @@ pub fn drive<E>(
     obs.sample(&sim.state());
     each(sim, 0, true)?;
     for k in 1..=total {
-        sim.step();
+        // a large road's per-step measures taken in the step's update pass
+        match obs.watch(sim.next_t()) {
+            Some(watch) => {
+                sim.step_watched(watch);
+                obs.watched(&sim.state());
+            }
+            None => {
+                sim.step();
+                obs.every_step(&sim.state());
+            }
+        }
         let state = sim.state();
-        obs.every_step(&state);
         let sampled = k % every == 0;
         if sampled {
             obs.sample(&state);

@@ -5,13 +5,15 @@
 //! test and the delay line's entry, so every value is the scalar pass's to
 //! the last bit (tested). Elsewhere the scalar pass does it all.
 
+use super::extremes::Totals;
 use super::road::check_collision;
 use super::{flags, Collision};
 
 /// Where new headways go: vehicles `base..` of a road of `n`, indexed from
 /// `base` (the whole road: `base` 0), as `road::sense` and
-/// `road::check_collision` write them, and their delay-line entries
-/// (`History::row_mut`), if any. Unread by a build without AVX2.
+/// `road::check_collision` write them, their delay-line entries
+/// (`History::row_mut`), if any, and the observer's stopped flags, if the
+/// step is watched (`extremes::Watch`). Unread by a build without AVX2.
 #[cfg_attr(not(lanes4), allow(dead_code))]
 pub(super) struct Sensed<'s> {
     pub h: &'s mut [f64],
@@ -20,9 +22,21 @@ pub(super) struct Sensed<'s> {
     pub in_collision: &'s mut [bool],
     pub collisions: &'s mut Vec<Collision>,
     pub rows: Option<&'s mut [[f64; 3]]>,
+    pub stopped: Option<&'s mut [bool]>,
     pub base: usize,
     pub n: usize,
     pub t_new: f64,
+}
+
+impl Sensed<'_> {
+    /// Whether every slice holds `n` vehicles.
+    #[cfg_attr(not(lanes4), allow(dead_code))]
+    #[inline(always)]
+    fn fits(&self, n: usize) -> bool {
+        let rows = self.rows.as_ref().is_none_or(|r| r.len() >= n);
+        let flags = self.in_collision.len() >= n && self.leader_len.len() >= n;
+        self.h.len() >= n && self.dv.len() >= n && flags && rows
+    }
 }
 
 /// What the fused update pass reads and writes, every vehicle's.
@@ -38,16 +52,20 @@ pub(super) struct Updates<'u> {
 /// The updates of vehicles `from..` (ballistic, or with `BALLISTIC` false
 /// Euler's), four at a time while four are left, each with its new
 /// headway, speed difference, collision check and delay-line entry, for
-/// `from` at least 1 (vehicle `from - 1` already updated). Returns the
-/// first vehicle not done, for the scalar pass.
+/// `from` at least 1 (vehicle `from - 1` already updated), and their
+/// measures if the step is watched. Returns the first vehicle not done, for
+/// the scalar pass, and what the vehicles done add to the measures.
 #[inline(always)]
-pub(super) fn updates<const BALLISTIC: bool>(u: Updates<'_>, from: usize) -> usize {
+pub(super) fn updates<const BALLISTIC: bool, const WATCH: bool>(
+    u: Updates<'_>,
+    from: usize,
+) -> (usize, Totals) {
     if cfg!(lanes4) {
         // SAFETY: `avx` is compiled with the features its instructions need
         // wherever cfg `lanes4` is set
-        return unsafe { avx::updates::<BALLISTIC>(u, from) };
+        return unsafe { avx::updates::<BALLISTIC, WATCH>(u, from) };
     }
-    from
+    (from, Totals::NONE)
 }
 
 /// The updates of vehicles `from..` of `[x, v]` with accelerations `a`,
@@ -69,14 +87,15 @@ pub(super) fn positions<const BALLISTIC: bool>(
 
 /// The new headways of `out`'s vehicles from its index `from` on (`base +
 /// from >= 1`) from every vehicle's new `x` and `v` (a threaded step's
-/// second pass), four at a time; returns the first index not done.
+/// second pass), four at a time; returns the first index not done and the
+/// measures of those done (as `updates`).
 #[inline(always)]
-pub(super) fn headways([x, v]: [&[f64]; 2], out: Sensed<'_>, from: usize) -> usize {
+pub(super) fn headways([x, v]: [&[f64]; 2], out: Sensed<'_>, from: usize) -> (usize, Totals) {
     if cfg!(lanes4) {
         // SAFETY: as in `updates`
         return unsafe { avx::headways([x, v], out, from) };
     }
-    from
+    (from, Totals::NONE)
 }
 
 /// Whether any of vehicles `j..j + 4`'s overlap differs from its last
@@ -105,10 +124,13 @@ fn check4(out: &mut Sensed<'_>, j: usize, h: [f64; 4]) {
 /// Without AVX2: never called (cfg `lanes4` is not set).
 #[cfg(not(lanes4))]
 mod avx {
-    use super::{Sensed, Updates};
+    use super::{Sensed, Totals, Updates};
 
-    pub(super) unsafe fn updates<const B: bool>(_: Updates<'_>, from: usize) -> usize {
-        from
+    pub(super) unsafe fn updates<const B: bool, const W: bool>(
+        _: Updates<'_>,
+        _: usize,
+    ) -> (usize, Totals) {
+        unreachable!("the four-lane updates without AVX2")
     }
 
     pub(super) unsafe fn positions<const B: bool>(
@@ -120,14 +142,15 @@ mod avx {
         from
     }
 
-    pub(super) unsafe fn headways(_: [&[f64]; 2], _: Sensed<'_>, from: usize) -> usize {
-        from
+    pub(super) unsafe fn headways(_: [&[f64]; 2], _: Sensed<'_>, _: usize) -> (usize, Totals) {
+        unreachable!("the four-lane headways without AVX2")
     }
 }
 
 #[cfg(lanes4)]
 mod avx {
-    use super::{changed4, check4, Sensed, Updates};
+    use super::super::extremes::avx::Acc;
+    use super::{changed4, check4, Sensed, Totals, Updates};
     use std::arch::x86_64::*;
 
     #[inline(always)]
@@ -190,20 +213,26 @@ mod avx {
     }
 
     /// `out`'s vehicles `j..j + 4` at new positions `x1` and speeds `v1`,
-    /// their leaders at `lx` and `lv`: `road::sense`, the collision test
-    /// and the delay-line entries.
+    /// their leaders at `lx` and `lv`: `road::sense`, the collision test,
+    /// the delay-line entries and, with `WATCH`, the measures (into `acc`,
+    /// the flags `stopped` indexed as `out`'s vehicles).
     #[inline(always)]
-    unsafe fn sense(
+    unsafe fn sense<const WATCH: bool>(
         out: &mut Sensed<'_>,
         j: usize,
         [x1, v1]: [__m256d; 2],
         [lx, lv]: [__m256d; 2],
+        (acc, stopped): (&mut Acc, &mut [bool]),
     ) {
         let h = _mm256_sub_pd(lx, x1);
         let dv = _mm256_sub_pd(lv, v1);
         store(out.h, j, h);
         store(out.dv, j, dv);
-        let hit = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(h, load(out.leader_len, j)));
+        let ll = load(out.leader_len, j);
+        if WATCH {
+            acc.add4(stopped, j, [v1, h, dv, ll]);
+        }
+        let hit = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(h, ll));
         if changed4(out.in_collision, j, hit) {
             let mut hs = [0.0; 4];
             _mm256_storeu_pd(hs.as_mut_ptr(), h);
@@ -227,21 +256,42 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn updates<const BALLISTIC: bool>(mut u: Updates<'_>, from: usize) -> usize {
+    pub(super) unsafe fn updates<const BALLISTIC: bool, const WATCH: bool>(
+        mut u: Updates<'_>,
+        from: usize,
+    ) -> (usize, Totals) {
+        // a loop with the measures and one without, rather than a branch
+        // in every group
+        match u.out.stopped.take() {
+            Some(stopped) if WATCH => updates_in::<BALLISTIC, true>(u, from, stopped),
+            _ => updates_in::<BALLISTIC, false>(u, from, &mut []),
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn updates_in<const BALLISTIC: bool, const WATCH: bool>(
+        mut u: Updates<'_>,
+        from: usize,
+        stopped: &mut [bool],
+    ) -> (usize, Totals) {
         let (n, dt) = (u.x.len(), _mm256_set1_pd(u.dt));
+        // every length checked once, so that the groups' slices need none
+        assert!(!WATCH || (u.v.len() >= n && u.a.len() >= n && u.out.fits(n)));
+        assert!(!WATCH || stopped.len() >= n);
         // lane 3 of the group before the first: its leader, already updated
         let mut last = [_mm256_set1_pd(u.x[from - 1]), _mm256_set1_pd(u.v[from - 1])];
+        let mut acc = Acc::new();
         let mut i = from;
         while i + 4 <= n {
             let (x1, v1) = advance::<BALLISTIC>(load(u.x, i), load(u.v, i), load(u.a, i), dt);
             store(u.x, i, x1);
             store(u.v, i, v1);
             let lead = [leaders(x1, last[0]), leaders(v1, last[1])];
-            sense(&mut u.out, i, [x1, v1], lead);
+            sense::<WATCH>(&mut u.out, i, [x1, v1], lead, (&mut acc, stopped));
             last = [x1, v1];
             i += 4;
         }
-        i
+        (i, acc.totals())
     }
 
     #[inline(always)]
@@ -263,17 +313,38 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn headways([x, v]: [&[f64]; 2], mut out: Sensed<'_>, from: usize) -> usize {
+    pub(super) unsafe fn headways(
+        xv: [&[f64]; 2],
+        mut out: Sensed<'_>,
+        from: usize,
+    ) -> (usize, Totals) {
+        match out.stopped.take() {
+            Some(stopped) => headways_in::<true>(xv, out, from, stopped),
+            None => headways_in::<false>(xv, out, from, &mut []),
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn headways_in<const WATCH: bool>(
+        [x, v]: [&[f64]; 2],
+        mut out: Sensed<'_>,
+        from: usize,
+        stopped: &mut [bool],
+    ) -> (usize, Totals) {
         let (len, base) = (out.h.len(), out.base);
+        assert!(!WATCH || (out.fits(len) && x.len() >= base + len && v.len() >= base + len));
+        assert!(!WATCH || stopped.len() >= len);
+        let mut acc = Acc::new();
         let mut j = from;
         while j + 4 <= len {
             let i = base + j;
             // every position is new: the leaders' are the four before
             let lead = [load(x, i - 1), load(v, i - 1)];
-            sense(&mut out, j, [load(x, i), load(v, i)], lead);
+            let xv = [load(x, i), load(v, i)];
+            sense::<WATCH>(&mut out, j, xv, lead, (&mut acc, stopped));
             j += 4;
         }
-        j
+        (j, acc.totals())
     }
 }
 
@@ -320,7 +391,7 @@ mod tests {
     fn same_as_scalar<const BALLISTIC: bool>() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
         let (dt, t_new) = (0.1, 3.0);
-        let (mut stops, mut events) = (0, 0);
+        let (mut stops, mut events, mut measured) = (0, 0, 0);
         for n in [2, 5, 9, 30, 31, 64, 65] {
             for _ in 0..300 {
                 let (x0, v0, a, was0) = road(&mut rng, n);
@@ -329,6 +400,11 @@ mod tests {
                 let (mut x, mut v, mut was) = (x0.clone(), v0.clone(), was0.clone());
                 let (mut h, mut dv) = (vec![0.0; n], vec![0.0; n]);
                 let (mut rows, mut hits) = (vec![[0.0; 3]; n], Vec::new());
+                // the observer's flags, and the measures of vehicles 1..
+                // one by one, in a list to cut at the four-lane pass's end
+                let stopped0: Vec<bool> = (0..n).map(|_| rng.random::<bool>()).collect();
+                let mut stopped = stopped0.clone();
+                let mut seen = vec![Totals::NONE];
                 for i in 0..n {
                     (x[i], v[i]) = scalar::<BALLISTIC>(x[i], v[i], a[i], dt);
                     if i == 0 {
@@ -337,6 +413,9 @@ mod tests {
                     (h[i], dv[i]) = sense(&x, &v, i);
                     check_collision(ll[i], &mut was[i], &mut hits, n, i, h[i], t_new);
                     rows[i] = [h[i], v[i], dv[i]];
+                    let mut t = *seen.last().unwrap();
+                    t.add([v[i], h[i], dv[i], ll[i]], &mut stopped[i]);
+                    seen.push(t);
                 }
                 stops += v.iter().filter(|&&v| v == 0.0).count();
                 events += hits.len();
@@ -345,6 +424,7 @@ mod tests {
                 (x4[0], v4[0]) = scalar::<BALLISTIC>(x4[0], v4[0], a[0], dt);
                 let (mut h4, mut dv4) = (vec![0.0; n], vec![0.0; n]);
                 let (mut rows4, mut hits4) = (vec![[0.0; 3]; n], Vec::new());
+                let mut stopped4 = stopped0.clone();
                 let u = Updates {
                     x: &mut x4,
                     v: &mut v4,
@@ -356,13 +436,14 @@ mod tests {
                         in_collision: &mut was4,
                         collisions: &mut hits4,
                         rows: Some(&mut rows4),
+                        stopped: Some(&mut stopped4),
                         base: 0,
                         n,
                         t_new,
                     },
                     dt,
                 };
-                let done = updates::<BALLISTIC>(u, 1);
+                let (done, seen4) = updates::<BALLISTIC, true>(u, 1);
                 assert_eq!(done, if cfg!(lanes4) { 1 + (n - 1) / 4 * 4 } else { 1 });
                 // the scalar pass's rows past `done` are not the vector's
                 let bits = |s: &[f64]| s[..done].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -372,6 +453,10 @@ mod tests {
                 assert_eq!(bits(&dv4), bits(&dv));
                 assert_eq!(was4[..done], was[..done]);
                 assert_eq!(rows4[..done], rows[..done]);
+                assert_eq!(stopped4[..done], stopped[..done]);
+                assert_eq!(stopped4[done..], stopped0[done..]);
+                assert_eq!(seen4, seen[done - 1]);
+                measured += usize::from(seen4.min_ttc.is_finite()) + seen4.stops;
                 let before = |c: &&Collision| c.follower < done;
                 let hits: Vec<_> = hits.iter().filter(before).collect();
                 assert_eq!(hits4.iter().collect::<Vec<_>>(), hits);
@@ -382,5 +467,7 @@ mod tests {
             stops > 1000 && events > 1000,
             "{stops} stops, {events} collisions"
         );
+        // and stops and closing pairs among the four-lane pass's measures
+        assert!(!cfg!(lanes4) || measured > 1000, "{measured} measures");
     }
 }

@@ -3,11 +3,12 @@
 
 /// Ring buffer of past steps for `n` vehicles. Slot-major, and within a
 /// slot each vehicle's `[h, v, dv]` together, so one delayed read touches
-/// one cache line per slot. As many slots as the longest delay needs, one
-/// spare so the engine can write the new step while vehicles still read the
-/// old ones; a read finds its slot in `rows`, renewed once a step, so the
-/// count need not be a power of two (10 slots a vehicle, not 16, for the
-/// I-80 drivers' delays up to 0.78 s).
+/// one cache line per slot. As many slots as the longest delay needs and
+/// no spare: a step writes each vehicle's new entry over its oldest, which
+/// only its own law reads, and every law runs before any update. A read
+/// finds its slot in `rows`, renewed once a step, so the count need not be
+/// a power of two (9 slots a vehicle, not 16, for the I-80 drivers' delays
+/// up to 0.78 s).
 #[derive(Debug, Clone)]
 pub struct History {
     n: usize,
@@ -44,8 +45,9 @@ impl Delay {
 impl History {
     /// A buffer deep enough for `max_delay`.
     pub fn new(n: usize, max_delay: Delay) -> History {
-        // two slots for the interpolation, one being written
-        let cap = max_delay.steps + 3;
+        // the newest and the two around the longest delay: lags 0 to
+        // steps + 1, the oldest written over by the next step
+        let cap = max_delay.steps + 2;
         let mut hist = History {
             n,
             cap,
@@ -275,7 +277,7 @@ mod tests {
         let taus = [0.78, 0.25, 0.4];
         let delays = taus.map(|t| Delay::new(t, dt));
         let mut hist = History::new(3, delays[0]);
-        assert_eq!(hist.cap, 10);
+        assert_eq!(hist.cap, 9);
         let f = |k: usize, i: usize| {
             let k = k as f64 + 100.0 * i as f64;
             (k, 2.0 * k, -0.5 * k)

@@ -6,6 +6,7 @@
 
 mod bounds;
 mod driver;
+mod ends;
 mod external;
 mod extremes;
 mod flags;
@@ -325,9 +326,7 @@ impl Sim {
     fn step_in<const WATCHED: bool>(&mut self, watch: Option<Watch<'_>>) {
         let mut watch = if WATCHED { watch } else { None };
         self.v_star_feed.update(&self.v, &self.h, &mut self.v_star);
-        let n = self.n;
-        let dt = self.dt;
-        let t_new = self.next_t();
+        let (n, dt, t_new) = (self.n, self.dt, self.next_t());
         let Sim {
             x,
             v,
@@ -374,7 +373,7 @@ impl Sim {
         let (length, kind) = (&length[..n], &kind[..n]);
         let rule = *rule;
         let v_star = &v_star[..n];
-        let first = move_head(topology, x, v, a, dt, t_new);
+        let first = ends::move_head(topology, x, v, a, dt, t_new);
         let mut pass = Pass {
             x,
             v,
@@ -394,9 +393,8 @@ impl Sim {
             v_star,
             dt,
         };
-        // monomorphised (`Pass::run_any`), so the loop carries no per-vehicle
-        // branch; without a view or imposed accelerations the hook is an empty
-        // closure and the code that of an engine without hooks
+        // monomorphised (`Pass::run_any`): no per-vehicle branch, and an empty
+        // hook without a view or imposed accelerations
         let none = |_: lanes::ViewIn<'_>| {};
         let (cap, noisy) = (extras.on, extras.noisy());
         let hits = Hits {
@@ -421,80 +419,23 @@ impl Sim {
         }
         let Pass { x, v, h, dv, .. } = pass;
         let collide = (leader_len, in_collision, collisions);
-        close_ring(topology, [x, v, h, dv], collide, t_new);
-        if let Some(w) = watch.as_mut() {
-            // vehicle 0 last: its headway is new only now
-            w.add(0, [v[0], h[0], dv[0], leader_len[0]]);
-        }
-        if let Some(hist) = hist.as_mut() {
-            let slot = hist.next_slot();
-            hist.write(slot, 0, h[0], v[0], dv[0]);
-            hist.advance();
-        }
-        // the noise terms advance after every law read them
+        ends::close_ring(topology, [x, v, h, dv], collide, t_new);
+        ends::vehicle_zero([v, h, dv, leader_len], watch.as_mut(), hist.as_mut());
+        self.end_step(t_new);
+    }
+
+    /// What follows every step's pass: the noise terms advance (every law
+    /// has read them), imposed accelerations end (they hold for one step)
+    /// and the clock moves on.
+    fn end_step(&mut self, t_new: f64) {
         self.extras.advance_noise();
-        // imposed for one step only
         self.external.on = false;
         self.steps += 1;
         self.t = t_new;
     }
 }
 
-/// Move a straight road's head along its profile (exactly in speed;
-/// position by the trapezoid rule, exact for piecewise-linear speed) and
-/// return the first vehicle the pass drives: 1 there, 0 on a ring. The
-/// head's old state is not read again: vehicle 1 reads h[1], dv[1].
-#[inline(always)]
-fn move_head(
-    topology: &Topology,
-    x: &mut [f64],
-    v: &mut [f64],
-    a: &mut [f64],
-    dt: f64,
-    t_new: f64,
-) -> usize {
-    match topology {
-        Topology::Ring { .. } => 0,
-        Topology::Straight { leader } => {
-            let v1 = leader.speed(t_new);
-            a[0] = (v1 - v[0]) / dt;
-            x[0] += 0.5 * (v[0] + v1) * dt;
-            v[0] = v1;
-            1
-        }
-    }
-}
-
-/// Vehicle 0's new headway: behind the last vehicle across the ring's seam,
-/// or none on a straight road.
-#[inline(always)]
-fn close_ring(
-    topology: &Topology,
-    [x, v, h, dv]: [&mut [f64]; 4],
-    (leader_len, in_collision, collisions): (&[f64], &mut [bool], &mut Vec<Collision>),
-    t_new: f64,
-) {
-    let n = x.len();
-    match topology {
-        Topology::Ring { length } => {
-            h[0] = x[n - 1] + *length - x[0];
-            dv[0] = v[n - 1] - v[0];
-            check_collision(
-                leader_len[0],
-                &mut in_collision[0],
-                collisions,
-                n,
-                0,
-                h[0],
-                t_new,
-            );
-        }
-        Topology::Straight { .. } => {
-            h[0] = f64::INFINITY;
-            dv[0] = 0.0;
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod watched_tests;

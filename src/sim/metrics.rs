@@ -157,12 +157,11 @@ impl Observer {
     }
 
     /// Where the engine's step to `t_new` puts the new state's per-vehicle
-    /// measures, if that state is observed; [`Observer::watched`] then adds
-    /// the state. Equal to [`Observer::every_step`] after the step, with
-    /// the measures taken in the step's update pass instead of a pass of
-    /// their own (`run::drive`).
-    /// Small roads get `None`: below [`WATCHED_FROM`] vehicles the
-    /// measures' own pass is faster.
+    /// measures, if that state is observed and the road has at least
+    /// [`WATCHED_FROM`] vehicles; [`Observer::watched`] then adds the state.
+    /// Equal to [`Observer::every_step`] after the step, with the measures
+    /// taken in the step's update pass instead of a pass of their own
+    /// (`run::drive`).
     pub(super) fn watch(&mut self, t_new: f64) -> Option<Watch<'_>> {
         if self.extremes.vehicles() < WATCHED_FROM {
             return None;

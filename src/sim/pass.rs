@@ -114,10 +114,7 @@ impl<'a> Pass<'a> {
         see: impl Fn(lanes::ViewIn<'_>),
     ) -> Self {
         // SUMO's drivers have no cavsim safety rule or noise: raw laws
-        match hits.watch.is_some() {
-            true => self.run_any::<true>(first, (hist, hits), rule, (false, false), &see),
-            false => self.run_any::<false>(first, (hist, hits), rule, (false, false), &see),
-        }
+        self.run_hooked(first, (hist, hits), rule, (false, false), &see);
         self
     }
 
@@ -134,11 +131,26 @@ impl<'a> Pass<'a> {
         external: &External,
     ) -> Self {
         let impose = |st: lanes::ViewIn<'_>| external.impose(st);
-        match hits.watch.is_some() {
-            true => self.run_any::<true>(first, (hist, hits), rule, flags, impose),
-            false => self.run_any::<false>(first, (hist, hits), rule, flags, impose),
-        }
+        self.run_hooked(first, (hist, hits), rule, flags, impose);
         self
+    }
+
+    /// [`Pass::run_any`] of a hooked step (out of line), watched if `hits`
+    /// carries a watch.
+    #[inline(always)]
+    fn run_hooked(
+        &mut self,
+        first: usize,
+        on: (Option<&mut History>, Hits<'_>),
+        rule: UpdateRule,
+        flags: (bool, bool),
+        between: impl FnOnce(lanes::ViewIn<'_>),
+    ) {
+        if on.1.watch.is_some() {
+            self.run_any::<true>(first, on, rule, flags, between)
+        } else {
+            self.run_any::<false>(first, on, rule, flags, between)
+        }
     }
 
     /// [`Pass::run`] in the loop for the delay, update rule and flags

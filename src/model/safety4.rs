@@ -93,8 +93,13 @@ mod avx {
         const _: () = assert!(std::mem::size_of::<SafeSpeed>() == 48);
         let rules = match (rules.one(), rules.four()) {
             (Some(r), _) => {
-                let [k0, k1, k2, k3] = r.k;
-                return [r.min_gap, k0, k1, k2, k3, r.b].map(|c| _mm256_set1_pd(c));
+                // each constant broadcast from the rule itself: built as an
+                // array, the six went through a copy on the stack whose
+                // wide reloads spanned two stores and waited for both
+                // (a sixth of the bench ring's time with the rule)
+                let k = &r.k;
+                return [&r.min_gap, &k[0], &k[1], &k[2], &k[3], &r.b]
+                    .map(|c| _mm256_broadcast_sd(c));
             }
             (None, Some(four)) => four,
             (None, None) => unreachable!("a rule in every lane"),

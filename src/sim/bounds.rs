@@ -36,9 +36,25 @@ pub(crate) fn bound4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> [f64; 4] {
     std::array::from_fn(|k| bound(a[k], lo[k], hi[k]))
 }
 
+/// Whether all four lanes are within their bounds, [`bound`]'s first case
+/// (false for a NaN): one mask of the comparisons in vector lanes with AVX2,
+/// where the lanes' flags packed into a byte took twelve instructions.
+#[inline(always)]
+pub(crate) fn inside4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> bool {
+    if cfg!(lanes4) {
+        // SAFETY: as in `bound4`
+        return unsafe { avx::inside4(a, lo, hi) };
+    }
+    (0..4).all(|k| a[k] >= lo[k] && a[k] <= hi[k])
+}
+
 /// Without AVX2: never called (cfg `lanes4` is not set).
 #[cfg(not(lanes4))]
 mod avx {
+    pub(super) unsafe fn inside4(_: [f64; 4], _: [f64; 4], _: [f64; 4]) -> bool {
+        unreachable!("the four-lane bound without AVX2")
+    }
+
     pub(super) unsafe fn bound4(_: [f64; 4], _: [f64; 4], _: [f64; 4]) -> [f64; 4] {
         unreachable!("the four-lane bound without AVX2")
     }
@@ -49,15 +65,27 @@ mod avx {
     use super::NO_LAW;
     use std::arch::x86_64::*;
 
+    /// The mask of lanes with `lo <= a <= hi` (false for a NaN).
+    #[inline(always)]
+    unsafe fn inside(a: __m256d, lo: __m256d, hi: __m256d) -> __m256d {
+        _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GE_OQ>(a, lo),
+            _mm256_cmp_pd::<_CMP_LE_OQ>(a, hi),
+        )
+    }
+
+    #[inline(always)]
+    pub(super) unsafe fn inside4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> bool {
+        let load = |x: &[f64; 4]| _mm256_loadu_pd(x.as_ptr());
+        _mm256_movemask_pd(inside(load(&a), load(&lo), load(&hi))) == 0b1111
+    }
+
     #[inline(always)]
     pub(super) unsafe fn bound4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> [f64; 4] {
         let load = |x: &[f64; 4]| _mm256_loadu_pd(x.as_ptr());
         let (a, lo, hi) = (load(&a), load(&lo), load(&hi));
         // each comparison false for a NaN, as `bound`'s
-        let inside = _mm256_and_pd(
-            _mm256_cmp_pd::<_CMP_GE_OQ>(a, lo),
-            _mm256_cmp_pd::<_CMP_LE_OQ>(a, hi),
-        );
+        let inside = inside(a, lo, hi);
         let below = _mm256_cmp_pd::<_CMP_LT_OQ>(a, lo);
         let above = _mm256_cmp_pd::<_CMP_GT_OQ>(a, hi);
         let abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), lo);

@@ -4,7 +4,7 @@
 
 use super::history::{Delay, Lines};
 use super::pass::Pass;
-use super::{bound, bound4};
+use super::{bound, bound4, inside4};
 use crate::model::four::{self, Laws4};
 use crate::model::fvdm4::{self, Each4, Lanes4, Rows4};
 use crate::model::idm4::{self, Gaps4};
@@ -101,11 +101,11 @@ impl Pass<'_> {
         // drivers of their own (drawn from an inventory), who brake at their
         // bounds in the jam, take `bound4`'s selects, as such a group would
         // mispredict the test
-        let mut inside = ONE;
-        for k in 0..4 {
-            inside &= (acc[k] >= lo[k]) & (acc[k] <= hi[k]);
-        }
-        let a = if inside { acc } else { bound4(acc, lo, hi) };
+        let a = if ONE && inside4(acc, lo, hi) {
+            acc
+        } else {
+            bound4(acc, lo, hi)
+        };
         self.a[i..i + 4].copy_from_slice(&a);
         true
     }

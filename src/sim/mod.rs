@@ -30,7 +30,7 @@ mod update4;
 mod vstar;
 
 pub use bounds::bound;
-pub(crate) use bounds::bound4;
+pub(crate) use bounds::{bound4, inside4};
 pub use driver::Noise;
 pub use history::{Delay, History};
 pub use integrate::UpdateRule;

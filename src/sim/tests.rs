@@ -86,14 +86,20 @@ fn bound4_is_bound_in_every_lane() {
         }
     }
     // every case in every lane, beside each other case
+    let mut insides = 0;
     for (j, c) in cases.chunks(3).enumerate() {
         for shift in 0..4 {
             let lane = |k: usize| c[(k + shift + j) % c.len()];
-            let got = bound4(
+            let (a, lo, hi) = (
                 std::array::from_fn(|k| lane(k).0),
                 std::array::from_fn(|k| lane(k).1),
                 std::array::from_fn(|k| lane(k).2),
             );
+            let got = bound4(a, lo, hi);
+            // bound's first case in every lane, as inside4 finds it
+            let first = (0..4).all(|k| a[k] >= lo[k] && a[k] <= hi[k]);
+            assert_eq!(inside4(a, lo, hi), first, "{a:?} in {lo:?}, {hi:?}");
+            insides += usize::from(first);
             for (k, g) in got.iter().enumerate() {
                 let (a, lo, hi) = lane(k);
                 assert_eq!(
@@ -104,4 +110,9 @@ fn bound4_is_bound_in_every_lane() {
             }
         }
     }
+    // groups of four inside their bounds, and groups with one outside
+    assert!(
+        insides > 0 && insides < cases.len(),
+        "{insides} groups inside"
+    );
 }

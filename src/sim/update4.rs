@@ -109,15 +109,22 @@ fn changed4(in_collision: &[bool], j: usize, hit: i32) -> bool {
     flags::to_bytes(hit as u32) != was
 }
 
-/// The collision checks of `out`'s vehicles `j..j + 4` with new headways
-/// `h`, in lane order, so that collisions are recorded in vehicle order.
+/// The collision checks of vehicles `j..j + 4` with new headways `h`, in
+/// lane order, so that collisions are recorded in vehicle order. Called
+/// with a `Sensed`'s fields, not the `Sensed`: one whose address a call
+/// takes stays in memory, and the update loop then reloaded its slices in
+/// every group (three times the loop's instructions in some builds).
 #[cfg_attr(not(lanes4), allow(dead_code))]
 #[inline(never)]
-fn check4(out: &mut Sensed<'_>, j: usize, h: [f64; 4]) {
+fn check4(
+    (leader_len, in_collision, collisions): (&[f64], &mut [bool], &mut Vec<Collision>),
+    (base, n, t_new): (usize, usize, f64),
+    j: usize,
+    h: [f64; 4],
+) {
     for (k, &h) in h.iter().enumerate() {
-        let (ll, was) = (out.leader_len[j + k], &mut out.in_collision[j + k]);
-        let i = out.base + j + k;
-        check_collision(ll, was, out.collisions, out.n, i, h, out.t_new);
+        let (ll, was) = (leader_len[j + k], &mut in_collision[j + k]);
+        check_collision(ll, was, collisions, n, base + j + k, h, t_new);
     }
 }
 
@@ -236,7 +243,13 @@ mod avx {
         if changed4(out.in_collision, j, hit) {
             let mut hs = [0.0; 4];
             _mm256_storeu_pd(hs.as_mut_ptr(), h);
-            check4(out, j, hs);
+            let at = (out.base, out.n, out.t_new);
+            check4(
+                (out.leader_len, out.in_collision, out.collisions),
+                at,
+                j,
+                hs,
+            );
         }
         if let Some(rows) = out.rows.as_deref_mut() {
             let rows: &mut [[f64; 3]; 4] = (&mut rows[j..j + 4]).try_into().expect("four");

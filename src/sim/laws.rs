@@ -97,7 +97,7 @@ impl Pass<'_> {
             (four(self.a_lo, i), four(self.a_hi, i))
         };
         // one driver's four (the bench ring): `bound`'s first case in every
-        // lane, tested without a branch each, which rarely fails; four
+        // lane, one mask for the four (`inside4`), which rarely fails; four
         // drivers of their own (drawn from an inventory), who brake at their
         // bounds in the jam, take `bound4`'s selects, as such a group would
         // mispredict the test

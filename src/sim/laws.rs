@@ -42,12 +42,19 @@ impl Pass<'_> {
         let mut i = from;
         if four::AVAILABLE {
             while i + 4 <= n {
-                let done = self.group_any::<DELAYED, CAP, NOISE>(i, lines)
+                // a run of one driver: its groups read the parameters of its
+                // first vehicle, not each its own (a large road no longer
+                // streams arrays of equal values)
+                let run = usize::from(self.runs[i]).min(n - i) / 4 * 4;
+                if run >= 4 {
+                    self.run_of_one::<DELAYED, CAP, NOISE>(i, i + run, lines);
+                    i += run;
+                    continue;
+                }
+                let done = self.group::<DELAYED, CAP, NOISE, false>(i, i, lines)
                     || (MIXED && self.group_mixed::<DELAYED, CAP, NOISE>(i, lines));
                 if !done {
-                    for k in i..i + 4 {
-                        self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
-                    }
+                    self.laws_of_four::<DELAYED, CAP, NOISE>(i, lines);
                 }
                 i += 4;
             }
@@ -63,6 +70,37 @@ impl Pass<'_> {
         }
     }
 
+    /// The laws of vehicles `i..i + 4` one at a time.
+    #[inline(always)]
+    fn laws_of_four<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+        &mut self,
+        i: usize,
+        lines: Option<Lines<'_>>,
+    ) {
+        for k in i..i + 4 {
+            self.a[k] = self.law::<DELAYED, CAP, NOISE>(k, lines);
+        }
+    }
+
+    /// The groups of four of vehicles `p..end`, a run of one driver
+    /// (`end - p` a multiple of four, at most `runs[p]`), with vehicle `p`'s
+    /// parameters: the same bits as each vehicle's own.
+    #[inline(always)]
+    fn run_of_one<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
+        &mut self,
+        p: usize,
+        end: usize,
+        lines: Option<Lines<'_>>,
+    ) {
+        let mut i = p;
+        while i < end {
+            if !self.group::<DELAYED, CAP, NOISE, true>(i, p, lines) {
+                self.laws_of_four::<DELAYED, CAP, NOISE>(i, lines);
+            }
+            i += 4;
+        }
+    }
+
     /// [`Pass::group`] of vehicles `i..i + 4`, one driver's parameters read
     /// once where they are a run of one driver.
     #[inline(always)]
@@ -72,27 +110,32 @@ impl Pass<'_> {
         lines: Option<Lines<'_>>,
     ) -> bool {
         if self.runs[i] >= 4 {
-            self.group::<DELAYED, CAP, NOISE, true>(i, lines)
+            self.group::<DELAYED, CAP, NOISE, true>(i, i, lines)
         } else {
-            self.group::<DELAYED, CAP, NOISE, false>(i, lines)
+            self.group::<DELAYED, CAP, NOISE, false>(i, i, lines)
         }
     }
 
     /// Vehicles `i..i + 4`'s laws, capped and bounded, into `a`, if
-    /// [`Pass::law4`] takes them; with `ONE`, the four are one driver
-    /// (`runs[i] >= 4`).
+    /// [`Pass::law4`] takes them; with `ONE`, the four are one driver whose
+    /// parameters are vehicle `p`'s (`i` inside `p`'s run), else `p` is `i`.
     #[inline(always)]
     fn group<const DELAYED: bool, const CAP: bool, const NOISE: bool, const ONE: bool>(
         &mut self,
         i: usize,
+        p: usize,
         lines: Option<Lines<'_>>,
     ) -> bool {
-        let Some(acc) = self.law4::<DELAYED, NOISE, ONE>(i, lines) else {
+        let Some(acc) = self.law4::<DELAYED, NOISE, ONE>(i, p, lines) else {
             return false;
         };
-        let acc = if CAP { self.cap4::<ONE>(i, acc) } else { acc };
+        let acc = if CAP {
+            self.cap4::<ONE>(i, p, acc)
+        } else {
+            acc
+        };
         let (lo, hi) = if ONE {
-            ([self.a_lo[i]; 4], [self.a_hi[i]; 4])
+            ([self.a_lo[p]; 4], [self.a_hi[p]; 4])
         } else {
             (four(self.a_lo, i), four(self.a_hi, i))
         };
@@ -123,7 +166,11 @@ impl Pass<'_> {
             return false;
         };
         let acc = self.noise4::<NOISE>(i, acc);
-        let acc = if CAP { self.cap4::<false>(i, acc) } else { acc };
+        let acc = if CAP {
+            self.cap4::<false>(i, i, acc)
+        } else {
+            acc
+        };
         let a = bound4(acc, four(self.a_lo, i), four(self.a_hi, i));
         self.a[i..i + 4].copy_from_slice(&a);
         for k in (0..4).filter(|k| strangers & 1 << k != 0) {
@@ -164,7 +211,7 @@ impl Pass<'_> {
             return None;
         }
         let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
-        let acc = self.inputs4::<DELAYED, false>(laws, i, lines, offset)?;
+        let acc = self.inputs4::<DELAYED, false>(laws, (i, i), lines, offset)?;
         Some((acc, strangers))
     }
 
@@ -185,10 +232,10 @@ impl Pass<'_> {
     /// `h`, `v` and `dv`, which the laws run before any update leaves as
     /// they are (docs/safety.md, "What the rule sees").
     #[inline(always)]
-    fn cap4<const ONE: bool>(&self, i: usize, a: [f64; 4]) -> [f64; 4] {
+    fn cap4<const ONE: bool>(&self, i: usize, p: usize, a: [f64; 4]) -> [f64; 4] {
         let (h, v, dv) = (four(self.h, i), four(self.v, i), four(self.dv, i));
         let ll = if ONE {
-            [self.leader_len[i]; 4]
+            [self.leader_len[p]; 4]
         } else {
             four(self.leader_len, i)
         };
@@ -199,7 +246,7 @@ impl Pass<'_> {
             vl: std::array::from_fn(|k| v[k] + dv[k]),
         };
         if ONE {
-            return safety4::cap4(&self.safety[i], &x, self.dt);
+            return safety4::cap4(&self.safety[p], &x, self.dt);
         }
         let rules: &[SafeSpeed; 4] = self.safety[i..i + 4].try_into().expect("four");
         safety4::cap4(rules, &x, self.dt)
@@ -213,10 +260,11 @@ impl Pass<'_> {
     fn law4<const DELAYED: bool, const NOISE: bool, const ONE: bool>(
         &self,
         i: usize,
+        p: usize,
         lines: Option<Lines<'_>>,
     ) -> Option<[f64; 4]> {
-        let acc = match &self.model[i] {
-            Model::Fvdm(law) => self.fvdm4::<DELAYED, ONE>(law, i, lines),
+        let acc = match &self.model[p] {
+            Model::Fvdm(law) => self.fvdm4::<DELAYED, ONE>(law, (i, p), lines),
             Model::Idm(law) if !DELAYED || lines.is_none() => self.idm4::<ONE>(law, i),
             _ => None,
         }?;
@@ -240,11 +288,12 @@ impl Pass<'_> {
     fn fvdm4<const DELAYED: bool, const ONE: bool>(
         &self,
         law: &Fvdm,
-        i: usize,
+        (i, p): (usize, usize),
         lines: Option<Lines<'_>>,
     ) -> Option<[f64; 4]> {
         if ONE {
-            return self.inputs4::<DELAYED, true>(law, i, lines, &[self.constant_behind[i]; 4]);
+            let offset = &[self.constant_behind[p]; 4];
+            return self.inputs4::<DELAYED, true>(law, (i, p), lines, offset);
         }
         let laws = match &self.model[i..i + 4] {
             [Model::Fvdm(a), Model::Fvdm(b), Model::Fvdm(c), Model::Fvdm(d)] => [a, b, c, d],
@@ -252,7 +301,7 @@ impl Pass<'_> {
         };
         // borrowed, not copied by `four`: a copy costs 3 % more instructions
         let offset: &[f64; 4] = self.constant_behind[i..i + 4].try_into().expect("four");
-        self.inputs4::<DELAYED, false>(laws, i, lines, offset)
+        self.inputs4::<DELAYED, false>(laws, (i, i), lines, offset)
     }
 
     /// [`Pass::law4`] of four IDM drivers on their present inputs, the first
@@ -282,11 +331,11 @@ impl Pass<'_> {
     fn inputs4<'l, const DELAYED: bool, const ONE: bool>(
         &self,
         laws: impl Laws4<'l, Fvdm>,
-        i: usize,
+        (i, p): (usize, usize),
         lines: Option<Lines<'_>>,
         offset: &[f64; 4],
     ) -> Option<[f64; 4]> {
-        let d = self.delay[i];
+        let d = self.delay[p];
         match lines {
             // one delay for the four (one kind of driver), so one pair of rows
             Some(hs) if DELAYED && (ONE || self.delay[i + 1..i + 4].iter().all(|e| *e == d)) => {

@@ -1,11 +1,11 @@
 //! Runs of one kind of driver (docs/architecture.md, "Runs of one
 //! driver"): `runs[i]` counts the vehicles from `i` on (at most 255) whose
 //! FVDM or IDM law, law constant, delay, bounds, leader length and safety
-//! rule are vehicle `i`'s to the bit. A group of four inside a run reads one
-//! vehicle's parameters, broadcast to the lanes, instead of gathering four
-//! (the same values, so the same bits): three of every four vehicles' 104
-//! bytes of law, constant, delay, bounds and leader length, and 48 of
-//! safety rule, are no longer read.
+//! rule are vehicle `i`'s to the bit. The groups of four inside a run read
+//! the run's first vehicle's parameters, broadcast to the lanes, instead of
+//! gathering four each (the same values, so the same bits): the other
+//! vehicles' 104 bytes of law, constant, delay, bounds and leader length,
+//! and 48 of safety rule, are not read.
 
 use super::Delay;
 use crate::model::{Model, SafeSpeed};

@@ -34,6 +34,23 @@ fn subject(specs: &[VehicleSpec], ring: bool, i: usize) -> Option<(&Model, f64)>
     }
 }
 
+/// A fingerprint of a law and leader length: equal for equal ones (a zero's
+/// sign dropped, as `==` drops it), from the parameters' bits, not from an
+/// evaluation of the law (a `tanh` a vehicle took a tenth of a million
+/// drivers' set-up).
+fn print((m, l): (&Model, f64)) -> u64 {
+    let (kind, p) = match m {
+        Model::Fvdm(f) => (1, [f.alpha, f.beta, f.v0, f.m, f.bf, f.bc]),
+        Model::Idm(f) => (2, [f.v0, f.t, f.a, f.b, f.s0, f.delta]),
+        Model::Krauss(k) => (3, [k.accel, k.decel, k.tau, k.min_gap, k.max_speed, k.dt]),
+        Model::Cav(c) => (4, [c.k1, c.k2, c.k3, c.lambda2, c.lambda3, 0.0]),
+    };
+    p.iter().chain([&l]).fold(kind, |h: u64, x| {
+        // Fx's step: rotate, mix in, multiply
+        (h.rotate_left(5) ^ (x + 0.0).to_bits()).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95)
+    })
+}
+
 /// The class of vehicles without an equilibrium headway.
 const NONE: u32 = u32::MAX;
 
@@ -52,9 +69,7 @@ impl<'a> Equilibria<'a> {
                 class.push(NONE);
                 continue;
             };
-            let (m, l) = me;
-            let print =
-                m.accel(20.0, 20.0 - l, 5.0, 0.3, 5.0).to_bits() ^ l.to_bits().rotate_left(17);
+            let print = print(me);
             let known = by_print.entry(print).or_default();
             let same = known
                 .iter()

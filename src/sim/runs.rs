@@ -10,9 +10,6 @@
 use super::Delay;
 use crate::model::{Model, SafeSpeed};
 
-/// What a vehicle's law pass reads besides its state, as bits.
-type Key = [u64; 19];
-
 /// One vehicle's parameters for [`runs`].
 pub(super) struct Driver<'a> {
     pub model: &'a Model,
@@ -23,41 +20,58 @@ pub(super) struct Driver<'a> {
     pub safety: &'a SafeSpeed,
 }
 
-/// The key of an FVDM or IDM driver, its law's kind first; `None` for any
-/// other law (never grouped).
-fn key(d: &Driver<'_>) -> Option<Key> {
-    let (kind, law) = match d.model {
-        Model::Fvdm(f) => (1, [f.alpha, f.beta, f.v0, f.m, f.bf, f.bc]),
-        Model::Idm(m) => (2, [m.v0, m.t, m.a, m.b, m.s0, m.delta]),
-        _ => return None,
-    };
-    let mut k = [0; 19];
-    let rest = [
+/// An FVDM or IDM law's kind and parameters; `None` for any other law
+/// (never grouped).
+fn law(m: &Model) -> Option<(u8, [f64; 6])> {
+    match m {
+        Model::Fvdm(f) => Some((1, [f.alpha, f.beta, f.v0, f.m, f.bf, f.bc])),
+        Model::Idm(m) => Some((2, [m.v0, m.t, m.a, m.b, m.s0, m.delta])),
+        _ => None,
+    }
+}
+
+/// What else a vehicle's law pass reads besides its state.
+fn rest(d: &Driver<'_>) -> [f64; 5] {
+    [
         d.constant,
         d.delay.frac,
         d.bounds.0,
         d.bounds.1,
         d.leader_len,
-    ];
-    for (k, x) in k.iter_mut().zip(law.iter().chain(&rest)) {
-        *k = x.to_bits();
+    ]
+}
+
+/// Whether `a` and `b` are the same bits, one by one: built as arrays of
+/// bits and compared as blocks, the keys went through the stack, and the
+/// wide reloads waited for the narrow stores (a tenth of a million drivers'
+/// set-up).
+fn bits_eq<const N: usize>(a: [f64; N], b: [f64; N]) -> bool {
+    a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// Whether two drivers' laws, constants, delays, bounds, leader lengths and
+/// rules are the same bits: the law first, which tells apart drivers
+/// drawn from an inventory without reading the rest.
+fn same(a: &Driver<'_>, b: &Driver<'_>) -> bool {
+    match (law(a.model), law(b.model)) {
+        (Some((ka, la)), Some((kb, lb))) => {
+            ka == kb
+                && bits_eq(la, lb)
+                && a.delay.steps == b.delay.steps
+                && bits_eq(rest(a), rest(b))
+                && a.safety.bits() == b.safety.bits()
+        }
+        _ => false,
     }
-    k[11] = d.delay.steps as u64;
-    k[12..18].copy_from_slice(&d.safety.bits());
-    k[18] = kind;
-    Some(k)
 }
 
 /// `runs[i]` for vehicles `0..n`, vehicle `i` described by `driver(i)`.
 pub(super) fn runs<'a>(n: usize, driver: impl Fn(usize) -> Driver<'a>) -> Vec<u8> {
     let mut runs = vec![1u8; n];
-    let mut next = n.checked_sub(1).and_then(|j| key(&driver(j)));
     for i in (0..n.saturating_sub(1)).rev() {
-        let me = key(&driver(i));
-        if me.is_some() && me == next {
+        if same(&driver(i), &driver(i + 1)) {
             runs[i] = runs[i + 1].saturating_add(1);
         }
-        next = me;
     }
     runs
 }

@@ -198,6 +198,9 @@ impl Scenario {
             Topology::Ring { length } => self.ring_start(&eq, *length),
             Topology::Straight { leader } => self.straight_start(&eq, leader)?,
         };
+        // one pass over the specs (a million of them are 112 MB): each
+        // vehicle placed `heads[i]` behind its leader, at the common speed
+        let mut x0 = 0.0;
         for (i, s) in specs.iter_mut().enumerate() {
             if let Model::Cav(c) = &mut s.model {
                 if c.lambda3.is_nan() {
@@ -209,13 +212,10 @@ impl Scenario {
                     c.lambda3 = h - c.lambda2 * v_common;
                 }
             }
-        }
-        specs[0].x0 = 0.0;
-        for i in 1..n {
-            specs[i].x0 = specs[i - 1].x0 - heads[i];
-        }
-        for s in specs.iter_mut() {
-            s.v0 = v_common;
+            if i > 0 {
+                x0 -= heads[i];
+            }
+            (s.x0, s.v0) = (x0, v_common);
         }
         if let Some(p) = &self.file.initial.perturbation {
             specs[p.vehicle].x0 += p.dx;

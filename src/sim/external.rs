@@ -6,7 +6,7 @@
 //! as a law would (docs/safety.md).
 
 use super::driver::capped;
-use super::{bound, lanes, Kind, Sim, VehicleSpec};
+use super::{bound, lanes, Sim};
 
 #[derive(Debug, Clone)]
 pub(super) struct External {
@@ -19,10 +19,8 @@ pub(super) struct External {
 }
 
 impl External {
-    pub fn new(vehicles: &[VehicleSpec]) -> External {
-        let cavs: Vec<usize> = (0..vehicles.len())
-            .filter(|&i| vehicles[i].kind == Kind::Cav)
-            .collect();
+    /// Off, for the CAVs at `cavs` (in vehicle order).
+    pub fn new(cavs: Vec<usize>) -> External {
         External {
             on: false,
             accel: vec![0.0; cavs.len()],

@@ -5,6 +5,7 @@
 //! headways stay exact for any number of laps.
 
 mod bounds;
+mod columns;
 mod driver;
 mod ends;
 mod external;
@@ -135,62 +136,47 @@ impl Sim {
     ) -> Sim {
         let n = vehicles.len();
         assert!(n > 0, "a simulation needs at least one vehicle");
-        let col = |f: &dyn Fn(&VehicleSpec) -> f64| -> Vec<f64> {
-            (0..n).map(|i| f(&vehicles[i])).collect()
-        };
-        let length = col(&|s| s.length);
-        let leader_len = (0..n)
-            .map(|i| road::leader(topology.is_ring(), n, i).map_or(0.0, |j| length[j]))
-            .collect();
-        let delay: Vec<Delay> = vehicles.iter().map(|s| Delay::new(s.tau, dt)).collect();
-        let max_delay = delay
+        let c = columns::Columns::of(&vehicles, topology.is_ring(), dt);
+        drop(vehicles);
+        let max_delay = c
+            .delay
             .iter()
             .copied()
             .max_by(|a, b| (a.steps as f64 + a.frac).total_cmp(&(b.steps as f64 + b.frac)))
             .unwrap();
-        let any_delay = delay.iter().any(|d| d.steps > 0 || d.frac > 0.0);
-        let fvdm = |s: &VehicleSpec| matches!(s.model, Model::Fvdm(_));
-        let mixed = vehicles.iter().any(fvdm) && !vehicles.iter().all(fvdm);
+        let any_delay = c.delay.iter().any(|d| d.steps > 0 || d.frac > 0.0);
+        let mixed = c.fvdm > 0 && c.fvdm < n;
         let mut sim = Sim {
             n,
             dt,
             t: 0.0,
             steps: 0,
             rule,
-            x: col(&|s| s.x0),
-            v: col(&|s| s.v0),
+            x: c.x,
+            v: c.v,
             a: vec![0.0; n],
             h: vec![0.0; n],
             dv: vec![0.0; n],
-            kind: vehicles.iter().map(|s| s.kind).collect(),
-            length,
-            leader_len,
-            model: (0..n).map(|i| vehicles[i].model.with_step(dt)).collect(),
-            constant_behind: (0..n)
-                .map(|i| {
-                    let leader = road::leader(topology.is_ring(), n, i).map(|j| &vehicles[j].model);
-                    vehicles[i].model.constant_behind(leader)
-                })
-                .collect(),
-            delay,
-            a_lo: col(&|s| s.accel_min),
-            a_hi: col(&|s| s.accel_max),
+            kind: c.kind,
+            length: c.length,
+            leader_len: c.leader_len,
+            model: c.model,
+            constant_behind: c.constant_behind,
+            delay: c.delay,
+            a_lo: c.a_lo,
+            a_hi: c.a_hi,
             hist: if any_delay {
                 Some(History::new(n, max_delay))
             } else {
                 None
             },
-            v_star_feed: VStarFeed::new(
-                v_star_source,
-                (0..n).filter(|&i| vehicles[i].kind == Kind::Cav).collect(),
-                dt,
-            ),
+            v_star_feed: VStarFeed::new(v_star_source, c.cavs.clone(), dt),
             v_star: vec![0.0; n],
             in_collision: vec![false; n],
             collisions: Vec::with_capacity(64),
             view: None,
             extras: driver::Extras::off(n),
-            external: external::External::new(&vehicles),
+            external: external::External::new(c.cavs),
             threads: 1,
             runs: Vec::new(),
             mixed,

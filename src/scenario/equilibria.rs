@@ -64,11 +64,18 @@ impl<'a> Equilibria<'a> {
         // enough, where SipHash took a sixth of a million drivers' set-up
         let mut by_print: FxHashMap<u64, Vec<u32>> = FxHashMap::default();
         let (mut class, mut reps) = (Vec::with_capacity(n), Vec::new());
+        // the class of the vehicle before, which a run of one kind of driver
+        // shares without a lookup
+        let mut last: Option<((&Model, f64), u32)> = None;
         for i in 0..n {
             let Some(me) = subject(specs, ring, i) else {
                 class.push(NONE);
                 continue;
             };
+            if let Some((_, c)) = last.filter(|(them, _)| *them == me) {
+                class.push(c);
+                continue;
+            }
             let print = print(me);
             let known = by_print.entry(print).or_default();
             let same = known
@@ -86,6 +93,7 @@ impl<'a> Equilibria<'a> {
                 }
             };
             class.push(c);
+            last = Some((me, c));
         }
         let mut size = vec![0; reps.len()];
         for &c in &class {

@@ -245,9 +245,9 @@ impl Scenario {
         let equilibrium = init.spacing == Some(Spacing::Named(SpacingRule::Equilibrium));
         // the mean, for vehicles without an equilibrium of their own: once
         let mean = std::cell::OnceCell::new();
-        let heads = if equilibrium {
+        // one vector of a million headways, rescaled in place
+        let mut heads = if equilibrium {
             eq.headways(v)
-                .into_iter()
                 .map(|h| {
                     h.or_else(|| *mean.get_or_init(|| eq.mean(v)))
                         .unwrap_or(target)
@@ -257,7 +257,10 @@ impl Scenario {
             vec![target; n]
         };
         let total: f64 = heads.iter().sum();
-        (v, heads.iter().map(|h| h * length / total).collect())
+        for h in &mut heads {
+            *h = *h * length / total;
+        }
+        (v, heads)
     }
 
     /// A straight platoon's common speed (`initial.speed`, or the leader

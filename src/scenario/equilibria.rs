@@ -124,12 +124,13 @@ impl<'a> Equilibria<'a> {
         self.reps.iter().map(|&r| self.headway(r, v)).collect()
     }
 
-    /// Every vehicle's equilibrium headway at `v`, if it has one: each
-    /// class's law evaluated once.
-    pub(super) fn headways(&self, v: f64) -> Vec<Option<f64>> {
+    /// Every vehicle's equilibrium headway at `v`, if it has one, in
+    /// vehicle order: each class's law evaluated once.
+    pub(super) fn headways(&self, v: f64) -> impl Iterator<Item = Option<f64>> + '_ {
         let per = self.per_class(v);
-        let of = |k: u32| per.get(k as usize).copied().flatten();
-        self.class.iter().map(|&k| of(k)).collect()
+        self.class
+            .iter()
+            .map(move |&k| per.get(k as usize).copied().flatten())
     }
 
     /// The mean equilibrium headway at `v` over the vehicles that have one,
@@ -295,7 +296,8 @@ mod tests {
     fn headways_by_class_are_each_vehicles_own() {
         let specs = specs();
         let eq = Equilibria::new(&specs, true, None);
-        let by_class = eq.headways(4.2);
+        let by_class: Vec<Option<f64>> = eq.headways(4.2).collect();
+        assert_eq!(by_class.len(), specs.len());
         for (i, h) in by_class.iter().enumerate() {
             assert_eq!(*h, eq.headway(i, 4.2), "vehicle {i}");
         }

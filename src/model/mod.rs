@@ -141,6 +141,18 @@ impl Model {
     pub fn is_cav(&self) -> bool {
         matches!(self, Model::Cav(_))
     }
+
+    /// The law's kind (1 FVDM, 2 IDM, 3 Krauss, 4 CAV) and its parameters in
+    /// field order, a CAV's sixth 0: what tells two laws apart (the engine's
+    /// runs of one driver, the set-up's classes).
+    pub fn parameters(&self) -> (u8, [f64; 6]) {
+        match self {
+            Model::Fvdm(f) => (1, [f.alpha, f.beta, f.v0, f.m, f.bf, f.bc]),
+            Model::Idm(m) => (2, [m.v0, m.t, m.a, m.b, m.s0, m.delta]),
+            Model::Krauss(k) => (3, [k.accel, k.decel, k.tau, k.min_gap, k.max_speed, k.dt]),
+            Model::Cav(c) => (4, [c.k1, c.k2, c.k3, c.lambda2, c.lambda3, 0.0]),
+        }
+    }
 }
 
 /// Linearised gains at an equilibrium: `k1 = df/dh`, `k2 = -df/dv`,

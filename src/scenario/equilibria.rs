@@ -39,13 +39,8 @@ fn subject(specs: &[VehicleSpec], ring: bool, i: usize) -> Option<(&Model, f64)>
 /// evaluation of the law (a `tanh` a vehicle took a tenth of a million
 /// drivers' set-up).
 fn print((m, l): (&Model, f64)) -> u64 {
-    let (kind, p) = match m {
-        Model::Fvdm(f) => (1, [f.alpha, f.beta, f.v0, f.m, f.bf, f.bc]),
-        Model::Idm(f) => (2, [f.v0, f.t, f.a, f.b, f.s0, f.delta]),
-        Model::Krauss(k) => (3, [k.accel, k.decel, k.tau, k.min_gap, k.max_speed, k.dt]),
-        Model::Cav(c) => (4, [c.k1, c.k2, c.k3, c.lambda2, c.lambda3, 0.0]),
-    };
-    p.iter().chain([&l]).fold(kind, |h: u64, x| {
+    let (kind, p) = m.parameters();
+    p.iter().chain([&l]).fold(u64::from(kind), |h, x| {
         // Fx's step: rotate, mix in, multiply
         (h.rotate_left(5) ^ (x + 0.0).to_bits()).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95)
     })

@@ -23,11 +23,7 @@ pub(super) struct Driver<'a> {
 /// An FVDM or IDM law's kind and parameters; `None` for any other law
 /// (never grouped).
 fn law(m: &Model) -> Option<(u8, [f64; 6])> {
-    match m {
-        Model::Fvdm(f) => Some((1, [f.alpha, f.beta, f.v0, f.m, f.bf, f.bc])),
-        Model::Idm(m) => Some((2, [m.v0, m.t, m.a, m.b, m.s0, m.delta])),
-        _ => None,
-    }
+    matches!(m, Model::Fvdm(_) | Model::Idm(_)).then(|| m.parameters())
 }
 
 /// What else a vehicle's law pass reads besides its state.
@@ -68,10 +64,16 @@ fn same(a: &Driver<'_>, b: &Driver<'_>) -> bool {
 /// `runs[i]` for vehicles `0..n`, vehicle `i` described by `driver(i)`.
 pub(super) fn runs<'a>(n: usize, driver: impl Fn(usize) -> Driver<'a>) -> Vec<u8> {
     let mut runs = vec![1u8; n];
-    for i in (0..n.saturating_sub(1)).rev() {
-        if same(&driver(i), &driver(i + 1)) {
+    let Some(last) = n.checked_sub(1) else {
+        return runs;
+    };
+    let mut next = driver(last);
+    for i in (0..last).rev() {
+        let me = driver(i);
+        if same(&me, &next) {
             runs[i] = runs[i + 1].saturating_add(1);
         }
+        next = me;
     }
     runs
 }

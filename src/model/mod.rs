@@ -70,10 +70,17 @@ impl Model {
     /// leader's `decel` (SUMO's `apparentDecel`): a Krauss or IDM leader's
     /// own, else (a CAV, the head) its own.
     pub fn constant_behind(&self, leader: Option<&Model>) -> f64 {
+        self.constant_behind_or(leader, || self.constant())
+    }
+
+    /// [`Model::constant_behind`] with the law's own [`Model::constant`]
+    /// from `own`, called only when it is needed (a set-up that has it
+    /// already: `tanh` is most of the cost).
+    pub fn constant_behind_or(&self, leader: Option<&Model>, own: impl FnOnce() -> f64) -> f64 {
         match (self, leader) {
             (Model::Krauss(_), Some(Model::Krauss(l))) => l.decel,
             (Model::Krauss(_), Some(Model::Idm(l))) => l.b,
-            _ => self.constant(),
+            _ => own(),
         }
     }
 

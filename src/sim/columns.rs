@@ -45,6 +45,7 @@ impl Columns {
             cavs: Vec::new(),
             fvdm: 0,
         };
+        let mut own = Constants::new();
         for (i, s) in vehicles.iter().enumerate() {
             let leader = road::leader(ring, n, i).map(|j| &vehicles[j]);
             c.x.push(s.x0);
@@ -53,8 +54,10 @@ impl Columns {
             c.length.push(s.length);
             c.leader_len.push(leader.map_or(0.0, |l| l.length));
             c.model.push(s.model.with_step(dt));
-            c.constant_behind
-                .push(s.model.constant_behind(leader.map(|l| &l.model)));
+            c.constant_behind.push(
+                s.model
+                    .constant_behind_or(leader.map(|l| &l.model), || own.of(&s.model)),
+            );
             c.delay.push(Delay::new(s.tau, dt));
             c.a_lo.push(s.accel_min);
             c.a_hi.push(s.accel_max);
@@ -64,5 +67,81 @@ impl Columns {
             c.fvdm += usize::from(matches!(s.model, Model::Fvdm(_)));
         }
         c
+    }
+}
+
+/// [`Model::constant`] of each distinct law once: the FVDM's is a `tanh`,
+/// which for a million drivers drawn from 172 fits was a tenth of their
+/// set-up. A direct-mapped table keyed by the law's kind and parameter bits:
+/// a law is a function of those, so a hit is the constant to the last bit
+/// (and laws that differ only in a zero's sign miss, and compute their own).
+struct Constants {
+    slots: Vec<Option<(Key, f64)>>,
+}
+
+type Key = (u8, [u64; 6]);
+
+impl Constants {
+    const SLOTS: usize = 512;
+
+    fn new() -> Constants {
+        Constants {
+            slots: vec![None; Self::SLOTS],
+        }
+    }
+
+    fn of(&mut self, m: &Model) -> f64 {
+        let (kind, p) = m.parameters();
+        let key: Key = (kind, p.map(f64::to_bits));
+        let slot = &mut self.slots[Self::index(&key)];
+        match slot {
+            Some((k, c)) if *k == key => *c,
+            _ => {
+                let c = m.constant();
+                *slot = Some((key, c));
+                c
+            }
+        }
+    }
+
+    /// Fx's step over the key's words, its top bits the slot.
+    fn index((kind, bits): &Key) -> usize {
+        let h = bits.iter().fold(u64::from(*kind), |h, &b| {
+            (h.rotate_left(5) ^ b).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95)
+        });
+        (h >> 55) as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Fvdm, Krauss};
+
+    /// Remembered constants are each law's own, to the bit: many laws
+    /// sharing slots, repeated, and two that differ only in a zero's sign.
+    #[test]
+    fn remembered_constants_are_each_laws_own() {
+        let law = |k: usize, m: f64| Fvdm {
+            alpha: 0.5,
+            beta: 0.2,
+            v0: 10.0,
+            m,
+            bf: 10.0 + 0.01 * k as f64,
+            bc: 2.0 + k as f64,
+        };
+        let mut laws: Vec<Model> = (0..2000)
+            .map(|k| Model::Fvdm(law(k % 1300, 0.1 + 0.001 * k as f64)))
+            .collect();
+        laws.extend([0.0, -0.0].map(|m| Model::Fvdm(law(1, m))));
+        laws.push(Model::Krauss(Krauss::new(2.6, 4.5, 1.0, 2.5, 30.0)));
+        let mut memo = Constants::new();
+        for _ in 0..2 {
+            for m in &laws {
+                assert_eq!(memo.of(m).to_bits(), m.constant().to_bits(), "{m:?}");
+            }
+        }
+        let zeros = &laws[2000..2002];
+        assert_ne!(zeros[0].constant().to_bits(), zeros[1].constant().to_bits());
     }
 }

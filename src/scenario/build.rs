@@ -4,7 +4,7 @@
 //! seed in a fixed order (placement, then the humans front to back), so a
 //! seed gives the same vehicles on every run.
 
-use super::equilibria::{solve_speed, Equilibria};
+use super::equilibria::{solve_speed, Equilibria, Near};
 use super::schema::*;
 use super::{draw, realism};
 use super::{Instance, Scenario, ScenarioError};
@@ -240,7 +240,7 @@ impl Scenario {
                 Some(v) => v,
                 None => self.reference_human_speed(target),
             },
-            _ => solve_speed(|v| eq.mean_near(v, target), target),
+            _ => solve_speed(Near { eq, target }, target),
         };
         let equilibrium = init.spacing == Some(Spacing::Named(SpacingRule::Equilibrium));
         // the mean, for vehicles without an equilibrium of their own: once

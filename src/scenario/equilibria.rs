@@ -161,16 +161,43 @@ impl<'a> Equilibria<'a> {
         (terms, count)
     }
 
-    /// A mean at `v` that compares with `target` as [`Equilibria::mean`]
-    /// does (`None`: no vehicle has a headway at `v`): the classes'
-    /// weighted sum when it is farther from `target` than the two sums can
-    /// differ, else the sum in vehicle order. Each sum is within `n eps`
-    /// times the sum of magnitudes of the exact one (Higham, Accuracy and
-    /// Stability of Numerical Algorithms, eq. 4.4), so the bound below
-    /// covers both with a margin; a bisection for `target` then takes
-    /// the same path as with the vehicle-order sum alone, to the last bit.
-    pub(super) fn mean_near(&self, v: f64, target: f64) -> Option<f64> {
-        let (terms, count) = self.terms(&self.per_class(v));
+    /// Means at the speeds `vs` that compare with `target` as
+    /// [`Equilibria::mean`]'s do (`None`: no vehicle has a headway), and
+    /// whether they took a pass over every vehicle. A speed's mean is the
+    /// classes' weighted sum when that is farther from `target` than the two
+    /// sums can differ, else the sum in vehicle order. Each sum is within `n
+    /// eps` times the sum of magnitudes of the exact one (Higham, Accuracy
+    /// and Stability of Numerical Algorithms, eq. 4.4), so the bound below
+    /// covers both with a margin; a bisection for `target` then takes the
+    /// same path as with the vehicle-order sum alone, to the last bit. The
+    /// speeds that need the vehicle-order sum share one pass.
+    pub(super) fn means_near(&self, vs: &[f64], target: f64) -> (Vec<Option<f64>>, bool) {
+        let per: Vec<_> = vs.iter().map(|&v| self.terms(&self.per_class(v))).collect();
+        let mut out = Vec::with_capacity(vs.len());
+        let mut ordered = Vec::new();
+        for (j, (terms, count)) in per.iter().enumerate() {
+            out.push(match self.weighted(terms, *count) {
+                Some((mean, bound)) if (mean - target).abs() > bound => Some(mean),
+                Some(_) => {
+                    ordered.push(j);
+                    None
+                }
+                None => None,
+            });
+        }
+        for chunk in ordered.chunks(LANES) {
+            let table: Vec<&[f64]> = chunk.iter().map(|&j| &per[j].0[..]).collect();
+            for (&j, s) in chunk.iter().zip(self.ordered_sums(&table)) {
+                out[j] = Some(s / per[j].1 as f64);
+            }
+        }
+        (out, !ordered.is_empty())
+    }
+
+    /// The classes' weighted mean of `terms` over `count` vehicles and the
+    /// bound on its difference from the vehicle-order one; `None` without
+    /// a vehicle.
+    fn weighted(&self, terms: &[f64], count: usize) -> Option<(f64, f64)> {
         if count == 0 {
             return None;
         }
@@ -181,11 +208,58 @@ impl<'a> Equilibria<'a> {
         }
         let c = count as f64;
         let bound = 4.0 * (self.class.len() as f64 + 2.0) * f64::EPSILON * abs / c;
-        let mean = s / c;
-        if (mean - target).abs() > bound {
-            return Some(mean);
+        Some((s / c, bound))
+    }
+
+    /// [`Equilibria::ordered_mean`]'s sums of up to [`LANES`] sets of
+    /// terms in one pass: lane `j` adds set `j`'s terms in vehicle order,
+    /// the same additions in the same order, so the same bits. One sum's
+    /// additions wait on each other; sixteen lanes are four independent
+    /// vector additions a vehicle.
+    fn ordered_sums(&self, sets: &[&[f64]]) -> Vec<f64> {
+        let classes = self.reps.len() + 1;
+        let mut table = vec![[0.0; LANES]; classes];
+        for (j, terms) in sets.iter().enumerate() {
+            for (row, &t) in table.iter_mut().zip(terms.iter()) {
+                row[j] = t;
+            }
         }
-        self.ordered_mean(&terms, count)
+        let mut s = [0.0; LANES];
+        for &k in &self.class {
+            let row = &table[(k as usize).min(classes - 1)];
+            for (s, t) in s.iter_mut().zip(row) {
+                *s += t;
+            }
+        }
+        s[..sets.len()].to_vec()
+    }
+}
+
+/// Speeds whose vehicle-order sums share one pass: four halvings ahead.
+const LANES: usize = 16;
+
+/// The mean equilibrium headway at several speeds at once, and whether
+/// those took a pass over every vehicle ([`solve_speed`] then looks
+/// further ahead).
+pub(super) trait Means {
+    fn means(&self, vs: &[f64]) -> (Vec<Option<f64>>, bool);
+}
+
+impl<F: Fn(f64) -> Option<f64>> Means for F {
+    fn means(&self, vs: &[f64]) -> (Vec<Option<f64>>, bool) {
+        (vs.iter().map(|&v| self(v)).collect(), false)
+    }
+}
+
+/// [`Equilibria::means_near`] for one target.
+pub(super) struct Near<'e, 'a> {
+    pub(super) eq: &'e Equilibria<'a>,
+    pub(super) target: f64,
+}
+
+impl Means for Near<'_, '_> {
+    fn means(&self, vs: &[f64]) -> (Vec<Option<f64>>, bool) {
+        self.eq.means_near(vs, self.target)
     }
 }
 
@@ -194,8 +268,9 @@ impl<'a> Equilibria<'a> {
 /// back to the ends of the speed range when no such speed exists. Each
 /// halving stops once the interval is down to adjacent doubles, where more
 /// would change nothing.
-pub(super) fn solve_speed(mean_eq: impl Fn(f64) -> Option<f64>, target: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0f64, 0.0f64);
+pub(super) fn solve_speed(means: impl Means, target: f64) -> f64 {
+    let mean_eq = |v: f64| means.means(&[v]).0[0];
+    let (lo, mut hi) = (0.0f64, 0.0f64);
     // largest speed with a defined mean headway
     let mut probe = 1.0;
     while probe < 200.0 && mean_eq(probe).is_some() {
@@ -218,17 +293,44 @@ pub(super) fn solve_speed(mean_eq: impl Fn(f64) -> Option<f64>, target: f64) -> 
         (None, _) => return 0.0,
         _ => {}
     }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
+    bisect(&means, target, (lo, hi))
+}
+
+/// Halves `(lo, hi)` towards `target`, at most 200 times. Once a mean
+/// takes a pass over every vehicle, the means of the next four halvings,
+/// on every path they may take, come from one pass; the path taken is the
+/// one halving by halving would take, with the same means.
+fn bisect(means: &impl Means, target: f64, (mut lo, mut hi): (f64, f64)) -> f64 {
+    let (mut left, mut depth) = (200, 1);
+    loop {
+        let d = depth.min(left);
+        // node j's interval and midpoint; its halves are nodes 2j+1 (the
+        // lower) and 2j+2
+        let nodes = (1usize << d) - 1;
+        let mut span = vec![(lo, hi); nodes];
+        let mut mids = vec![0.0; nodes];
+        for j in 0..nodes {
+            let (l, h) = span[j];
+            mids[j] = 0.5 * (l + h);
+            if 2 * j + 2 < nodes {
+                (span[2 * j + 1], span[2 * j + 2]) = ((l, mids[j]), (mids[j], h));
+            }
         }
-        match mean_eq(mid) {
-            Some(h) if h < target => lo = mid,
-            _ => hi = mid,
+        let (at, costly) = means.means(&mids);
+        depth = if costly { 4 } else { 1 };
+        let mut j = 0;
+        for _ in 0..d {
+            let mid = mids[j];
+            if mid <= lo || mid >= hi || left == 0 {
+                return 0.5 * (lo + hi);
+            }
+            left -= 1;
+            match at[j] {
+                Some(h) if h < target => (lo, j) = (mid, 2 * j + 2),
+                _ => (hi, j) = (mid, 2 * j + 1),
+            }
         }
     }
-    0.5 * (lo + hi)
 }
 
 #[cfg(test)]
@@ -270,7 +372,17 @@ mod tests {
             .collect()
     }
 
-    /// The shortcut of `mean_near` leaves the bisection's answer unchanged
+    /// Means that go through `f`.
+    struct Counted<F>(F);
+
+    impl<F: Fn(&[f64]) -> (Vec<Option<f64>>, bool)> Means for Counted<F> {
+        fn means(&self, vs: &[f64]) -> (Vec<Option<f64>>, bool) {
+            (self.0)(vs)
+        }
+    }
+
+    /// The shortcut of `means_near`, and its four halvings from one pass,
+    /// leave the bisection's answer unchanged
     /// to the last bit, for targets across the range and right at a mean.
     #[test]
     fn the_classes_shortcut_finds_the_vehicle_order_speed() {
@@ -280,8 +392,16 @@ mod tests {
         let at = eq.mean(3.7).unwrap();
         for target in [8.0, 12.5, 17.0, 25.0, 40.0, at, at * (1.0 + 1e-15)] {
             let exact = solve_speed(|v| eq.mean(v), target);
-            let quick = solve_speed(|v| eq.mean_near(v, target), target);
+            let widest = std::cell::Cell::new(0);
+            let near = Near { eq: &eq, target };
+            let counted = |vs: &[f64]| {
+                widest.set(widest.get().max(vs.len()));
+                near.means(vs)
+            };
+            let quick = solve_speed(Counted(counted), target);
             assert_eq!(exact.to_bits(), quick.to_bits(), "target {target}");
+            // the vehicle-order sums were needed, and shared a pass
+            assert_eq!(widest.get(), 15, "target {target}");
         }
         assert!((solve_speed(|v| eq.mean(v), at) - 3.7).abs() < 1e-9);
     }

@@ -302,7 +302,7 @@ pub(super) fn solve_speed(means: impl Means, target: f64) -> f64 {
 /// one halving by halving would take, with the same means.
 fn bisect(means: &impl Means, target: f64, (mut lo, mut hi): (f64, f64)) -> f64 {
     let (mut left, mut depth) = (200, 1);
-    loop {
+    while left > 0 {
         let d = depth.min(left);
         // node j's interval and midpoint; its halves are nodes 2j+1 (the
         // lower) and 2j+2
@@ -321,7 +321,7 @@ fn bisect(means: &impl Means, target: f64, (mut lo, mut hi): (f64, f64)) -> f64 
         let mut j = 0;
         for _ in 0..d {
             let mid = mids[j];
-            if mid <= lo || mid >= hi || left == 0 {
+            if mid <= lo || mid >= hi {
                 return 0.5 * (lo + hi);
             }
             left -= 1;
@@ -331,6 +331,7 @@ fn bisect(means: &impl Means, target: f64, (mut lo, mut hi): (f64, f64)) -> f64 
             }
         }
     }
+    0.5 * (lo + hi)
 }
 
 #[cfg(test)]
@@ -404,6 +405,33 @@ mod tests {
             assert_eq!(widest.get(), 15, "target {target}");
         }
         assert!((solve_speed(|v| eq.mean(v), at) - 3.7).abs() < 1e-9);
+    }
+
+    /// Means that never compare (NaN) halve towards 0 for the 200 halvings
+    /// allowed, then stop; with the vehicle-order sums' look-ahead too.
+    #[test]
+    fn the_bisection_stops_after_200_halvings() {
+        let halvings = |costly: bool| {
+            let calls = std::cell::Cell::new(0);
+            let v = solve_speed(
+                Counted(|vs: &[f64]| {
+                    calls.set(calls.get() + 1);
+                    (vec![Some(f64::NAN); vs.len()], costly)
+                }),
+                10.0,
+            );
+            (v, calls.get())
+        };
+        let (plain, calls) = halvings(false);
+        // 200 halvings of [0, hi), hi the largest speed tried (292 m/s),
+        // and the midpoint: one halving more or fewer is a factor of 2
+        let unit = 0.5f64.powi(201);
+        assert!(plain > 200.0 * unit && plain < 300.0 * unit, "{plain}");
+        assert!(calls > 200, "{calls} calls");
+        let (ahead, fewer) = halvings(true);
+        assert_eq!(ahead.to_bits(), plain.to_bits());
+        // 200 halvings one a call, against one and then four a call (51)
+        assert_eq!(calls - fewer, 200 - 51, "{fewer} calls against {calls}");
     }
 
     /// Every vehicle's headway from its class is its own law's.

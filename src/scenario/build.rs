@@ -81,6 +81,7 @@ impl Scenario {
         self.initial_state(&mut specs, &topology, v_star_source)?;
         let mut sim = Sim::new(topology, specs, f.time.dt, f.time.update, v_star_source);
         self.attach_realism(&mut sim, seed);
+        sim.prepare();
         Ok(Instance {
             sim,
             seed,

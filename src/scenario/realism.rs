@@ -91,9 +91,8 @@ impl Scenario {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(1);
         let humans: Vec<usize> = (0..sim.n).filter(|&i| sim.kind[i] == Kind::Hdv).collect();
-        let mut rules = vec![SafeSpeed::none(); sim.n];
         if let SafetySpec::Gipps(t) = &h.safety {
-            draw_rules(t, &humans, sim, &mut rng, &mut rules);
+            draw_rules(t, &humans, sim, &mut rng);
         }
         if let Some(ns) = &h.noise {
             let mut noise = vec![
@@ -115,10 +114,7 @@ impl Scenario {
         let cav_safety = self.file.cav.as_ref().map(|c| &c.safety);
         if let Some(SafetySpec::Gipps(t)) = cav_safety {
             let cavs: Vec<usize> = (0..sim.n).filter(|&i| sim.kind[i] == Kind::Cav).collect();
-            draw_rules(t, &cavs, sim, &mut rng, &mut rules);
-        }
-        if rules.iter().any(|r| !r.is_none()) {
-            sim.set_safety(rules);
+            draw_rules(t, &cavs, sim, &mut rng);
         }
     }
 }
@@ -144,17 +140,12 @@ pub(super) fn start_gap(spec: &SafetySpec, v: f64, tau: f64, dt: f64) -> f64 {
 
 /// Draw the rule of each vehicle of `idx` from `t`, reacting after its own
 /// delay and keeping its new speed for one step (docs/safety.md).
-fn draw_rules(
-    t: &SafetyTable,
-    idx: &[usize],
-    sim: &Sim,
-    rng: &mut ChaCha8Rng,
-    rules: &mut [SafeSpeed],
-) {
-    for &i in idx {
+fn draw_rules(t: &SafetyTable, idx: &[usize], sim: &mut Sim, rng: &mut ChaCha8Rng) {
+    let dt = sim.dt;
+    sim.set_safety_of(idx, |_, reaction| {
         let b = draw::sample(&t.decel, rng);
         let bl = t.leader_decel.as_ref().map_or(b, |p| draw::sample(p, rng));
         let s0 = t.min_gap.as_ref().map_or(1.0, |p| draw::sample(p, rng));
-        rules[i] = SafeSpeed::new(b, bl, s0, sim.delay_of(i), sim.dt);
-    }
+        SafeSpeed::new(b, bl, s0, reaction, dt)
+    });
 }

@@ -69,7 +69,8 @@ impl Extras {
         Extras {
             safety: vec![SafeSpeed::none(); n],
             xi: vec![0.0; n],
-            ou: vec![Ou::default(); n],
+            // none until set: only the noise's own loop reads them
+            ou: Vec::new(),
             normals: Normals::new(ChaCha8Rng::seed_from_u64(0)),
             z: Vec::new(),
             noisy: false,
@@ -87,8 +88,15 @@ impl Extras {
         self.update_on();
     }
 
+    pub fn set_safety_of(&mut self, idx: &[usize], mut rule: impl FnMut(usize) -> SafeSpeed) {
+        for &i in idx {
+            self.safety[i] = rule(i);
+        }
+        self.update_on();
+    }
+
     pub fn set_noise(&mut self, noise: &[Noise], dt: f64, seed: u64) {
-        assert_eq!(noise.len(), self.ou.len(), "one noise process per vehicle");
+        assert_eq!(noise.len(), self.xi.len(), "one noise process per vehicle");
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(2);
         self.normals = Normals::new(rng);
@@ -142,7 +150,18 @@ impl Sim {
     /// [`SafeSpeed::none`] leaves a vehicle's law raw. Default: none.
     pub fn set_safety(&mut self, rules: Vec<SafeSpeed>) {
         self.extras.set_safety(rules);
-        self.renew_runs();
+        // found again before the next step
+        self.runs = Vec::new();
+    }
+
+    /// [`Sim::set_safety`] of the vehicles `idx` only, in their order,
+    /// vehicle `i`'s rule `rule(i, its delay in s)`, in place (a million
+    /// rules are 48 MB); the others keep theirs.
+    pub fn set_safety_of(&mut self, idx: &[usize], mut rule: impl FnMut(usize, f64) -> SafeSpeed) {
+        let (delay, dt) = (&self.delay, self.dt);
+        self.extras
+            .set_safety_of(idx, |i| rule(i, delay[i].seconds(dt)));
+        self.runs = Vec::new();
     }
 
     /// Add each vehicle's Ornstein-Uhlenbeck acceleration noise, drawn from

@@ -40,6 +40,11 @@ impl Delay {
             frac: if frac < 1e-9 { 0.0 } else { frac },
         }
     }
+
+    /// The delay in seconds at step `dt`.
+    pub fn seconds(self, dt: f64) -> f64 {
+        (self.steps as f64 + self.frac) * dt
+    }
 }
 
 impl History {

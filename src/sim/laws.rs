@@ -470,10 +470,9 @@ mod tests {
             (specs, true),
             (undelayed, true),
         ] {
+            let ring = super::super::Topology::Ring { length: 671.0 };
             let mut sim = Sim::new(
-                super::super::Topology::Ring {
-                    length: 61.0 * 11.0,
-                },
+                ring,
                 specs,
                 0.1,
                 super::super::UpdateRule::Ballistic,
@@ -482,6 +481,7 @@ mod tests {
             if safety {
                 sim.set_safety((0..61).map(rule).collect());
             }
+            sim.prepare();
             assert!(sim.runs[0] >= 4 && sim.runs[16] == 4 && sim.runs[20] < 4);
             // the IDM run, but for the rules of their own
             assert_eq!(sim.runs[44], if safety { 1 } else { 8 });

@@ -119,7 +119,8 @@ pub struct Sim {
     external: external::External,
     /// Chunks a step of a large road is split into (`set_threads`).
     threads: usize,
-    /// Runs of one kind of driver (`runs`), renewed with the safety rules.
+    /// Runs of one kind of driver (`runs`); empty until found
+    /// ([`Sim::prepare`]), and again when the safety rules change.
     runs: Vec<u8>,
     /// Whether FVDM drivers share the road with drivers of other laws
     /// (`laws`).
@@ -182,7 +183,6 @@ impl Sim {
             mixed,
             topology,
         };
-        sim.renew_runs();
         sim.perceive();
         if let Some(hist) = sim.hist.as_mut() {
             hist.fill(&sim.h, &sim.v, &sim.dv);
@@ -215,8 +215,7 @@ impl Sim {
 
     /// Reaction delay of vehicle `i` (s).
     pub fn delay_of(&self, i: usize) -> f64 {
-        let d = self.delay[i];
-        (d.steps as f64 + d.frac) * self.dt
+        self.delay[i].seconds(self.dt)
     }
 
     /// Vehicle `i`'s delay line: its delay in steps and fraction.
@@ -251,6 +250,16 @@ impl Sim {
     /// Position for output: reduced onto `[0, L)` on a ring.
     pub fn position(&self, i: usize) -> f64 {
         self.state().position(i)
+    }
+
+    /// Find the runs of one driver ([`runs::runs`]) now, if the drivers
+    /// changed since they were last found, rather than at the next step: a
+    /// set-up that changes the drivers after [`Sim::new`] (their safety
+    /// rules) finds them once.
+    pub fn prepare(&mut self) {
+        if self.runs.len() != self.n {
+            self.renew_runs();
+        }
     }
 
     /// [`runs::runs`] of the present drivers.
@@ -310,6 +319,7 @@ impl Sim {
     /// plain step's has no trace of the watch (one copy with a branch on
     /// it made the sweeps' steps 6 % slower).
     fn step_in<const WATCHED: bool>(&mut self, watch: Option<Watch<'_>>) {
+        self.prepare();
         let mut watch = if WATCHED { watch } else { None };
         self.v_star_feed.update(&self.v, &self.h, &mut self.v_star);
         let (n, dt, t_new) = (self.n, self.dt, self.next_t());

@@ -148,18 +148,33 @@ pub fn check_spec(spec: &ParamSpec, min: f64) -> Result<(), String> {
     }
 }
 
-pub fn sample(spec: &ParamSpec, rng: &mut impl Rng) -> f64 {
+/// The value [`sample`] gives `spec` without a draw, if it needs none (a
+/// fixed value, a normal of no spread, a uniform of one point).
+pub fn fixed(spec: &ParamSpec) -> Option<f64> {
     match spec {
-        ParamSpec::Fixed(x) => *x,
+        ParamSpec::Fixed(x) => Some(*x),
+        ParamSpec::Dist(Dist::Normal {
+            mean,
+            std,
+            min,
+            max,
+        }) if *std == 0.0 => Some(mean.clamp(*min, *max)),
+        ParamSpec::Dist(Dist::Uniform { low, high }) if low == high => Some(*low),
+        _ => None,
+    }
+}
+
+pub fn sample(spec: &ParamSpec, rng: &mut impl Rng) -> f64 {
+    if let Some(x) = fixed(spec) {
+        return x;
+    }
+    match spec {
         ParamSpec::Dist(Dist::Normal {
             mean,
             std,
             min,
             max,
         }) => {
-            if *std == 0.0 {
-                return mean.clamp(*min, *max);
-            }
             let d = Normal::new(*mean, *std).expect("checked std >= 0");
             for _ in 0..1000 {
                 let x = d.sample(rng);
@@ -169,16 +184,11 @@ pub fn sample(spec: &ParamSpec, rng: &mut impl Rng) -> f64 {
             }
             mean.clamp(*min, *max)
         }
-        ParamSpec::Dist(Dist::Uniform { low, high }) => {
-            if low == high {
-                *low
-            } else {
-                rng.random_range(*low..*high)
-            }
-        }
+        ParamSpec::Dist(Dist::Uniform { low, high }) => rng.random_range(*low..*high),
         ParamSpec::Dist(Dist::Lognormal { median, sigma }) => LogNormal::new(median.ln(), *sigma)
             .expect("checked sigma >= 0")
             .sample(rng),
+        ParamSpec::Fixed(_) => unreachable!("a fixed value needs no draw"),
     }
 }
 
@@ -195,6 +205,8 @@ pub struct LawDraw<'a> {
     kind: LawKind,
     /// Each parameter's spec, `None` for its default.
     specs: [Option<&'a ParamSpec>; 6],
+    /// The law, when no parameter needs a draw (a ring of one driver).
+    fixed: Option<Model>,
 }
 
 #[derive(Clone, Copy)]
@@ -216,14 +228,27 @@ impl<'a> LawDraw<'a> {
             ),
             _ => (LawKind::Idm, ["v0", "T", "a", "b", "s0", "delta"]),
         };
-        LawDraw {
+        let mut law = LawDraw {
             kind,
             specs: keys.map(|k| if k.is_empty() { None } else { params.get(k) }),
+            fixed: None,
+        };
+        if law.specs.iter().flatten().all(|s| fixed(s).is_some()) {
+            law.fixed = Some(law.law(|s| fixed(s).expect("fixed")));
         }
+        law
     }
 
     /// One vehicle's law.
     pub fn draw(&self, rng: &mut impl Rng) -> Model {
+        match self.fixed {
+            Some(m) => m,
+            None => self.law(|s| sample(s, rng)),
+        }
+    }
+
+    /// The law of the parameters `value` gives, in order.
+    fn law(&self, mut value: impl FnMut(&ParamSpec) -> f64) -> Model {
         // every default is 0 but the IDM's delta
         let default = |k: usize| match (self.kind, k) {
             (LawKind::Idm, 5) => 4.0,
@@ -231,7 +256,7 @@ impl<'a> LawDraw<'a> {
         };
         let mut x = [0.0; 6];
         for (k, spec) in self.specs.iter().enumerate() {
-            x[k] = spec.map_or(default(k), |s| sample(s, rng));
+            x[k] = spec.map_or(default(k), &mut value);
         }
         let [p0, p1, p2, p3, p4, p5] = x;
         match self.kind {

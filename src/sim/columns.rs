@@ -77,6 +77,8 @@ impl Columns {
 /// (and laws that differ only in a zero's sign miss, and compute their own).
 struct Constants {
     slots: Vec<Option<(Key, f64)>>,
+    /// The slot of the last law, which a run of one driver hits.
+    last: usize,
 }
 
 type Key = (u8, [u64; 6]);
@@ -87,29 +89,45 @@ impl Constants {
     fn new() -> Constants {
         Constants {
             slots: vec![None; Self::SLOTS],
+            last: 0,
         }
     }
 
     fn of(&mut self, m: &Model) -> f64 {
         let (kind, p) = m.parameters();
-        let key: Key = (kind, p.map(f64::to_bits));
-        let slot = &mut self.slots[Self::index(&key)];
-        match slot {
-            Some((k, c)) if *k == key => *c,
-            _ => {
-                let c = m.constant();
-                *slot = Some((key, c));
-                c
+        // compared word by word: a key built as an array on the stack and
+        // compared as blocks waits on store forwarding
+        let hit = |slot: &Option<(Key, f64)>| match slot {
+            Some(((k, bits), c))
+                if *k == kind && bits.iter().zip(&p).all(|(b, x)| *b == x.to_bits()) =>
+            {
+                Some(*c)
             }
+            _ => None,
+        };
+        if let Some(c) = hit(&self.slots[self.last]) {
+            return c;
         }
+        let key: Key = (kind, p.map(f64::to_bits));
+        self.last = Self::index(&key);
+        if let Some(c) = hit(&self.slots[self.last]) {
+            return c;
+        }
+        let c = m.constant();
+        self.slots[self.last] = Some((key, c));
+        c
     }
 
-    /// Fx's step over the key's words, its top bits the slot.
+    /// The key's words folded by rotations and exclusive or, independent
+    /// of each other, then one multiply; its top bits the slot.
     fn index((kind, bits): &Key) -> usize {
-        let h = bits.iter().fold(u64::from(*kind), |h, &b| {
-            (h.rotate_left(5) ^ b).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95)
-        });
-        (h >> 55) as usize
+        let h = bits
+            .iter()
+            .enumerate()
+            .fold(u64::from(*kind), |h, (k, &b)| {
+                h ^ b.rotate_left(9 * k as u32)
+            });
+        (h.wrapping_mul(0x51_7c_c1_b7_27_22_0a_95) >> 55) as usize
     }
 }
 

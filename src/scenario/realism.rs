@@ -95,20 +95,11 @@ impl Scenario {
             draw_rules(t, &humans, sim, &mut rng);
         }
         if let Some(ns) = &h.noise {
-            let mut noise = vec![
-                Noise {
-                    sigma: 0.0,
-                    tau: 1.0
-                };
-                sim.n
-            ];
-            for &i in &humans {
-                noise[i] = Noise {
-                    sigma: draw::sample(&ns.sigma, &mut rng),
-                    tau: draw::sample(&ns.tau, &mut rng),
-                };
-            }
-            sim.set_noise(&noise, seed);
+            let noise = |_| Noise {
+                sigma: draw::sample(&ns.sigma, &mut rng),
+                tau: draw::sample(&ns.tau, &mut rng),
+            };
+            sim.set_noise_of(&humans, noise, seed);
         }
         // the CAVs' rules last, so that they change no human's draw
         let cav_safety = self.file.cav.as_ref().map(|c| &c.safety);

@@ -95,19 +95,24 @@ impl Extras {
         self.update_on();
     }
 
-    pub fn set_noise(&mut self, noise: &[Noise], dt: f64, seed: u64) {
-        assert_eq!(noise.len(), self.xi.len(), "one noise process per vehicle");
+    /// Vehicle `i`'s process from `noise` for each `(i, noise)`, in
+    /// vehicle order; the others without noise.
+    pub fn set_noise(&mut self, noise: impl Iterator<Item = (usize, Noise)>, dt: f64, seed: u64) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(2);
         self.normals = Normals::new(rng);
-        self.ou = noise.iter().map(|&n| Ou::new(n, dt)).collect();
-        // each process starts from its stationary distribution
-        for (i, n) in noise.iter().enumerate() {
-            self.xi[i] = if self.ou[i].q > 0.0 {
-                n.sigma * self.normals.draw()
-            } else {
-                0.0
-            };
+        self.ou = vec![Ou::default(); self.xi.len()];
+        self.xi.fill(0.0);
+        let mut last = None;
+        for (i, n) in noise {
+            assert!(last < Some(i), "vehicles in order, once each");
+            self.ou[i] = Ou::new(n, dt);
+            // each process starts from its stationary distribution, the
+            // draws in vehicle order
+            if self.ou[i].q > 0.0 {
+                self.xi[i] = n.sigma * self.normals.draw();
+            }
+            last = Some(i);
         }
         self.z = vec![0.0; self.ou.iter().filter(|o| o.q > 0.0).count()];
         self.update_on();
@@ -167,8 +172,23 @@ impl Sim {
     /// Add each vehicle's Ornstein-Uhlenbeck acceleration noise, drawn from
     /// stream 2 of ChaCha8 seeded by `seed` (docs/safety.md). Default: none.
     pub fn set_noise(&mut self, noise: &[Noise], seed: u64) {
+        assert_eq!(noise.len(), self.n, "one noise process per vehicle");
         let dt = self.dt;
-        self.extras.set_noise(noise, dt, seed);
+        self.extras
+            .set_noise(noise.iter().copied().enumerate(), dt, seed);
+    }
+
+    /// [`Sim::set_noise`] with vehicle `i`'s process `noise(i)` for each
+    /// vehicle of `idx` (in vehicle order), the others without noise.
+    pub fn set_noise_of(
+        &mut self,
+        idx: &[usize],
+        mut noise: impl FnMut(usize) -> Noise,
+        seed: u64,
+    ) {
+        let dt = self.dt;
+        self.extras
+            .set_noise(idx.iter().map(|&i| (i, noise(i))), dt, seed);
     }
 
     /// Vehicle `i`'s current noise term (m/s^2; 0 without noise).

@@ -1,5 +1,5 @@
 use super::*;
-use crate::model::Fvdm;
+use crate::model::{Fvdm, SafeSpeed};
 
 pub(crate) fn ring_of(n: usize, length: f64, law: Fvdm, tau: f64, dx: f64) -> Sim {
     let h = length / n as f64;
@@ -115,4 +115,48 @@ fn bound4_is_bound_in_every_lane() {
         insides > 0 && insides < cases.len(),
         "{insides} groups inside"
     );
+}
+
+/// Rules and noise set for some vehicles in place are those set for every
+/// vehicle at once, the others without: the same terms and steps to the bit.
+#[test]
+fn rules_and_noise_of_some_vehicles_are_those_of_all() {
+    let law = crate::model::TEST_LAW;
+    let some: Vec<usize> = (0..30).filter(|i| i % 3 != 1).collect();
+    let rule = |i: usize, tau: f64| SafeSpeed::new(3.0 + 0.1 * i as f64, 4.0, 1.5, tau, 0.1);
+    let noise = |i: usize| driver::Noise {
+        sigma: 0.1 + 0.01 * i as f64,
+        tau: 2.0,
+    };
+    let mut parts = ring_of(30, 330.0, law, 0.35, 0.5);
+    let mut whole = ring_of(30, 330.0, law, 0.35, 0.5);
+    parts.set_safety_of(&some, rule);
+    parts.set_noise_of(&some, noise, 9);
+    let chosen = |i: &usize| some.contains(i);
+    whole.set_safety(
+        (0..30)
+            .map(|i| match chosen(&i) {
+                true => rule(i, whole.delay_of(i)),
+                false => SafeSpeed::none(),
+            })
+            .collect(),
+    );
+    let off = driver::Noise {
+        sigma: 0.0,
+        tau: 1.0,
+    };
+    let all: Vec<_> = (0..30)
+        .map(|i| if chosen(&i) { noise(i) } else { off })
+        .collect();
+    whole.set_noise(&all, 9);
+    assert!(parts.noise_of(3) != 0.0 && parts.noise_of(1) == 0.0);
+    for _ in 0..200 {
+        for i in 0..30 {
+            assert_eq!(parts.safety_of(i), whole.safety_of(i), "vehicle {i}");
+            assert_eq!(parts.noise_of(i).to_bits(), whole.noise_of(i).to_bits());
+            assert_eq!(parts.v[i].to_bits(), whole.v[i].to_bits());
+        }
+        parts.step();
+        whole.step();
+    }
 }

@@ -40,10 +40,17 @@ fn subject(specs: &[VehicleSpec], ring: bool, i: usize) -> Option<(&Model, f64)>
 /// drivers' set-up).
 fn print((m, l): (&Model, f64)) -> u64 {
     let (kind, p) = m.parameters();
-    p.iter().chain([&l]).fold(u64::from(kind), |h, x| {
-        // Fx's step: rotate, mix in, multiply
-        (h.rotate_left(5) ^ (x + 0.0).to_bits()).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95)
-    })
+    // the words rotated apart and folded by exclusive or, independent of
+    // each other, then one multiply (a chain of seven took a twentieth of
+    // a million drawn drivers' set-up)
+    let h = p
+        .iter()
+        .chain([&l])
+        .enumerate()
+        .fold(u64::from(kind), |h, (k, x)| {
+            h ^ (x + 0.0).to_bits().rotate_left(9 * k as u32 + 1)
+        });
+    h.wrapping_mul(0x51_7c_c1_b7_27_22_0a_95)
 }
 
 /// The class of vehicles without an equilibrium headway.

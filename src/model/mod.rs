@@ -162,6 +162,21 @@ impl Model {
     }
 }
 
+/// A law's fingerprint from its kind and the bits of its parameters (and
+/// whatever else the caller adds): the words rotated apart and folded by
+/// exclusive or, independent of each other, then one multiply (a chain of
+/// multiplies, one a word, took a twentieth of a million drawn drivers'
+/// set-up). Equal words give equal prints; the top bits mix the most.
+pub fn fingerprint(kind: u8, words: impl IntoIterator<Item = u64>) -> u64 {
+    let h = words
+        .into_iter()
+        .enumerate()
+        .fold(u64::from(kind), |h, (k, w)| {
+            h ^ w.rotate_left(9 * k as u32 + 1)
+        });
+    h.wrapping_mul(0x51_7c_c1_b7_27_22_0a_95)
+}
+
 /// Linearised gains at an equilibrium: `k1 = df/dh`, `k2 = -df/dv`,
 /// `k3 = df/d(dv)` (docs/model.md, "Linearisation"). For the FVDM these are
 /// `alpha V'(h*)`, `alpha`, `beta`.

@@ -3,7 +3,7 @@
 //! distinct law once per speed tried, not each vehicle: a million vehicles
 //! drawn from an inventory of 172 fits are 172 laws.
 
-use crate::model::Model;
+use crate::model::{fingerprint, Model};
 use crate::sim::{road, VehicleSpec};
 use rustc_hash::FxHashMap;
 
@@ -40,17 +40,7 @@ fn subject(specs: &[VehicleSpec], ring: bool, i: usize) -> Option<(&Model, f64)>
 /// drivers' set-up).
 fn print((m, l): (&Model, f64)) -> u64 {
     let (kind, p) = m.parameters();
-    // the words rotated apart and folded by exclusive or, independent of
-    // each other, then one multiply (a chain of seven took a twentieth of
-    // a million drawn drivers' set-up)
-    let h = p
-        .iter()
-        .chain([&l])
-        .enumerate()
-        .fold(u64::from(kind), |h, (k, x)| {
-            h ^ (x + 0.0).to_bits().rotate_left(9 * k as u32 + 1)
-        });
-    h.wrapping_mul(0x51_7c_c1_b7_27_22_0a_95)
+    fingerprint(kind, p.iter().chain([&l]).map(|x| (x + 0.0).to_bits()))
 }
 
 /// The class of vehicles without an equilibrium headway.

@@ -3,7 +3,7 @@
 //! tenth of a million drivers' set-up.
 
 use super::{road, Delay, Kind, VehicleSpec};
-use crate::model::Model;
+use crate::model::{fingerprint, Model};
 
 /// Every array `Sim::new` takes from the specs, vehicle `i` at index `i`.
 pub(super) struct Columns {
@@ -118,16 +118,9 @@ impl Constants {
         c
     }
 
-    /// The key's words folded by rotations and exclusive or, independent
-    /// of each other, then one multiply; its top bits the slot.
+    /// The key's fingerprint's top bits.
     fn index((kind, bits): &Key) -> usize {
-        let h = bits
-            .iter()
-            .enumerate()
-            .fold(u64::from(*kind), |h, (k, &b)| {
-                h ^ b.rotate_left(9 * k as u32)
-            });
-        (h.wrapping_mul(0x51_7c_c1_b7_27_22_0a_95) >> 55) as usize
+        (fingerprint(*kind, bits.iter().copied()) >> 55) as usize
     }
 }
 

@@ -45,7 +45,7 @@ impl Columns {
             cavs: Vec::new(),
             fvdm: 0,
         };
-        let mut own = Constants::new();
+        let mut own = Constants::new(n);
         for (i, s) in vehicles.iter().enumerate() {
             let leader = road::leader(ring, n, i).map(|j| &vehicles[j]);
             c.x.push(s.x0);
@@ -75,8 +75,13 @@ impl Columns {
 /// set-up. A direct-mapped table keyed by the law's kind and parameter bits:
 /// a law is a function of those, so a hit is the constant to the last bit
 /// (and laws that differ only in a zero's sign miss, and compute their own).
+/// Large roads get up to [`Constants::MAX_SLOTS`] slots: with 512, about a
+/// quarter of 172 fits shared a slot with another and, drawn in random
+/// order, evicted each other (a tenth of the vehicles took a `tanh`).
 struct Constants {
     slots: Vec<Option<(Key, f64)>>,
+    /// How far a fingerprint is shifted to index `slots`.
+    shift: u32,
     /// The slot of the last law, which a run of one driver hits.
     last: usize,
 }
@@ -84,11 +89,14 @@ struct Constants {
 type Key = (u8, [u64; 6]);
 
 impl Constants {
-    const SLOTS: usize = 512;
+    const MAX_SLOTS: usize = 1 << 13;
 
-    fn new() -> Constants {
+    /// A table for `n` vehicles: a slot each, up to [`Self::MAX_SLOTS`].
+    fn new(n: usize) -> Constants {
+        let slots = n.next_power_of_two().clamp(64, Self::MAX_SLOTS);
         Constants {
-            slots: vec![None; Self::SLOTS],
+            slots: vec![None; slots],
+            shift: 64 - slots.trailing_zeros(),
             last: 0,
         }
     }
@@ -109,7 +117,7 @@ impl Constants {
             return c;
         }
         let key: Key = (kind, p.map(f64::to_bits));
-        self.last = Self::index(&key);
+        self.last = self.index(&key);
         if let Some(c) = hit(&self.slots[self.last]) {
             return c;
         }
@@ -119,8 +127,8 @@ impl Constants {
     }
 
     /// The key's fingerprint's top bits.
-    fn index((kind, bits): &Key) -> usize {
-        (fingerprint(*kind, bits.iter().copied()) >> 55) as usize
+    fn index(&self, (kind, bits): &Key) -> usize {
+        (fingerprint(*kind, bits.iter().copied()) >> self.shift) as usize
     }
 }
 
@@ -146,7 +154,8 @@ mod tests {
             .collect();
         laws.extend([0.0, -0.0].map(|m| Model::Fvdm(law(1, m))));
         laws.push(Model::Krauss(Krauss::new(2.6, 4.5, 1.0, 2.5, 30.0)));
-        let mut memo = Constants::new();
+        // 64 slots for 2,003 laws: most share one
+        let mut memo = Constants::new(1);
         for _ in 0..2 {
             for m in &laws {
                 assert_eq!(memo.of(m).to_bits(), m.constant().to_bits(), "{m:?}");

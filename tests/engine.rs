@@ -423,10 +423,35 @@ fn humans_drawn_from_an_inventory() {
                 .iter()
                 .position(|(l, _)| l == p)
                 .expect("every human is an inventory entry");
+            assert!((b.sim.delay_of(i) - laws[k].1).abs() < 1e-12, "{i}");
             seen.insert(k);
         }
     }
     assert!(seen.len() >= 3, "19 draws from 4 entries: {seen:?}");
+    // with overrides behind the CAVs: those humans their entry's law but
+    // bc = 9 and a delay of 0.8 s, the others their entry's law and delay
+    let behind = text.replace(
+        "[cav]",
+        "[humans.behind_cav]\ncount = 2\nparams = { bc = 9.0 }\ntau = 0.8\n[cav]",
+    );
+    std::fs::write(&path, &behind).unwrap();
+    let b = Scenario::load(&path).unwrap().build(1).unwrap();
+    let (n, cav) = (b.sim.n, |i: usize| b.sim.kind[i] == Kind::Cav);
+    for i in (0..n).filter(|&i| !cav(i)) {
+        let Model::Fvdm(p) = *b.sim.model(i) else {
+            panic!("vehicle {i}")
+        };
+        let near = (1..=2).any(|d| cav((i + n - d) % n));
+        let entry = |p: &Fvdm| laws.iter().position(|(l, _)| l == p);
+        let (k, tau) = if near {
+            (entry(&Fvdm { bc: 7.0, ..p }), 0.8)
+        } else {
+            let k = entry(&p);
+            (k, laws[k.expect("an entry")].1)
+        };
+        assert!(k.is_some() && p.bc == if near { 9.0 } else { 7.0 }, "{i}");
+        assert!((b.sim.delay_of(i) - tau).abs() < 1e-12, "vehicle {i}");
+    }
 }
 
 #[test]

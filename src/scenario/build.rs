@@ -9,7 +9,7 @@ use super::schema::*;
 use super::{draw, realism};
 use super::{Instance, Scenario, ScenarioError};
 use crate::model::{CavController, Model, VStarSource};
-use crate::sim::{road, Kind, LeaderProfile, Sim, Topology, VehicleSpec};
+use crate::sim::{road, Fleet, Kind, LeaderProfile, Sim, Topology, VehicleSpec};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -42,6 +42,31 @@ fn since_cav(is_cav: &[bool], ring: bool) -> Vec<usize> {
     since
 }
 
+/// The humans' drivers drawn so far whose draw needed no random number
+/// after the pick of their law: by inventory entry (times `stride`, plus the
+/// ensemble member), or 0 for a law of fixed parameters.
+struct Known {
+    stride: usize,
+    driver: Vec<Option<u32>>,
+}
+
+impl Known {
+    fn new(sc: &Scenario) -> Known {
+        let (entries, stride) = match &sc.inventory {
+            Some(inv) if sc.ensemble => {
+                let most = inv.entries.iter().map(|e| e.ensemble.len()).max();
+                (inv.entries.len(), most.unwrap_or(0).max(1))
+            }
+            Some(inv) => (inv.entries.len(), 1),
+            None => (1, 1),
+        };
+        Known {
+            stride,
+            driver: vec![None; entries * stride],
+        }
+    }
+}
+
 impl Scenario {
     /// The CAV law with its gains (target headway filled in by `build`).
     fn cav_law(&self) -> Option<CavController> {
@@ -70,7 +95,7 @@ impl Scenario {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let placement = f.cav.as_ref().map(|c| c.placement).unwrap_or_default();
         let cav_idx = draw::place(self.eligible(), self.cav_count(), placement, &mut rng);
-        let mut specs = self.draw_specs(&cav_idx, &mut rng);
+        let mut fleet = self.draw_fleet(&cav_idx, &mut rng);
         let v_star_source = f.cav.as_ref().map(|c| c.v_star).unwrap_or_default();
         let topology = match &f.road {
             Road::Ring { length } => Topology::Ring { length: *length },
@@ -78,8 +103,8 @@ impl Scenario {
                 leader: f.leader.clone().unwrap(),
             },
         };
-        self.initial_state(&mut specs, &topology, v_star_source)?;
-        let mut sim = Sim::new(topology, specs, f.time.dt, f.time.update, v_star_source);
+        self.initial_state(&mut fleet, &topology, v_star_source)?;
+        let mut sim = Sim::of_fleet(topology, &fleet, f.time.dt, f.time.update, v_star_source);
         self.attach_realism(&mut sim, seed);
         sim.prepare();
         Ok(Instance {
@@ -94,9 +119,10 @@ impl Scenario {
         })
     }
 
-    /// Every vehicle's spec, not yet placed: CAVs at `cav_idx`, humans drawn
+    /// Every vehicle's driver, not yet placed: the CAVs at `cav_idx` (a
+    /// driver each, as each gets its own target headway), the humans drawn
     /// front to back.
-    fn draw_specs(&self, cav_idx: &[usize], rng: &mut ChaCha8Rng) -> Vec<VehicleSpec> {
+    fn draw_fleet(&self, cav_idx: &[usize], rng: &mut ChaCha8Rng) -> Fleet {
         let n = self.vehicle_count();
         let mut is_cav = vec![false; n];
         for &i in cav_idx {
@@ -108,15 +134,17 @@ impl Scenario {
             .model
             .as_deref()
             .map(|name| draw::LawDraw::new(name, &h.params));
-        (0..n)
-            .map(|i| {
-                if is_cav[i] {
-                    self.cav_spec()
-                } else {
-                    self.human_spec(since_cav[i], law.as_ref(), rng)
-                }
-            })
-            .collect()
+        let mut fleet = Fleet::with_capacity(n);
+        let mut known = Known::new(self);
+        for i in 0..n {
+            let d = if is_cav[i] {
+                fleet.add_driver(self.cav_spec())
+            } else {
+                self.human_driver(since_cav[i], law.as_ref(), rng, &mut fleet, &mut known)
+            };
+            fleet.push(d, 0.0, 0.0);
+        }
+        fleet
     }
 
     fn cav_spec(&self) -> VehicleSpec {
@@ -136,27 +164,36 @@ impl Scenario {
 
     /// A human `since_cav` places behind the nearest CAV ahead (see
     /// [`since_cav`]): its law and delay, with the `humans.behind_cav`
-    /// overrides when it is close enough.
-    fn human_spec(
+    /// overrides when it is close enough. Its driver in `fleet`: one drawn
+    /// before if every draw after the pick of its law needs no random
+    /// number (`known`), else a new one.
+    fn human_driver(
         &self,
         since_cav: usize,
         law: Option<&draw::LawDraw>,
         rng: &mut ChaCha8Rng,
-    ) -> VehicleSpec {
+        fleet: &mut Fleet,
+        known: &mut Known,
+    ) -> usize {
         let h = &self.file.humans;
-        let (mut model, mut tau) = self.human_law(law, rng);
+        let (mut model, mut tau, mut key) = self.human_law(law, known.stride, rng);
         if let Some(spec) = &h.tau {
+            key = key.filter(|_| draw::fixed(spec).is_some());
             tau = draw::sample(spec, rng).max(0.0);
         }
         if let Some(b) = &h.behind_cav {
             if since_cav <= b.count {
+                key = None;
                 draw::apply_overrides(&mut model, &b.params, rng);
                 if let Some(spec) = &b.tau {
                     tau = draw::sample(spec, rng).max(0.0);
                 }
             }
         }
-        VehicleSpec {
+        if let Some(d) = key.and_then(|k| known.driver[k]) {
+            return d as usize;
+        }
+        let d = fleet.add_driver(VehicleSpec {
             kind: Kind::Hdv,
             model,
             tau,
@@ -165,62 +202,79 @@ impl Scenario {
             accel_max: h.accel_max,
             x0: 0.0,
             v0: 0.0,
+        });
+        if let Some(k) = key {
+            known.driver[k] = Some(d as u32);
         }
+        d
     }
 
     /// A human's law and delay: an inventory driver (its best fit, or one of
     /// its ensemble's), or `law` drawn from `humans.params` with no delay.
-    fn human_law(&self, law: Option<&draw::LawDraw>, rng: &mut ChaCha8Rng) -> (Model, f64) {
+    /// With them, the law's place in [`Known`] (entry times `stride` plus
+    /// member; 0 for a law of fixed parameters), if it has one.
+    fn human_law(
+        &self,
+        law: Option<&draw::LawDraw>,
+        stride: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> (Model, f64, Option<usize>) {
         match &self.inventory {
             Some(inv) => {
-                let e = draw::pick(&inv.entries, rng);
+                let k = draw::pick_index(inv.entries.len(), rng);
+                let e = &inv.entries[k];
                 if self.ensemble {
-                    let m = draw::pick(&e.ensemble, rng);
-                    (m.params, m.tau)
+                    let j = draw::pick_index(e.ensemble.len(), rng);
+                    let m = &e.ensemble[j];
+                    (m.params, m.tau, Some(k * stride + j))
                 } else {
-                    (e.params, e.tau)
+                    (e.params, e.tau, Some(k))
                 }
             }
-            None => (law.expect("humans.model or an inventory").draw(rng), 0.0),
+            None => {
+                let law = law.expect("humans.model or an inventory");
+                (law.draw(rng), 0.0, law.is_fixed().then_some(0))
+            }
         }
     }
 
     /// Initial positions and speeds (and the CAVs' default target headway).
     fn initial_state(
         &self,
-        specs: &mut [VehicleSpec],
+        fleet: &mut Fleet,
         topology: &Topology,
         vsrc: VStarSource,
     ) -> Result<(), ScenarioError> {
-        let n = specs.len();
+        let n = fleet.len();
         let ring = matches!(topology, Topology::Ring { .. });
-        let eq = Equilibria::new(&*specs, ring, vsrc.fixed());
+        let eq = Equilibria::new(fleet, ring, vsrc.fixed());
         let (v_common, heads) = match topology {
             Topology::Ring { length } => self.ring_start(&eq, *length),
             Topology::Straight { leader } => self.straight_start(&eq, leader)?,
         };
-        // one pass over the specs (a million of them are 112 MB): each
-        // vehicle placed `heads[i]` behind its leader, at the common speed
+        // each vehicle placed `heads[i]` behind its leader, at the common
+        // speed; a CAV's target headway set on its own driver
         let mut x0 = 0.0;
-        for (i, s) in specs.iter_mut().enumerate() {
-            if let Model::Cav(c) = &mut s.model {
+        for (i, &head) in heads.iter().enumerate() {
+            let d = fleet.of[i] as usize;
+            if let Model::Cav(c) = &mut fleet.drivers[d].model {
                 if c.lambda3.is_nan() {
                     let h = if leader(i, n, ring).is_none() {
                         0.0
                     } else {
-                        heads[i]
+                        head
                     };
                     c.lambda3 = h - c.lambda2 * v_common;
                 }
             }
             if i > 0 {
-                x0 -= heads[i];
+                x0 -= head;
             }
-            (s.x0, s.v0) = (x0, v_common);
+            (fleet.x0[i], fleet.v0[i]) = (x0, v_common);
         }
         if let Some(p) = &self.file.initial.perturbation {
-            specs[p.vehicle].x0 += p.dx;
-            specs[p.vehicle].v0 = (specs[p.vehicle].v0 + p.dv).max(0.0);
+            fleet.x0[p.vehicle] += p.dx;
+            fleet.v0[p.vehicle] = (fleet.v0[p.vehicle] + p.dv).max(0.0);
         }
         Ok(())
     }
@@ -230,7 +284,7 @@ impl Scenario {
     /// each vehicle's equilibrium headway rescaled to close the ring
     /// exactly).
     fn ring_start(&self, eq: &Equilibria, length: f64) -> (f64, Vec<f64>) {
-        let n = eq.specs.len();
+        let n = eq.fleet.len();
         let init = &self.file.initial;
         let target = length / n as f64;
         let v = match &init.speed {
@@ -278,14 +332,14 @@ impl Scenario {
             _ => profile.initial_speed(),
         };
         let mean = std::cell::OnceCell::new();
-        let heads = (0..eq.specs.len())
+        let heads = (0..eq.fleet.len())
             .map(|i| match init.spacing {
                 Some(Spacing::Headway(h)) => Ok(h),
                 _ if i == 0 => Ok(f64::INFINITY),
                 _ => eq
                     .headway(i, v)
                     .or_else(|| *mean.get_or_init(|| eq.mean(v)))
-                    .map(|h| h.max(self.start_floor(eq.specs, i, v)))
+                    .map(|h| h.max(self.start_floor(eq.fleet, i, v)))
                     .ok_or_else(|| {
                         self.err(
                             "initial.spacing",
@@ -302,14 +356,15 @@ impl Scenario {
     /// brake from the first step, or the platoon would start overlapping
     /// where a law's equilibrium at a near standstill is shorter than a car
     /// (docs/safety.md, "Starting gaps").
-    fn start_floor(&self, specs: &[VehicleSpec], i: usize, v: f64) -> f64 {
+    fn start_floor(&self, fleet: &Fleet, i: usize, v: f64) -> f64 {
         let f = &self.file;
-        let rule = match specs[i].kind {
+        let me = fleet.spec(i);
+        let rule = match me.kind {
             Kind::Cav => f.cav.as_ref().map(|c| &c.safety),
             _ => Some(&f.humans.safety),
         };
-        let gap = rule.map_or(0.0, |r| realism::start_gap(r, v, specs[i].tau, f.time.dt));
-        specs[i - 1].length + gap
+        let gap = rule.map_or(0.0, |r| realism::start_gap(r, v, me.tau, f.time.dt));
+        fleet.spec(i - 1).length + gap
     }
 
     /// Equilibrium speed at headway `h` of the scenario's typical human: the

@@ -239,6 +239,12 @@ impl<'a> LawDraw<'a> {
         law
     }
 
+    /// Whether every vehicle's law is the same, drawn without a random
+    /// number.
+    pub fn is_fixed(&self) -> bool {
+        self.fixed.is_some()
+    }
+
     /// One vehicle's law.
     pub fn draw(&self, rng: &mut impl Rng) -> Model {
         match self.fixed {
@@ -321,8 +327,9 @@ pub fn apply_overrides(
     }
 }
 
-pub fn pick<'a, T>(items: &'a [T], rng: &mut impl Rng) -> &'a T {
-    &items[rng.random_range(0..items.len())]
+/// The index of one of `len` items, each as likely.
+pub fn pick_index(len: usize, rng: &mut impl Rng) -> usize {
+    rng.random_range(0..len)
 }
 
 /// Indices of `m` CAVs among `eligible`, sorted.

@@ -4,13 +4,13 @@
 //! drawn from an inventory of 172 fits are 172 laws.
 
 use crate::model::{fingerprint, Model};
-use crate::sim::{road, VehicleSpec};
+use crate::sim::{road, Fleet};
 use rustc_hash::FxHashMap;
 
 /// The vehicles' equilibrium headways at a common speed, before their
 /// placement.
 pub(super) struct Equilibria<'a> {
-    pub(super) specs: &'a [VehicleSpec],
+    pub(super) fleet: &'a Fleet,
     pub(super) ring: bool,
     /// A fixed `v*` is the CAVs' target speed whatever the common speed.
     pub(super) fixed_vstar: Option<f64>,
@@ -26,11 +26,11 @@ pub(super) struct Equilibria<'a> {
 /// The law of vehicle `i` and its leader's length, if it has an equilibrium
 /// headway: not the head of a straight platoon, nor a CAV without a target
 /// headway or a gap term.
-fn subject(specs: &[VehicleSpec], ring: bool, i: usize) -> Option<(&Model, f64)> {
-    let lead = road::leader(ring, specs.len(), i)?;
-    match &specs[i].model {
+fn subject(fleet: &Fleet, ring: bool, i: usize) -> Option<(&Model, f64)> {
+    let lead = road::leader(ring, fleet.len(), i)?;
+    match &fleet.spec(i).model {
         Model::Cav(c) if c.lambda3.is_nan() || c.k1 == 0.0 => None,
-        m => Some((m, specs[lead].length)),
+        m => Some((m, fleet.spec(lead).length)),
     }
 }
 
@@ -47,8 +47,8 @@ fn print((m, l): (&Model, f64)) -> u64 {
 const NONE: u32 = u32::MAX;
 
 impl<'a> Equilibria<'a> {
-    pub(super) fn new(specs: &'a [VehicleSpec], ring: bool, fixed_vstar: Option<f64>) -> Self {
-        let n = specs.len();
+    pub(super) fn new(fleet: &'a Fleet, ring: bool, fixed_vstar: Option<f64>) -> Self {
+        let n = fleet.len();
         // candidates by a cheap fingerprint, confirmed by equality; past 64
         // candidates of one print (laws with NaN parameters equal nothing)
         // a vehicle opens a class of its own, which costs only speed. The
@@ -59,20 +59,30 @@ impl<'a> Equilibria<'a> {
         // the class of the vehicle before, which a run of one kind of driver
         // shares without a lookup
         let mut last: Option<((&Model, f64), u32)> = None;
+        // each driver's class behind a leader of the length (its bits) it
+        // was last seen behind: a fleet of 172 drivers finds nearly every
+        // vehicle's class here, with no print or lookup
+        let mut seen: Vec<(u64, u32)> = vec![(0, NONE); fleet.drivers.len()];
         for i in 0..n {
-            let Some(me) = subject(specs, ring, i) else {
+            let Some(me) = subject(fleet, ring, i) else {
                 class.push(NONE);
                 continue;
             };
+            let (d, leader) = (fleet.of[i] as usize, me.1.to_bits());
+            if seen[d].1 != NONE && seen[d].0 == leader {
+                class.push(seen[d].1);
+                continue;
+            }
             if let Some((_, c)) = last.filter(|(them, _)| *them == me) {
                 class.push(c);
+                seen[d] = (leader, c);
                 continue;
             }
             let print = print(me);
             let known = by_print.entry(print).or_default();
             let same = known
                 .iter()
-                .find(|&&c| subject(specs, ring, reps[c as usize]) == Some(me));
+                .find(|&&c| subject(fleet, ring, reps[c as usize]) == Some(me));
             let c = match same {
                 Some(&c) => c,
                 None => {
@@ -85,6 +95,7 @@ impl<'a> Equilibria<'a> {
                 }
             };
             class.push(c);
+            seen[d] = (leader, c);
             last = Some((me, c));
         }
         let mut size = vec![0; reps.len()];
@@ -94,7 +105,7 @@ impl<'a> Equilibria<'a> {
             }
         }
         Equilibria {
-            specs,
+            fleet,
             ring,
             fixed_vstar,
             class,
@@ -106,7 +117,7 @@ impl<'a> Equilibria<'a> {
     /// Equilibrium headway of vehicle `i` at common speed `v`, if it has
     /// one ([`subject`]).
     pub(super) fn headway(&self, i: usize, v: f64) -> Option<f64> {
-        let (m, l) = subject(self.specs, self.ring, i)?;
+        let (m, l) = subject(self.fleet, self.ring, i)?;
         m.equilibrium_headway(v, l, self.fixed_vstar.unwrap_or(v))
     }
 
@@ -335,7 +346,7 @@ fn bisect(means: &impl Means, target: f64, (mut lo, mut hi): (f64, f64)) -> f64 
 mod tests {
     use super::*;
     use crate::model::Fvdm;
-    use crate::sim::Kind;
+    use crate::sim::{Kind, VehicleSpec};
 
     /// 100,003 vehicles of 7 laws in a pseudo-random order, lengths 4 and 5 m.
     fn specs() -> Vec<VehicleSpec> {
@@ -370,6 +381,26 @@ mod tests {
             .collect()
     }
 
+    /// The vehicles of [`specs`] as a fleet of a driver each, and as one of
+    /// their 14 drivers (law and length), each shared by many vehicles.
+    fn fleets() -> [Fleet; 2] {
+        let specs = specs();
+        let mut shared = Fleet::with_capacity(specs.len());
+        let mut drivers: Vec<VehicleSpec> = Vec::new();
+        for s in &specs {
+            let d = match drivers.iter().position(|d| d == s) {
+                Some(d) => d,
+                None => {
+                    drivers.push(s.clone());
+                    shared.add_driver(s.clone())
+                }
+            };
+            shared.push(d, s.x0, s.v0);
+        }
+        assert_eq!(shared.drivers.len(), 14);
+        [Fleet::from_specs(specs), shared]
+    }
+
     /// Means that go through `f`.
     struct Counted<F>(F);
 
@@ -384,8 +415,11 @@ mod tests {
     /// to the last bit, for targets across the range and right at a mean.
     #[test]
     fn the_classes_shortcut_finds_the_vehicle_order_speed() {
-        let specs = specs();
-        let eq = Equilibria::new(&specs, true, None);
+        let [own, shared] = fleets();
+        let solved =
+            [&own, &shared].map(|f| solve_speed(|v| Equilibria::new(f, true, None).mean(v), 12.5));
+        assert_eq!(solved[0].to_bits(), solved[1].to_bits());
+        let eq = Equilibria::new(&shared, true, None);
         assert_eq!(eq.reps.len(), 14);
         let at = eq.mean(3.7).unwrap();
         for target in [8.0, 12.5, 17.0, 25.0, 40.0, at, at * (1.0 + 1e-15)] {
@@ -434,12 +468,14 @@ mod tests {
     /// Every vehicle's headway from its class is its own law's.
     #[test]
     fn headways_by_class_are_each_vehicles_own() {
-        let specs = specs();
-        let eq = Equilibria::new(&specs, true, None);
-        let by_class: Vec<Option<f64>> = eq.headways(4.2).collect();
-        assert_eq!(by_class.len(), specs.len());
-        for (i, h) in by_class.iter().enumerate() {
-            assert_eq!(*h, eq.headway(i, 4.2), "vehicle {i}");
+        for fleet in fleets() {
+            let eq = Equilibria::new(&fleet, true, None);
+            assert_eq!(eq.reps.len(), 14);
+            let by_class: Vec<Option<f64>> = eq.headways(4.2).collect();
+            assert_eq!(by_class.len(), fleet.len());
+            for (i, h) in by_class.iter().enumerate() {
+                assert_eq!(*h, eq.headway(i, 4.2), "vehicle {i}");
+            }
         }
     }
 }

@@ -1,11 +1,11 @@
-//! The engine's per-vehicle arrays from the vehicles' specs, in one pass:
-//! a million specs are 112 MB, and a pass over them for each array took a
-//! tenth of a million drivers' set-up.
+//! The engine's per-vehicle arrays from a road's fleet, in one pass over
+//! its vehicles: what follows from a driver alone (its law with the step,
+//! its law's constant, its delay) is computed once a driver and copied.
 
-use super::{road, Delay, Kind, VehicleSpec};
-use crate::model::{fingerprint, Model};
+use super::{road, Delay, Fleet, Kind};
+use crate::model::Model;
 
-/// Every array `Sim::new` takes from the specs, vehicle `i` at index `i`.
+/// Every array `Sim::new` takes from the fleet, vehicle `i` at index `i`.
 pub(super) struct Columns {
     pub x: Vec<f64>,
     pub v: Vec<f64>,
@@ -26,14 +26,14 @@ pub(super) struct Columns {
 }
 
 impl Columns {
-    /// The columns of `vehicles` on a ring (`ring`) or a straight road, at
+    /// The columns of `fleet` on a ring (`ring`) or a straight road, at
     /// step `dt`.
-    pub(super) fn of(vehicles: &[VehicleSpec], ring: bool, dt: f64) -> Columns {
-        let n = vehicles.len();
+    pub(super) fn of(fleet: &Fleet, ring: bool, dt: f64) -> Columns {
+        let n = fleet.len();
         let f64s = || Vec::with_capacity(n);
         let mut c = Columns {
-            x: f64s(),
-            v: f64s(),
+            x: fleet.x0.clone(),
+            v: fleet.v0.clone(),
             kind: Vec::with_capacity(n),
             length: f64s(),
             leader_len: f64s(),
@@ -45,20 +45,25 @@ impl Columns {
             cavs: Vec::new(),
             fvdm: 0,
         };
-        let mut own = Constants::new(n);
-        for (i, s) in vehicles.iter().enumerate() {
-            let leader = road::leader(ring, n, i).map(|j| &vehicles[j]);
-            c.x.push(s.x0);
-            c.v.push(s.v0);
+        let d = &fleet.drivers;
+        // each driver's law with the step, its own constant (the FVDM's a
+        // `tanh`) and its delay
+        let law: Vec<Model> = d.iter().map(|s| s.model.with_step(dt)).collect();
+        let own: Vec<f64> = d.iter().map(|s| s.model.constant()).collect();
+        let delay: Vec<Delay> = d.iter().map(|s| Delay::new(s.tau, dt)).collect();
+        for i in 0..n {
+            let k = fleet.of[i] as usize;
+            let s = &d[k];
+            let leader = road::leader(ring, n, i).map(|j| fleet.spec(j));
             c.kind.push(s.kind);
             c.length.push(s.length);
             c.leader_len.push(leader.map_or(0.0, |l| l.length));
-            c.model.push(s.model.with_step(dt));
+            c.model.push(law[k]);
             c.constant_behind.push(
                 s.model
-                    .constant_behind_or(leader.map(|l| &l.model), || own.of(&s.model)),
+                    .constant_behind_or(leader.map(|l| &l.model), || own[k]),
             );
-            c.delay.push(Delay::new(s.tau, dt));
+            c.delay.push(delay[k]);
             c.a_lo.push(s.accel_min);
             c.a_hi.push(s.accel_max);
             if s.kind == Kind::Cav {
@@ -70,98 +75,62 @@ impl Columns {
     }
 }
 
-/// [`Model::constant`] of each distinct law once: the FVDM's is a `tanh`,
-/// which for a million drivers drawn from 172 fits was a tenth of their
-/// set-up. A direct-mapped table keyed by the law's kind and parameter bits:
-/// a law is a function of those, so a hit is the constant to the last bit
-/// (and laws that differ only in a zero's sign miss, and compute their own).
-/// Large roads get up to [`Constants::MAX_SLOTS`] slots: with 512, about a
-/// quarter of 172 fits shared a slot with another and, drawn in random
-/// order, evicted each other (a tenth of the vehicles took a `tanh`).
-struct Constants {
-    slots: Vec<Option<(Key, f64)>>,
-    /// How far a fingerprint is shifted to index `slots`.
-    shift: u32,
-    /// The slot of the last law, which a run of one driver hits.
-    last: usize,
-}
-
-type Key = (u8, [u64; 6]);
-
-impl Constants {
-    const MAX_SLOTS: usize = 1 << 13;
-
-    /// A table for `n` vehicles: a slot each, up to [`Self::MAX_SLOTS`].
-    fn new(n: usize) -> Constants {
-        let slots = n.next_power_of_two().clamp(64, Self::MAX_SLOTS);
-        Constants {
-            slots: vec![None; slots],
-            shift: 64 - slots.trailing_zeros(),
-            last: 0,
-        }
-    }
-
-    fn of(&mut self, m: &Model) -> f64 {
-        let (kind, p) = m.parameters();
-        // compared word by word: a key built as an array on the stack and
-        // compared as blocks waits on store forwarding
-        let hit = |slot: &Option<(Key, f64)>| match slot {
-            Some(((k, bits), c))
-                if *k == kind && bits.iter().zip(&p).all(|(b, x)| *b == x.to_bits()) =>
-            {
-                Some(*c)
-            }
-            _ => None,
-        };
-        if let Some(c) = hit(&self.slots[self.last]) {
-            return c;
-        }
-        let key: Key = (kind, p.map(f64::to_bits));
-        self.last = self.index(&key);
-        if let Some(c) = hit(&self.slots[self.last]) {
-            return c;
-        }
-        let c = m.constant();
-        self.slots[self.last] = Some((key, c));
-        c
-    }
-
-    /// The key's fingerprint's top bits.
-    fn index(&self, (kind, bits): &Key) -> usize {
-        (fingerprint(*kind, bits.iter().copied()) >> self.shift) as usize
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Fvdm, Krauss};
+    use crate::model::{Fvdm, Idm, Krauss};
+    use crate::sim::VehicleSpec;
 
-    /// Remembered constants are each law's own, to the bit: many laws
-    /// sharing slots, repeated, and two that differ only in a zero's sign.
+    /// Each vehicle's arrays are its own spec's, its constant the one its
+    /// law has behind its leader's, whether its driver is shared or its
+    /// own: Krauss drivers behind Krauss, IDM and FVDM leaders, on a ring.
     #[test]
-    fn remembered_constants_are_each_laws_own() {
-        let law = |k: usize, m: f64| Fvdm {
-            alpha: 0.5,
-            beta: 0.2,
-            v0: 10.0,
-            m,
-            bf: 10.0 + 0.01 * k as f64,
-            bc: 2.0 + k as f64,
+    fn columns_are_each_vehicles_own() {
+        let fvdm = |m| {
+            Model::Fvdm(Fvdm {
+                alpha: 0.5,
+                beta: 0.2,
+                v0: 10.0,
+                m,
+                bf: 10.0,
+                bc: 2.0,
+            })
         };
-        let mut laws: Vec<Model> = (0..2000)
-            .map(|k| Model::Fvdm(law(k % 1300, 0.1 + 0.001 * k as f64)))
+        let idm = Model::Idm(Idm {
+            v0: 30.0,
+            t: 1.5,
+            a: 1.0,
+            b: 1.7,
+            s0: 2.0,
+            delta: 4.0,
+        });
+        let krauss = Model::Krauss(Krauss::new(2.6, 4.5, 1.0, 2.5, 30.0));
+        let laws = [krauss, fvdm(0.1), krauss, idm, krauss, krauss, fvdm(-0.0)];
+        let specs: Vec<VehicleSpec> = (0..laws.len() * 3)
+            .map(|i| VehicleSpec {
+                kind: Kind::Hdv,
+                model: laws[i / 3],
+                tau: 0.1 * (i / 2 % 2) as f64,
+                length: 4.0 + (i / 4 % 2) as f64,
+                accel_min: -9.0,
+                accel_max: 3.0,
+                x0: -10.0 * i as f64,
+                v0: 1.0 + i as f64,
+            })
             .collect();
-        laws.extend([0.0, -0.0].map(|m| Model::Fvdm(law(1, m))));
-        laws.push(Model::Krauss(Krauss::new(2.6, 4.5, 1.0, 2.5, 30.0)));
-        // 64 slots for 2,003 laws: most share one
-        let mut memo = Constants::new(1);
-        for _ in 0..2 {
-            for m in &laws {
-                assert_eq!(memo.of(m).to_bits(), m.constant().to_bits(), "{m:?}");
-            }
+        let fleet = Fleet::from_specs(specs.clone());
+        assert!(fleet.drivers.len() < specs.len());
+        let c = Columns::of(&fleet, true, 0.1);
+        let n = specs.len();
+        for (i, s) in specs.iter().enumerate() {
+            let leader = &specs[(i + n - 1) % n];
+            let want = s.model.constant_behind(Some(&leader.model));
+            assert_eq!(c.constant_behind[i].to_bits(), want.to_bits(), "{i}");
+            assert_eq!(c.model[i], s.model.with_step(0.1));
+            assert_eq!(c.delay[i], Delay::new(s.tau, 0.1));
+            assert_eq!((c.x[i], c.v[i], c.length[i]), (s.x0, s.v0, s.length));
+            assert_eq!(c.leader_len[i], leader.length);
         }
-        let zeros = &laws[2000..2002];
-        assert_ne!(zeros[0].constant().to_bits(), zeros[1].constant().to_bits());
+        assert_eq!(c.fvdm, 6);
     }
 }

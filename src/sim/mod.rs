@@ -11,6 +11,7 @@ mod ends;
 mod external;
 mod extremes;
 mod flags;
+mod fleet;
 mod history;
 pub mod integrate;
 mod lanes;
@@ -33,6 +34,7 @@ mod vstar;
 pub use bounds::bound;
 pub(crate) use bounds::{bound4, inside4};
 pub use driver::Noise;
+pub use fleet::Fleet;
 pub use history::{Delay, History};
 pub use integrate::UpdateRule;
 pub use leader::LeaderProfile;
@@ -135,10 +137,21 @@ impl Sim {
         rule: UpdateRule,
         v_star_source: VStarSource,
     ) -> Sim {
-        let n = vehicles.len();
+        let fleet = Fleet::from_specs(vehicles);
+        Sim::of_fleet(topology, &fleet, dt, rule, v_star_source)
+    }
+
+    /// [`Sim::new`] of a fleet's vehicles.
+    pub fn of_fleet(
+        topology: Topology,
+        fleet: &Fleet,
+        dt: f64,
+        rule: UpdateRule,
+        v_star_source: VStarSource,
+    ) -> Sim {
+        let n = fleet.len();
         assert!(n > 0, "a simulation needs at least one vehicle");
-        let c = columns::Columns::of(&vehicles, topology.is_ring(), dt);
-        drop(vehicles);
+        let c = columns::Columns::of(fleet, topology.is_ring(), dt);
         let max_delay = c
             .delay
             .iter()

@@ -2,7 +2,7 @@
 //! the FVDM on a ring, equilibria, and the scenario front end.
 mod common;
 
-use cavsim::model::{Fvdm, Model, VStarSource};
+use cavsim::model::{Fvdm, Model, SafeSpeed, VStarSource};
 use cavsim::sim::{Kind, Sim, Topology, UpdateRule, VehicleSpec};
 use num_complex::Complex64;
 use std::path::Path;
@@ -452,6 +452,24 @@ fn humans_drawn_from_an_inventory() {
         assert!(k.is_some() && p.bc == if near { 9.0 } else { 7.0 }, "{i}");
         assert!((b.sim.delay_of(i) - tau).abs() < 1e-12, "vehicle {i}");
     }
+    // a fixed safety table: each human the rule of its own delay; a drawn
+    // one: a rule of its own, whoever its driver
+    let rules = |table: &str| {
+        let with = text.replace("[cav]", &format!("safety = {table}\n[cav]"));
+        std::fs::write(&path, &with).unwrap();
+        let b = Scenario::load(&path).unwrap().build(1).unwrap();
+        let humans = (0..b.sim.n).filter(|&i| b.sim.kind[i] == Kind::Hdv);
+        let r: Vec<_> = humans
+            .map(|i| (b.sim.delay_of(i), b.sim.safety_of(i).bits()))
+            .collect();
+        r
+    };
+    for (delay, rule) in rules("{ decel = 6.0, leader_decel = 7.0, min_gap = 1.5 }") {
+        assert_eq!(rule, SafeSpeed::new(6.0, 7.0, 1.5, delay, 0.1).bits());
+    }
+    let drawn = rules("{ decel = { dist = \"uniform\", low = 5.0, high = 7.0 } }");
+    let distinct: std::collections::BTreeSet<_> = drawn.iter().map(|r| r.1).collect();
+    assert_eq!(distinct.len(), drawn.len());
 }
 
 #[test]

@@ -105,7 +105,7 @@ impl Scenario {
         };
         self.initial_state(&mut fleet, &topology, v_star_source)?;
         let mut sim = Sim::of_fleet(topology, &fleet, f.time.dt, f.time.update, v_star_source);
-        self.attach_realism(&mut sim, seed);
+        self.attach_realism(&mut sim, &fleet, seed);
         sim.prepare();
         Ok(Instance {
             sim,

@@ -13,7 +13,7 @@ pub use super::schema::{NoiseSpec, SafetySpec, SafetyTable};
 use super::{Scenario, ScenarioError};
 use crate::model::Param;
 use crate::model::SafeSpeed;
-use crate::sim::{Kind, Noise, Sim};
+use crate::sim::{Fleet, Kind, Noise, Sim};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -82,22 +82,30 @@ impl Scenario {
         Ok(())
     }
 
-    /// Draw every human's safety rule and noise for `seed` and attach them.
-    /// Their draws come from streams of their own (ChaCha8 of the seed,
-    /// stream 1 for the parameters, stream 2 for the noise itself), so
-    /// turning them on leaves every other draw of the seed as it was.
-    pub(super) fn attach_realism(&self, sim: &mut Sim, seed: u64) {
+    /// Draw every human's safety rule and noise for `seed` and attach them
+    /// to `sim`, the road of `fleet`. Their draws come from streams of their
+    /// own (ChaCha8 of the seed, stream 1 for the parameters, stream 2 for
+    /// the noise itself), so turning them on leaves every other draw of the
+    /// seed as it was.
+    pub(super) fn attach_realism(&self, sim: &mut Sim, fleet: &Fleet, seed: u64) {
         let h = &self.file.humans;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(1);
         let humans: Vec<usize> = (0..sim.n).filter(|&i| sim.kind[i] == Kind::Hdv).collect();
         if let SafetySpec::Gipps(t) = &h.safety {
-            draw_rules(t, &humans, sim, &mut rng);
+            draw_rules(t, &humans, sim, fleet, &mut rng);
         }
         if let Some(ns) = &h.noise {
-            let noise = |_| Noise {
-                sigma: draw::sample(&ns.sigma, &mut rng),
-                tau: draw::sample(&ns.tau, &mut rng),
+            // one noise for every driver needs no draw
+            let one = draw::fixed(&ns.sigma)
+                .zip(draw::fixed(&ns.tau))
+                .map(|(sigma, tau)| Noise { sigma, tau });
+            let noise = |_| match one {
+                Some(n) => n,
+                None => Noise {
+                    sigma: draw::sample(&ns.sigma, &mut rng),
+                    tau: draw::sample(&ns.tau, &mut rng),
+                },
             };
             sim.set_noise_of(&humans, noise, seed);
         }
@@ -105,7 +113,7 @@ impl Scenario {
         let cav_safety = self.file.cav.as_ref().map(|c| &c.safety);
         if let Some(SafetySpec::Gipps(t)) = cav_safety {
             let cavs: Vec<usize> = (0..sim.n).filter(|&i| sim.kind[i] == Kind::Cav).collect();
-            draw_rules(t, &cavs, sim, &mut rng);
+            draw_rules(t, &cavs, sim, fleet, &mut rng);
         }
     }
 }
@@ -130,9 +138,22 @@ pub(super) fn start_gap(spec: &SafetySpec, v: f64, tau: f64, dt: f64) -> f64 {
 }
 
 /// Draw the rule of each vehicle of `idx` from `t`, reacting after its own
-/// delay and keeping its new speed for one step (docs/safety.md).
-fn draw_rules(t: &SafetyTable, idx: &[usize], sim: &mut Sim, rng: &mut ChaCha8Rng) {
+/// delay and keeping its new speed for one step (docs/safety.md). A table of
+/// fixed values gives each driver of `fleet` one rule, made once (four
+/// divisions a vehicle were a tenth of a million drivers' set-up).
+fn draw_rules(t: &SafetyTable, idx: &[usize], sim: &mut Sim, fleet: &Fleet, rng: &mut ChaCha8Rng) {
     let dt = sim.dt;
+    let b = draw::fixed(&t.decel);
+    let bl = t.leader_decel.as_ref().map_or(b, draw::fixed);
+    let s0 = t.min_gap.as_ref().map_or(Some(1.0), draw::fixed);
+    if let (Some(b), Some(bl), Some(s0)) = (b, bl, s0) {
+        let mut made: Vec<Option<SafeSpeed>> = vec![None; fleet.drivers.len()];
+        sim.set_safety_of(idx, |i, reaction| {
+            *made[fleet.of[i] as usize]
+                .get_or_insert_with(|| SafeSpeed::new(b, bl, s0, reaction, dt))
+        });
+        return;
+    }
     sim.set_safety_of(idx, |_, reaction| {
         let b = draw::sample(&t.decel, rng);
         let bl = t.leader_decel.as_ref().map_or(b, |p| draw::sample(p, rng));

@@ -25,6 +25,13 @@ pub struct Noise {
     pub tau: f64,
 }
 
+impl Noise {
+    /// The parameters' bits: equal bits, the same process.
+    fn bits(self) -> [u64; 2] {
+        [self.sigma.to_bits(), self.tau.to_bits()]
+    }
+}
+
 /// The exact discretisation of the process at step `dt`:
 /// `xi' = rho xi + q z`, `rho = exp(-dt / tau)`, `q = sigma sqrt(1 - rho^2)`.
 #[derive(Debug, Clone, Copy, Default)]
@@ -104,9 +111,17 @@ impl Extras {
         self.ou = vec![Ou::default(); self.xi.len()];
         self.xi.fill(0.0);
         let mut last = None;
+        // the process of the vehicle before, which drivers of one noise
+        // share (an `exp` and a root a vehicle were a twentieth of a million
+        // drivers' set-up)
+        let mut before: Option<(Noise, Ou)> = None;
         for (i, n) in noise {
             assert!(last < Some(i), "vehicles in order, once each");
-            self.ou[i] = Ou::new(n, dt);
+            self.ou[i] = match before {
+                Some((b, ou)) if b.bits() == n.bits() => ou,
+                _ => Ou::new(n, dt),
+            };
+            before = Some((n, self.ou[i]));
             // each process starts from its stationary distribution, the
             // draws in vehicle order
             if self.ou[i].q > 0.0 {

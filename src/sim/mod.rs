@@ -277,8 +277,8 @@ impl Sim {
 
     /// [`runs::runs`] of the present drivers.
     fn renew_runs(&mut self) {
-        self.runs = runs::runs(self.n, |i| runs::Driver {
-            model: &self.model[i],
+        let law = |i: usize| &self.model[i];
+        self.runs = runs::runs(self.n, law, |i| runs::Driver {
             constant: self.constant_behind[i],
             delay: self.delay[i],
             bounds: (self.a_lo[i], self.a_hi[i]),

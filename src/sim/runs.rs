@@ -10,9 +10,8 @@
 use super::Delay;
 use crate::model::{Model, SafeSpeed};
 
-/// One vehicle's parameters for [`runs`].
+/// One vehicle's parameters for [`runs`], but its law.
 pub(super) struct Driver<'a> {
-    pub model: &'a Model,
     pub constant: f64,
     pub delay: Delay,
     pub bounds: (f64, f64),
@@ -45,35 +44,46 @@ fn bits_eq<const N: usize>(a: [f64; N], b: [f64; N]) -> bool {
     a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
-/// Whether two drivers' laws, constants, delays, bounds, leader lengths and
-/// rules are the same bits: the law first, which tells apart drivers
-/// drawn from an inventory without reading the rest.
-fn same(a: &Driver<'_>, b: &Driver<'_>) -> bool {
-    match (law(a.model), law(b.model)) {
-        (Some((ka, la)), Some((kb, lb))) => {
-            ka == kb
-                && bits_eq(la, lb)
-                && a.delay.steps == b.delay.steps
-                && bits_eq(rest(a), rest(b))
-                && a.safety.bits() == b.safety.bits()
-        }
+/// Whether two laws are one FVDM or IDM law, to the bit.
+fn same_law(a: &Model, b: &Model) -> bool {
+    match (law(a), law(b)) {
+        (Some((ka, la)), Some((kb, lb))) => ka == kb && bits_eq(la, lb),
         _ => false,
     }
 }
 
-/// `runs[i]` for vehicles `0..n`, vehicle `i` described by `driver(i)`.
-pub(super) fn runs<'a>(n: usize, driver: impl Fn(usize) -> Driver<'a>) -> Vec<u8> {
+/// Whether two drivers of one law have the same constants, delays, bounds,
+/// leader lengths and rules, to the bit.
+fn same_rest(a: &Driver<'_>, b: &Driver<'_>) -> bool {
+    a.delay.steps == b.delay.steps
+        && bits_eq(rest(a), rest(b))
+        && a.safety.bits() == b.safety.bits()
+}
+
+/// `runs[i]` for vehicles `0..n`, vehicle `i` described by `driver(i)`,
+/// its law `law(i)`: the laws alone first, so that drivers drawn from an
+/// inventory are told apart without reading the rest.
+pub(super) fn runs<'a>(
+    n: usize,
+    law: impl Fn(usize) -> &'a Model,
+    driver: impl Fn(usize) -> Driver<'a>,
+) -> Vec<u8> {
     let mut runs = vec![1u8; n];
     let Some(last) = n.checked_sub(1) else {
         return runs;
     };
-    let mut next = driver(last);
+    // vehicle i + 1's driver, when the step before read it
+    let mut next: Option<Driver<'a>> = None;
     for i in (0..last).rev() {
-        let me = driver(i);
-        if same(&me, &next) {
+        if !same_law(law(i), law(i + 1)) {
+            next = None;
+            continue;
+        }
+        let (me, after) = (driver(i), next.take().unwrap_or_else(|| driver(i + 1)));
+        if same_rest(&me, &after) {
             runs[i] = runs[i + 1].saturating_add(1);
         }
-        next = me;
+        next = Some(me);
     }
     runs
 }
@@ -83,9 +93,12 @@ mod tests {
     use super::*;
     use crate::model::TEST_LAW;
 
-    fn driver<'a>(model: &'a Model, tau_steps: usize, safety: &'a SafeSpeed) -> Driver<'a> {
-        Driver {
-            model,
+    fn driver<'a>(
+        model: &'a Model,
+        tau_steps: usize,
+        safety: &'a SafeSpeed,
+    ) -> (&'a Model, Driver<'a>) {
+        let d = Driver {
             constant: 0.5,
             delay: Delay {
                 steps: tau_steps,
@@ -94,7 +107,8 @@ mod tests {
             bounds: (-9.0, f64::INFINITY),
             leader_len: 4.5,
             safety,
-        }
+        };
+        (model, d)
     }
 
     #[test]
@@ -131,15 +145,15 @@ mod tests {
             driver(&law, 2, &off),
             driver(&twin, 2, &off),
         ];
-        let got = runs(ds.len(), |i| Driver { ..ds[i] });
+        let got = runs(ds.len(), |i| ds[i].0, |i| Driver { ..ds[i].1 });
         assert_eq!(got, [3, 2, 1, 1, 2, 1, 1, 2, 1, 2, 1, 1]);
-        assert!(runs(0, |i| Driver { ..ds[i] }).is_empty());
+        assert!(runs(0, |i| ds[i].0, |i| Driver { ..ds[i].1 }).is_empty());
     }
 
     #[test]
     fn a_long_run_saturates() {
         let (law, off) = (Model::Fvdm(TEST_LAW), SafeSpeed::none());
-        let got = runs(600, |_| driver(&law, 2, &off));
+        let got = runs(600, |_| &law, |_| driver(&law, 2, &off).1);
         assert_eq!(got[0], 255);
         assert_eq!(got[600 - 255], 255);
         assert_eq!(got[599], 1);

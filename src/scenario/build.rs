@@ -128,7 +128,8 @@ impl Scenario {
         for &i in cav_idx {
             is_cav[i] = true;
         }
-        let since_cav = since_cav(&is_cav, self.is_ring());
+        // none without CAVs (a million places were 8 MB)
+        let since_cav = (!cav_idx.is_empty()).then(|| since_cav(&is_cav, self.is_ring()));
         let h = &self.file.humans;
         let law = h
             .model
@@ -140,7 +141,8 @@ impl Scenario {
             let d = if is_cav[i] {
                 fleet.add_driver(self.cav_spec())
             } else {
-                self.human_driver(since_cav[i], law.as_ref(), rng, &mut fleet, &mut known)
+                let since = since_cav.as_ref().map_or(usize::MAX, |s| s[i]);
+                self.human_driver(since, law.as_ref(), rng, &mut fleet, &mut known)
             };
             fleet.push(d, 0.0, 0.0);
         }

@@ -91,9 +91,10 @@ impl Scenario {
         let h = &self.file.humans;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(1);
-        let humans: Vec<usize> = (0..sim.n).filter(|&i| sim.kind[i] == Kind::Hdv).collect();
+        // the vehicles of a kind, from the fleet: a million indices were 8 MB
+        let of = |kind| (0..fleet.len()).filter(move |&i| fleet.spec(i).kind == kind);
         if let SafetySpec::Gipps(t) = &h.safety {
-            draw_rules(t, &humans, sim, fleet, &mut rng);
+            draw_rules(t, of(Kind::Hdv), sim, fleet, &mut rng);
         }
         if let Some(ns) = &h.noise {
             // one noise for every driver needs no draw
@@ -107,13 +108,12 @@ impl Scenario {
                     tau: draw::sample(&ns.tau, &mut rng),
                 },
             };
-            sim.set_noise_of(&humans, noise, seed);
+            sim.set_noise_of(of(Kind::Hdv), noise, seed);
         }
         // the CAVs' rules last, so that they change no human's draw
         let cav_safety = self.file.cav.as_ref().map(|c| &c.safety);
         if let Some(SafetySpec::Gipps(t)) = cav_safety {
-            let cavs: Vec<usize> = (0..sim.n).filter(|&i| sim.kind[i] == Kind::Cav).collect();
-            draw_rules(t, &cavs, sim, fleet, &mut rng);
+            draw_rules(t, of(Kind::Cav), sim, fleet, &mut rng);
         }
     }
 }
@@ -141,7 +141,13 @@ pub(super) fn start_gap(spec: &SafetySpec, v: f64, tau: f64, dt: f64) -> f64 {
 /// delay and keeping its new speed for one step (docs/safety.md). A table of
 /// fixed values gives each driver of `fleet` one rule, made once (four
 /// divisions a vehicle were a tenth of a million drivers' set-up).
-fn draw_rules(t: &SafetyTable, idx: &[usize], sim: &mut Sim, fleet: &Fleet, rng: &mut ChaCha8Rng) {
+fn draw_rules(
+    t: &SafetyTable,
+    idx: impl Iterator<Item = usize>,
+    sim: &mut Sim,
+    fleet: &Fleet,
+    rng: &mut ChaCha8Rng,
+) {
     let dt = sim.dt;
     let b = draw::fixed(&t.decel);
     let bl = t.leader_decel.as_ref().map_or(b, draw::fixed);

@@ -95,8 +95,12 @@ impl Extras {
         self.update_on();
     }
 
-    pub fn set_safety_of(&mut self, idx: &[usize], mut rule: impl FnMut(usize) -> SafeSpeed) {
-        for &i in idx {
+    pub fn set_safety_of(
+        &mut self,
+        idx: impl IntoIterator<Item = usize>,
+        mut rule: impl FnMut(usize) -> SafeSpeed,
+    ) {
+        for i in idx {
             self.safety[i] = rule(i);
         }
         self.update_on();
@@ -177,7 +181,11 @@ impl Sim {
     /// [`Sim::set_safety`] of the vehicles `idx` only, in their order,
     /// vehicle `i`'s rule `rule(i, its delay in s)`, in place (a million
     /// rules are 48 MB); the others keep theirs.
-    pub fn set_safety_of(&mut self, idx: &[usize], mut rule: impl FnMut(usize, f64) -> SafeSpeed) {
+    pub fn set_safety_of(
+        &mut self,
+        idx: impl IntoIterator<Item = usize>,
+        mut rule: impl FnMut(usize, f64) -> SafeSpeed,
+    ) {
         let (delay, dt) = (&self.delay, self.dt);
         self.extras
             .set_safety_of(idx, |i| rule(i, delay[i].seconds(dt)));
@@ -197,13 +205,13 @@ impl Sim {
     /// vehicle of `idx` (in vehicle order), the others without noise.
     pub fn set_noise_of(
         &mut self,
-        idx: &[usize],
+        idx: impl IntoIterator<Item = usize>,
         mut noise: impl FnMut(usize) -> Noise,
         seed: u64,
     ) {
         let dt = self.dt;
         self.extras
-            .set_noise(idx.iter().map(|&i| (i, noise(i))), dt, seed);
+            .set_noise(idx.into_iter().map(|i| (i, noise(i))), dt, seed);
     }
 
     /// Vehicle `i`'s current noise term (m/s^2; 0 without noise).

@@ -130,8 +130,8 @@ fn rules_and_noise_of_some_vehicles_are_those_of_all() {
     };
     let mut parts = ring_of(30, 330.0, law, 0.35, 0.5);
     let mut whole = ring_of(30, 330.0, law, 0.35, 0.5);
-    parts.set_safety_of(&some, rule);
-    parts.set_noise_of(&some, noise, 9);
+    parts.set_safety_of(some.iter().copied(), rule);
+    parts.set_noise_of(some.iter().copied(), noise, 9);
     let chosen = |i: &usize| some.contains(i);
     whole.set_safety(
         (0..30)

@@ -12,6 +12,7 @@ use crate::model::{CavController, Model, VStarSource};
 use crate::sim::{road, Fleet, Kind, LeaderProfile, Sim, Topology, VehicleSpec};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::borrow::Cow;
 
 /// The vehicle that vehicle `i` of `n` follows (`sim::road`).
 fn leader(i: usize, n: usize, ring: bool) -> Option<usize> {
@@ -178,22 +179,26 @@ impl Scenario {
         known: &mut Known,
     ) -> usize {
         let h = &self.file.humans;
-        let (mut model, mut tau, mut key) = self.human_law(law, known.stride, rng);
+        let (law, tau, key) = self.human_law(law, known.stride, rng);
+        // a driver drawn before if nothing after the pick needs a draw: no
+        // delay drawn, no overrides behind a CAV
+        let behind = h.behind_cav.as_ref().filter(|b| since_cav <= b.count);
+        let tau_fixed = h.tau.as_ref().is_none_or(|s| draw::fixed(s).is_some());
+        let key = key.filter(|_| tau_fixed && behind.is_none());
+        if let Some(d) = key.and_then(|k| known.driver[k]) {
+            // the law not copied: a copy through the stack waited on its
+            // stores (a twentieth of a million drivers' set-up)
+            return d as usize;
+        }
+        let (mut model, mut tau) = (law.into_owned(), tau);
         if let Some(spec) = &h.tau {
-            key = key.filter(|_| draw::fixed(spec).is_some());
             tau = draw::sample(spec, rng).max(0.0);
         }
-        if let Some(b) = &h.behind_cav {
-            if since_cav <= b.count {
-                key = None;
-                draw::apply_overrides(&mut model, &b.params, rng);
-                if let Some(spec) = &b.tau {
-                    tau = draw::sample(spec, rng).max(0.0);
-                }
+        if let Some(b) = behind {
+            draw::apply_overrides(&mut model, &b.params, rng);
+            if let Some(spec) = &b.tau {
+                tau = draw::sample(spec, rng).max(0.0);
             }
-        }
-        if let Some(d) = key.and_then(|k| known.driver[k]) {
-            return d as usize;
         }
         let d = fleet.add_driver(VehicleSpec {
             kind: Kind::Hdv,
@@ -215,12 +220,12 @@ impl Scenario {
     /// its ensemble's), or `law` drawn from `humans.params` with no delay.
     /// With them, the law's place in [`Known`] (entry times `stride` plus
     /// member; 0 for a law of fixed parameters), if it has one.
-    fn human_law(
-        &self,
-        law: Option<&draw::LawDraw>,
+    fn human_law<'a>(
+        &'a self,
+        law: Option<&'a draw::LawDraw>,
         stride: usize,
         rng: &mut ChaCha8Rng,
-    ) -> (Model, f64, Option<usize>) {
+    ) -> (Cow<'a, Model>, f64, Option<usize>) {
         match &self.inventory {
             Some(inv) => {
                 let k = draw::pick_index(inv.entries.len(), rng);
@@ -228,14 +233,17 @@ impl Scenario {
                 if self.ensemble {
                     let j = draw::pick_index(e.ensemble.len(), rng);
                     let m = &e.ensemble[j];
-                    (m.params, m.tau, Some(k * stride + j))
+                    (Cow::Borrowed(&m.params), m.tau, Some(k * stride + j))
                 } else {
-                    (e.params, e.tau, Some(k))
+                    (Cow::Borrowed(&e.params), e.tau, Some(k))
                 }
             }
             None => {
                 let law = law.expect("humans.model or an inventory");
-                (law.draw(rng), 0.0, law.is_fixed().then_some(0))
+                match law.fixed_law() {
+                    Some(m) => (Cow::Borrowed(m), 0.0, Some(0)),
+                    None => (Cow::Owned(law.draw(rng)), 0.0, None),
+                }
             }
         }
     }

@@ -239,10 +239,10 @@ impl<'a> LawDraw<'a> {
         law
     }
 
-    /// Whether every vehicle's law is the same, drawn without a random
+    /// The law of every vehicle, if it is one, drawn without a random
     /// number.
-    pub fn is_fixed(&self) -> bool {
-        self.fixed.is_some()
+    pub fn fixed_law(&self) -> Option<&Model> {
+        self.fixed.as_ref()
     }
 
     /// One vehicle's law.

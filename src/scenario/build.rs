@@ -25,9 +25,6 @@ fn leader(i: usize, n: usize, ring: bool) -> Option<usize> {
 fn since_cav(is_cav: &[bool], ring: bool) -> Vec<usize> {
     let n = is_cav.len();
     let mut since = vec![usize::MAX; n];
-    if !is_cav.contains(&true) {
-        return since;
-    }
     for _ in 0..2 {
         for i in 0..n {
             let Some(lead) = leader(i, n, ring) else {

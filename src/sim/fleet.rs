@@ -4,6 +4,7 @@
 //! follows from a driver alone (its law's constant, its delay, its safety
 //! rule) is computed once a driver.
 
+use super::runs::bits_eq;
 use super::VehicleSpec;
 
 /// The vehicles of a road, vehicle `i` driven by `drivers[of[i]]` and
@@ -23,12 +24,8 @@ pub struct Fleet {
 fn same_driver(a: &VehicleSpec, b: &VehicleSpec) -> bool {
     let (ka, pa) = a.model.parameters();
     let (kb, pb) = b.model.parameters();
-    let bits = |x: [f64; 4]| x.map(f64::to_bits);
-    a.kind == b.kind
-        && ka == kb
-        && pa.map(f64::to_bits) == pb.map(f64::to_bits)
-        && bits([a.tau, a.length, a.accel_min, a.accel_max])
-            == bits([b.tau, b.length, b.accel_min, b.accel_max])
+    let rest = |s: &VehicleSpec| [s.tau, s.length, s.accel_min, s.accel_max];
+    a.kind == b.kind && ka == kb && bits_eq(pa, pb) && bits_eq(rest(a), rest(b))
 }
 
 impl Fleet {

@@ -40,7 +40,7 @@ fn rest(d: &Driver<'_>) -> [f64; 5] {
 /// bits and compared as blocks, the keys went through the stack, and the
 /// wide reloads waited for the narrow stores (a tenth of a million drivers'
 /// set-up).
-fn bits_eq<const N: usize>(a: [f64; N], b: [f64; N]) -> bool {
+pub(super) fn bits_eq<const N: usize>(a: [f64; N], b: [f64; N]) -> bool {
     a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 

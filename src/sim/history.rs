@@ -19,6 +19,8 @@ pub struct History {
     /// `rows[k]`: where the slot `k` steps before the newest begins.
     rows: Vec<usize>,
     data: Vec<[f64; 3]>,
+    /// [`History::streams`].
+    stream: bool,
 }
 
 /// A delay of `tau` seconds at step `dt` split into whole steps and the
@@ -60,9 +62,22 @@ impl History {
             rows: vec![0; cap],
             // a quarter of a gigabyte for a million vehicles
             data: vec![[0.0; 3]; n * cap],
+            stream: n * cap * std::mem::size_of::<[f64; 3]>() >= super::stream::STREAM_FROM,
         };
         hist.renew_rows();
         hist
+    }
+
+    /// Whether steps store their entries past the caches: lines this
+    /// large are evicted before a delay reads them back (sim/stream.rs).
+    pub fn streams(&self) -> bool {
+        self.stream
+    }
+
+    /// Store past the caches whatever the size, to test that path.
+    #[cfg(test)]
+    pub(super) fn stream_anyway(&mut self) {
+        self.stream = true;
     }
 
     /// `rows` for the present `head`.

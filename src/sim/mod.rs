@@ -29,6 +29,7 @@ pub mod road;
 pub mod run;
 mod runs;
 mod state;
+mod stream;
 mod update4;
 mod vstar;
 

@@ -35,6 +35,7 @@ pub(super) fn run<'a>(
         parts: threads,
     };
     dispatch(delayed, rule, flags, drive);
+    let stream = hist.as_deref().is_some_and(History::streams);
     let row = hist.map(|hs| {
         let slot = hs.next_slot();
         hs.row_mut(slot)
@@ -56,6 +57,7 @@ pub(super) fn run<'a>(
         dv: &mut *pass.dv,
         was: in_collision,
         row,
+        stream,
         stopped: watch.as_mut().map(|w| &mut *w.stopped),
         base: 0,
     };
@@ -128,6 +130,7 @@ struct Chunk<'c> {
     dv: &'c mut [f64],
     was: &'c mut [bool],
     row: Option<&'c mut [[f64; 3]]>,
+    stream: bool,
     stopped: Option<&'c mut [bool]>,
     base: usize,
 }
@@ -144,6 +147,7 @@ impl Chunk<'_> {
             dv: dv0,
             was: w0,
             row: r0,
+            stream: self.stream,
             stopped: s0,
             base: self.base,
         };
@@ -152,6 +156,7 @@ impl Chunk<'_> {
             dv: dv1,
             was: w1,
             row: r1,
+            stream: self.stream,
             stopped: s1,
             base: self.base + mid,
         };
@@ -190,6 +195,7 @@ impl Sense<'_> {
             dv,
             was,
             mut row,
+            stream,
             mut stopped,
             base,
         } = chunk;
@@ -202,6 +208,7 @@ impl Sense<'_> {
             in_collision: &mut *was,
             collisions: &mut hits,
             rows: row.as_deref_mut(),
+            stream,
             stopped: stopped.as_deref_mut(),
             base,
             n,

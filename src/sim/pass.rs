@@ -320,6 +320,7 @@ impl<'a> Pass<'a> {
         }
         let mut from = 1;
         if n > 1 {
+            let stream = hist.as_deref().is_some_and(History::streams);
             let rows = hist
                 .as_deref_mut()
                 .filter(|_| DELAYED)
@@ -331,6 +332,7 @@ impl<'a> Pass<'a> {
                 in_collision: &mut *in_collision,
                 collisions: &mut *hits.collisions,
                 rows,
+                stream,
                 stopped: watch.as_mut().map(|w| &mut *w.stopped),
                 base: 0,
                 n,

@@ -160,3 +160,38 @@ fn rules_and_noise_of_some_vehicles_are_those_of_all() {
         whole.step();
     }
 }
+
+/// Delay-line entries stored past the caches (sim/stream.rs) are the
+/// plain stores' to the bit: a Sugiyama ring whose jam grows from a 0.5 m
+/// displacement, 61 vehicles on one thread and 20,001 on two, each with
+/// its lines forced onto that path against the same ring without.
+#[test]
+fn delay_lines_past_the_caches_are_the_plain_ones() {
+    let law = Fvdm {
+        alpha: 1.5,
+        beta: 0.2,
+        v0: 10.0,
+        m: 0.15,
+        bf: 10.0,
+        bc: 7.0,
+    };
+    for (n, threads, steps) in [(61, 1, 3000), (20_001, 2, 60)] {
+        let length = 230.0 / 22.0 * n as f64;
+        let mut plain = ring_of(n, length, law, 0.25, 0.5);
+        let mut past = ring_of(n, length, law, 0.25, 0.5);
+        past.hist.as_mut().expect("delayed").stream_anyway();
+        for sim in [&mut plain, &mut past] {
+            sim.set_threads(threads);
+            for _ in 0..steps {
+                sim.step();
+            }
+        }
+        let bits = |s: &Sim| {
+            [&s.x, &s.v, &s.h, &s.dv].map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<u64>>())
+        };
+        assert_eq!(bits(&plain), bits(&past), "{n} vehicles");
+        // the jam has grown: a wrong entry would have changed the road
+        let spread = |s: &Sim| s.v.iter().fold(0.0f64, |m, v| m.max(*v)) - s.v[0].min(s.v[1]);
+        assert!(spread(&plain) > 0.01, "{n}: {}", spread(&plain));
+    }
+}

@@ -7,13 +7,15 @@
 
 use super::extremes::Totals;
 use super::road::check_collision;
+use super::stream::fence;
 use super::{flags, Collision};
 
 /// Where new headways go: vehicles `base..` of a road of `n`, indexed from
 /// `base` (the whole road: `base` 0), as `road::sense` and
 /// `road::check_collision` write them, their delay-line entries
-/// (`History::row_mut`), if any, and the observer's stopped flags, if the
-/// step is watched (`extremes::Watch`). Unread by a build without AVX2.
+/// (`History::row_mut`), if any, stored past the caches if `stream`
+/// (`History::streams`), and the observer's stopped flags, if the step is
+/// watched (`extremes::Watch`). Unread by a build without AVX2.
 #[cfg_attr(not(lanes4), allow(dead_code))]
 pub(super) struct Sensed<'s> {
     pub h: &'s mut [f64],
@@ -22,6 +24,7 @@ pub(super) struct Sensed<'s> {
     pub in_collision: &'s mut [bool],
     pub collisions: &'s mut Vec<Collision>,
     pub rows: Option<&'s mut [[f64; 3]]>,
+    pub stream: bool,
     pub stopped: Option<&'s mut [bool]>,
     pub base: usize,
     pub n: usize,
@@ -61,9 +64,14 @@ pub(super) fn updates<const BALLISTIC: bool, const WATCH: bool>(
     from: usize,
 ) -> (usize, Totals) {
     if cfg!(lanes4) {
+        let stream = u.out.stream;
         // SAFETY: `avx` is compiled with the features its instructions need
         // wherever cfg `lanes4` is set
-        return unsafe { avx::updates::<BALLISTIC, WATCH>(u, from) };
+        let done = unsafe { avx::updates::<BALLISTIC, WATCH>(u, from) };
+        if stream {
+            fence();
+        }
+        return done;
     }
     (from, Totals::NONE)
 }
@@ -92,8 +100,13 @@ pub(super) fn positions<const BALLISTIC: bool>(
 #[inline(always)]
 pub(super) fn headways([x, v]: [&[f64]; 2], out: Sensed<'_>, from: usize) -> (usize, Totals) {
     if cfg!(lanes4) {
+        let stream = out.stream;
         // SAFETY: as in `updates`
-        return unsafe { avx::headways([x, v], out, from) };
+        let done = unsafe { avx::headways([x, v], out, from) };
+        if stream {
+            fence();
+        }
+        return done;
     }
     (from, Totals::NONE)
 }
@@ -157,6 +170,7 @@ mod avx {
 #[cfg(lanes4)]
 mod avx {
     use super::super::extremes::avx::Acc;
+    use super::super::stream::avx::store12;
     use super::{changed4, check4, Sensed, Totals, Updates};
     use std::arch::x86_64::*;
 
@@ -171,17 +185,26 @@ mod avx {
     }
 
     /// Four vehicles' `[h, v, dv]` entries, as the delay line keeps them:
-    /// `[h0 v0 dv0 h1] [v1 dv1 h2 v2] [dv2 h3 v3 dv3]`.
+    /// `[h0 v0 dv0 h1] [v1 dv1 h2 v2] [dv2 h3 v3 dv3]`; past the caches
+    /// if `stream`.
     #[inline(always)]
-    unsafe fn store_rows(rows: &mut [[f64; 3]; 4], h: __m256d, v: __m256d, dv: __m256d) {
+    unsafe fn store_rows(rows: &mut [[f64; 3]; 4], [h, v, dv]: [__m256d; 3], stream: bool) {
         let p = rows.as_mut_ptr() as *mut f64;
         // [h0 v0 h2 v2], [dv0 h1 dv2 h3], [v1 dv1 v3 dv3]
         let hv = _mm256_unpacklo_pd(h, v);
         let dh = _mm256_blend_pd::<0b1010>(dv, h);
         let vd = _mm256_unpackhi_pd(v, dv);
-        _mm256_storeu_pd(p, _mm256_permute2f128_pd::<0x20>(hv, dh));
-        _mm256_storeu_pd(p.add(4), _mm256_blend_pd::<0b1100>(vd, hv));
-        _mm256_storeu_pd(p.add(8), _mm256_permute2f128_pd::<0x31>(dh, vd));
+        let w = [
+            _mm256_permute2f128_pd::<0x20>(hv, dh),
+            _mm256_blend_pd::<0b1100>(vd, hv),
+            _mm256_permute2f128_pd::<0x31>(dh, vd),
+        ];
+        if stream {
+            return store12(p, w);
+        }
+        _mm256_storeu_pd(p, w[0]);
+        _mm256_storeu_pd(p.add(4), w[1]);
+        _mm256_storeu_pd(p.add(8), w[2]);
     }
 
     /// `integrate::ballistic_to` (with `BALLISTIC` false,
@@ -251,9 +274,10 @@ mod avx {
                 hs,
             );
         }
+        let stream = out.stream;
         if let Some(rows) = out.rows.as_deref_mut() {
             let rows: &mut [[f64; 3]; 4] = (&mut rows[j..j + 4]).try_into().expect("four");
-            store_rows(rows, h, v1, dv);
+            store_rows(rows, [h, v1, dv], stream);
         }
     }
 
@@ -449,6 +473,7 @@ mod tests {
                         in_collision: &mut was4,
                         collisions: &mut hits4,
                         rows: Some(&mut rows4),
+                        stream: false,
                         stopped: Some(&mut stopped4),
                         base: 0,
                         n,

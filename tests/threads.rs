@@ -66,6 +66,11 @@ fn collisions_are_logged_in_the_same_order_on_any_thread_count() {
         for i in (0..n).step_by(997) {
             sim.v[i] += 20.0;
         }
+        // and so does the first driver of each of the four chunks, whose
+        // headway is taken after the chunks' passes
+        for i in [n / 4, n / 2, 3 * n / 4] {
+            sim.v[i] += 20.0;
+        }
         sim
     };
     let sim = same_run(make, 4, 40);

@@ -1,13 +1,14 @@
 //! A step of a large road on several threads, equal to the one-thread step
 //! to the last bit: every vehicle's law and update depend only on its own
 //! state and delay line, and its new headway only on its leader's new
-//! position, so the vehicles are cut into chunks that run the laws and
-//! updates side by side, then, once every position is new, the headways
+//! position, so the vehicles are cut into chunks that run the laws side by
+//! side, then the updates with their headways, each chunk's first vehicle's
+//! headway taken once its leader, the chunk before's last, is updated
 //! (docs/architecture.md, "Threads").
 
 use super::extremes::Totals;
 use super::history::Lines;
-use super::pass::{dispatch, Hits, Pass, Variant};
+use super::pass::{dispatch, update_at, updates_from, Hits, Pass, Variant};
 use super::road::{check_collision, sense};
 use super::{update4, Collision, History, UpdateRule};
 
@@ -15,8 +16,8 @@ use super::{update4, Collision, History, UpdateRule};
 /// than the handing over (about 10 microseconds a step).
 pub const MIN_VEHICLES: usize = 20_000;
 
-/// Step `pass` in `threads` chunks: laws and updates, then headways,
-/// collisions, the delay lines' new entries and the measures if watched
+/// Step `pass` in `threads` chunks: the laws, then the updates with their
+/// headways, collisions, delay lines' new entries and measures if watched
 /// (vehicle 0 excepted, which the ring's seam gives after; as
 /// [`Pass::run`]).
 pub(super) fn run<'a>(
@@ -28,13 +29,13 @@ pub(super) fn run<'a>(
 ) -> Pass<'a> {
     let delayed = hist.is_some();
     let lines = hist.as_deref().map(|hs| hs.lines(0));
-    let drive = Drive {
+    let laws = Laws {
         pass: &mut pass,
         first,
         lines,
         parts: threads,
     };
-    dispatch(delayed, rule, flags, drive);
+    dispatch(delayed, rule, flags, laws);
     let stream = hist.as_deref().is_some_and(History::streams);
     let row = hist.map(|hs| {
         let slot = hs.next_slot();
@@ -46,13 +47,17 @@ pub(super) fn run<'a>(
         t_new,
         mut watch,
     } = hits;
-    let sense = Sense {
-        x: &*pass.x,
-        v: &*pass.v,
+    let road = Road {
+        a: &*pass.a,
         leader_len: pass.leader_len,
+        n: pass.x.len(),
+        dt: pass.dt,
         t: t_new,
+        first,
     };
     let chunk = Chunk {
+        x: &mut *pass.x,
+        v: &mut *pass.v,
         h: &mut *pass.h,
         dv: &mut *pass.dv,
         was: in_collision,
@@ -61,7 +66,10 @@ pub(super) fn run<'a>(
         stopped: watch.as_mut().map(|w| &mut *w.stopped),
         base: 0,
     };
-    let (hits, seen) = sense.headways(chunk, threads);
+    let (hits, seen) = match rule {
+        UpdateRule::Ballistic => road.updates::<true>(chunk, threads),
+        UpdateRule::Euler => road.updates::<false>(chunk, threads),
+    };
     collisions.extend(hits);
     if let Some(w) = watch {
         *w.seen = w.seen.join(seen);
@@ -69,63 +77,63 @@ pub(super) fn run<'a>(
     pass
 }
 
-/// Every vehicle's law then update, in `parts` chunks.
-struct Drive<'p, 'a, 'h> {
+/// Every vehicle's law, in `parts` chunks.
+struct Laws<'p, 'a, 'h> {
     pass: &'p mut Pass<'a>,
     first: usize,
     lines: Option<Lines<'h>>,
     parts: usize,
 }
 
-impl Variant for Drive<'_, '_, '_> {
+impl Variant for Laws<'_, '_, '_> {
     fn go<const DELAYED: bool, const BALLISTIC: bool, const CAP: bool, const NOISE: bool>(self) {
-        let Drive {
+        let Laws {
             pass,
             first,
             lines,
             parts,
         } = self;
-        drive::<DELAYED, BALLISTIC, CAP, NOISE>(pass.reborrow(), first, lines, parts)
+        laws::<DELAYED, CAP, NOISE>(pass.reborrow(), first, lines, parts)
     }
 }
 
 /// Halve the chunk until one part is left, the halves on rayon's pool.
-fn drive<const DELAYED: bool, const BALLISTIC: bool, const CAP: bool, const NOISE: bool>(
+fn laws<const DELAYED: bool, const CAP: bool, const NOISE: bool>(
     mut pass: Pass<'_>,
     first: usize,
     lines: Option<Lines<'_>>,
     parts: usize,
 ) {
     if parts <= 1 {
-        let n = pass.x.len();
         pass.accels::<DELAYED, CAP, NOISE>(first, lines);
-        let (x, v) = (&mut *pass.x, &mut *pass.v);
-        let from = update4::positions::<BALLISTIC>([x, v], pass.a, pass.dt, first);
-        for i in from..n {
-            pass.update::<BALLISTIC>(i);
-        }
         return;
     }
     let mid = pass.x.len() * (parts / 2) / parts;
     let (left, right) = pass.split_at(mid);
     let rest = lines.map(|l| l.from(mid));
     rayon::join(
-        || drive::<DELAYED, BALLISTIC, CAP, NOISE>(left, first, lines, parts / 2),
-        || drive::<DELAYED, BALLISTIC, CAP, NOISE>(right, 0, rest, parts - parts / 2),
+        || laws::<DELAYED, CAP, NOISE>(left, first, lines, parts / 2),
+        || laws::<DELAYED, CAP, NOISE>(right, 0, rest, parts - parts / 2),
     );
 }
 
-/// What the headways read: every vehicle's new position and speed.
+/// What every chunk's updates read: the accelerations, the leaders'
+/// lengths, the road's size, step and new time, and the first vehicle the
+/// step drives (1 on a straight road, whose head has moved).
 #[derive(Clone, Copy)]
-struct Sense<'s> {
-    x: &'s [f64],
-    v: &'s [f64],
+struct Road<'s> {
+    a: &'s [f64],
     leader_len: &'s [f64],
+    n: usize,
+    dt: f64,
     t: f64,
+    first: usize,
 }
 
-/// The vehicles `base..` whose headways a part writes.
+/// The vehicles `base..` a part updates.
 struct Chunk<'c> {
+    x: &'c mut [f64],
+    v: &'c mut [f64],
     h: &'c mut [f64],
     dv: &'c mut [f64],
     was: &'c mut [bool],
@@ -137,12 +145,16 @@ struct Chunk<'c> {
 
 impl Chunk<'_> {
     fn split(self, mid: usize) -> (Self, Self) {
+        let (x0, x1) = self.x.split_at_mut(mid);
+        let (v0, v1) = self.v.split_at_mut(mid);
         let (h0, h1) = self.h.split_at_mut(mid);
         let (dv0, dv1) = self.dv.split_at_mut(mid);
         let (w0, w1) = self.was.split_at_mut(mid);
         let (r0, r1) = halves(self.row, mid);
         let (s0, s1) = halves(self.stopped, mid);
         let left = Chunk {
+            x: x0,
+            v: v0,
             h: h0,
             dv: dv0,
             was: w0,
@@ -152,6 +164,8 @@ impl Chunk<'_> {
             base: self.base,
         };
         let right = Chunk {
+            x: x1,
+            v: v1,
             h: h1,
             dv: dv1,
             was: w1,
@@ -175,59 +189,92 @@ fn halves<T>(s: Option<&mut [T]>, mid: usize) -> (Option<&mut [T]>, Option<&mut 
     }
 }
 
-impl Sense<'_> {
-    /// Headways, speed differences, collisions (in vehicle order), delay
-    /// entries and, if watched, measures of the chunk's vehicles with a
-    /// leader before them.
-    fn headways(self, chunk: Chunk<'_>, parts: usize) -> (Vec<Collision>, Totals) {
+impl Road<'_> {
+    /// The chunk's updates with their headways, collisions (in vehicle
+    /// order), delay entries and, if watched, measures: in halves on
+    /// rayon's pool, the second half's first vehicle sensed once both are
+    /// done; one part by [`updates_from`], its first vehicle's headway left
+    /// to the caller (vehicle 0's to the ring's seam).
+    fn updates<const BALLISTIC: bool>(
+        self,
+        mut chunk: Chunk<'_>,
+        parts: usize,
+    ) -> (Vec<Collision>, Totals) {
         if parts > 1 {
-            let mid = chunk.h.len() * (parts / 2) / parts;
-            let (left, right) = chunk.split(mid);
-            let ((mut a, ta), (b, tb)) = rayon::join(
-                || self.headways(left, parts / 2),
-                || self.headways(right, parts - parts / 2),
+            let mid = chunk.x.len() * (parts / 2) / parts;
+            let (left, right) = chunk.reborrow().split(mid);
+            let ((mut hits, ta), (more, tb)) = rayon::join(
+                || self.updates::<BALLISTIC>(left, parts / 2),
+                || self.updates::<BALLISTIC>(right, parts - parts / 2),
             );
-            a.extend(b);
-            return (a, ta.join(tb));
+            let seen = self.sense_at(&mut chunk, mid, &mut hits);
+            hits.extend(more);
+            return (hits, ta.join(tb).join(seen));
         }
-        let Chunk {
-            h,
-            dv,
-            was,
-            mut row,
-            stream,
-            mut stopped,
-            base,
-        } = chunk;
-        let (x, v, n) = (self.x, self.v, self.x.len());
+        let base = chunk.base;
+        let span = base..base + chunk.x.len();
+        let a = &self.a[span.clone()];
+        if base > 0 || self.first == 0 {
+            update_at::<BALLISTIC>([&mut *chunk.x, &mut *chunk.v], a, self.dt, 0);
+        }
         let mut hits = Vec::new();
         let out = update4::Sensed {
-            h: &mut *h,
-            dv: &mut *dv,
-            leader_len: &self.leader_len[base..],
-            in_collision: &mut *was,
+            h: chunk.h,
+            dv: chunk.dv,
+            leader_len: &self.leader_len[span],
+            in_collision: chunk.was,
             collisions: &mut hits,
-            rows: row.as_deref_mut(),
-            stream,
-            stopped: stopped.as_deref_mut(),
+            rows: chunk.row,
+            stream: chunk.stream,
+            stopped: chunk.stopped,
             base,
-            n,
+            n: self.n,
             t_new: self.t,
         };
-        let (from, mut seen) = update4::headways([x, v], out, usize::from(base == 0));
-        for j in from..h.len() {
-            let i = base + j;
-            let (hi, dvi) = sense(x, v, i);
-            h[j] = hi;
-            dv[j] = dvi;
-            check_collision(self.leader_len[i], &mut was[j], &mut hits, n, i, hi, self.t);
-            if let Some(row) = row.as_deref_mut() {
-                row[j] = [hi, v[i], dvi];
-            }
-            if let Some(stopped) = stopped.as_deref_mut() {
-                seen.add([v[i], hi, dvi, self.leader_len[i]], &mut stopped[j]);
-            }
-        }
+        let seen = updates_from::<BALLISTIC, true>([chunk.x, chunk.v], a, self.dt, out);
         (hits, seen)
+    }
+
+    /// The headway of the chunk's vehicle `j`, whose leader `j - 1` is
+    /// updated, its collision check (into `hits`), delay entry and
+    /// measures, if watched.
+    fn sense_at(self, c: &mut Chunk<'_>, j: usize, hits: &mut Vec<Collision>) -> Totals {
+        let i = c.base + j;
+        let (hj, dvj) = sense(c.x, c.v, j);
+        (c.h[j], c.dv[j]) = (hj, dvj);
+        check_collision(
+            self.leader_len[i],
+            &mut c.was[j],
+            hits,
+            self.n,
+            i,
+            hj,
+            self.t,
+        );
+        if let Some(row) = c.row.as_deref_mut() {
+            row[j] = [hj, c.v[j], dvj];
+        }
+        let mut seen = Totals::NONE;
+        if let Some(stopped) = c.stopped.as_deref_mut() {
+            seen.add([c.v[j], hj, dvj, self.leader_len[i]], &mut stopped[j]);
+        }
+        seen
+    }
+}
+
+impl Chunk<'_> {
+    /// The same slices, borrowed for a shorter while.
+    fn reborrow(&mut self) -> Chunk<'_> {
+        Chunk {
+            x: &mut *self.x,
+            v: &mut *self.v,
+            h: &mut *self.h,
+            dv: &mut *self.dv,
+            was: &mut *self.was,
+            row: self.row.as_deref_mut(),
+            stream: self.stream,
+            stopped: self.stopped.as_deref_mut(),
+            base: self.base,
+        }
     }
 }

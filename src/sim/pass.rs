@@ -4,7 +4,7 @@
 
 use super::driver::capped;
 use super::external::External;
-use super::extremes::Watch;
+use super::extremes::{Totals, Watch};
 use super::history::Lines;
 use super::road::{self, check_collision};
 use super::{integrate, lanes, update4, Collision, Delay, History, UpdateRule};
@@ -263,12 +263,6 @@ impl<'a> Pass<'a> {
         )
     }
 
-    /// Update of vehicle `i` with the acceleration already in `a[i]`.
-    #[inline(always)]
-    pub(super) fn update<const BALLISTIC: bool>(&mut self, i: usize) {
-        update_at::<BALLISTIC>([&mut *self.x, &mut *self.v], self.a, self.dt, i)
-    }
-
     /// Two passes: every law first (independent iterations, so the
     /// processor overlaps their exponentials; with `CAP`, then every cap,
     /// `Pass::accels`), then every update, with
@@ -286,7 +280,7 @@ impl<'a> Pass<'a> {
     >(
         &mut self,
         first: usize,
-        mut hist: Option<&mut History>,
+        hist: Option<&mut History>,
         hits: Hits<'_>,
         between: impl FnOnce(lanes::ViewIn<'_>),
     ) {
@@ -313,69 +307,104 @@ impl<'a> Pass<'a> {
         // whatever the compiler knows of the pass
         let (x, v, a) = (&mut self.x[..n], &mut self.v[..n], &self.a[..n]);
         let (h, dv, ll) = (&mut self.h[..n], &mut self.dv[..n], &self.leader_len[..n]);
-        let in_collision = &mut hits.in_collision[..n];
         let mut watch = if WATCHED { hits.watch } else { None };
         if first == 0 {
             update_at::<BALLISTIC>([x, v], a, self.dt, 0);
         }
-        let mut from = 1;
-        if n > 1 {
-            let stream = hist.as_deref().is_some_and(History::streams);
-            let rows = hist
-                .as_deref_mut()
-                .filter(|_| DELAYED)
-                .map(|hs| hs.row_mut(slot));
-            let out = update4::Sensed {
-                h: &mut *h,
-                dv: &mut *dv,
-                leader_len: ll,
-                in_collision: &mut *in_collision,
-                collisions: &mut *hits.collisions,
-                rows,
-                stream,
-                stopped: watch.as_mut().map(|w| &mut *w.stopped),
-                base: 0,
-                n,
-                t_new: hits.t_new,
-            };
-            let u = update4::Updates {
-                x: &mut *x,
-                v: &mut *v,
-                a,
-                out,
-                dt: self.dt,
-            };
-            let seen;
-            (from, seen) = update4::updates::<BALLISTIC, WATCHED>(u, 1);
-            if let Some(w) = watch.as_mut() {
-                *w.seen = w.seen.join(seen);
-            }
-        }
-        for i in from..n {
-            update_at::<BALLISTIC>([x, v], a, self.dt, i);
-            let (hi, dvi) = road::sense(x, v, i);
-            // read before the collision check's call, which may push
-            let vi = v[i];
-            h[i] = hi;
-            dv[i] = dvi;
-            let was = &mut in_collision[i];
-            check_collision(ll[i], was, hits.collisions, n, i, hi, hits.t_new);
-            if DELAYED {
-                if let Some(hs) = hist.as_deref_mut() {
-                    hs.write(slot, i, hi, vi, dvi);
-                }
-            }
-            if let Some(w) = watch.as_mut() {
-                w.add(i, [vi, hi, dvi, ll[i]]);
-            }
+        let stream = hist.as_deref().is_some_and(History::streams);
+        let out = update4::Sensed {
+            h,
+            dv,
+            leader_len: ll,
+            in_collision: &mut hits.in_collision[..n],
+            collisions: &mut *hits.collisions,
+            rows: hist.filter(|_| DELAYED).map(|hs| hs.row_mut(slot)),
+            stream,
+            stopped: watch.as_mut().map(|w| &mut *w.stopped),
+            base: 0,
+            n,
+            t_new: hits.t_new,
+        };
+        let seen = updates_from::<BALLISTIC, WATCHED>([x, v], a, self.dt, out);
+        if let Some(w) = watch {
+            *w.seen = w.seen.join(seen);
         }
     }
+}
+
+/// The updates of `out`'s vehicles from its index 1 on, index 0 already
+/// updated (a chunk's first vehicle, whose leader may not be), each with
+/// its new headway, speed difference, collision check, delay-line entry
+/// and, if `out.stopped`, measures: four at a time, then one by one. The
+/// update pass of a one-thread step, and of each chunk of a threaded one
+/// (sim/parallel.rs). Returns what the vehicles add to the measures.
+#[inline(always)]
+pub(super) fn updates_from<const BALLISTIC: bool, const WATCHED: bool>(
+    [x, v]: [&mut [f64]; 2],
+    a: &[f64],
+    dt: f64,
+    mut out: update4::Sensed<'_>,
+) -> Totals {
+    let n = x.len();
+    if n < 2 {
+        return Totals::NONE;
+    }
+    let u = update4::Updates {
+        x: &mut *x,
+        v: &mut *v,
+        a,
+        out: out.reborrow(),
+        dt,
+    };
+    let (from, mut seen) = update4::updates::<BALLISTIC, WATCHED>(u, 1);
+    let update4::Sensed {
+        h,
+        dv,
+        leader_len: ll,
+        in_collision,
+        collisions,
+        mut rows,
+        mut stopped,
+        base,
+        n: road_n,
+        t_new,
+        ..
+    } = out;
+    for j in from..n {
+        update_at::<BALLISTIC>([x, v], a, dt, j);
+        let (hj, dvj) = road::sense(x, v, j);
+        // read before the collision check's call, which may push
+        let vj = v[j];
+        h[j] = hj;
+        dv[j] = dvj;
+        check_collision(
+            ll[j],
+            &mut in_collision[j],
+            collisions,
+            road_n,
+            base + j,
+            hj,
+            t_new,
+        );
+        if let Some(rows) = rows.as_deref_mut() {
+            rows[j] = [hj, vj, dvj];
+        }
+        if let Some(stopped) = stopped.as_deref_mut().filter(|_| WATCHED) {
+            seen.add([vj, hj, dvj, ll[j]], &mut stopped[j]);
+        }
+    }
+    seen
 }
 
 /// Vehicle `i`'s new position and speed in `[x, v]` from its acceleration
 /// `a[i]`, by the update rule (sim/integrate.rs).
 #[inline(always)]
-fn update_at<const BALLISTIC: bool>([x, v]: [&mut [f64]; 2], a: &[f64], dt: f64, i: usize) {
+pub(super) fn update_at<const BALLISTIC: bool>(
+    [x, v]: [&mut [f64]; 2],
+    a: &[f64],
+    dt: f64,
+    i: usize,
+) {
     let v1 = v[i] + a[i] * dt;
     (x[i], v[i]) = if BALLISTIC {
         integrate::ballistic_to(x[i], v[i], a[i], v1, dt)

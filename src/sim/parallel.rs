@@ -36,7 +36,8 @@ pub(super) fn run<'a>(
         parts: threads,
     };
     dispatch(delayed, rule, flags, laws);
-    let stream = hist.as_deref().is_some_and(History::streams);
+    // a watched step keeps plain stores (sim/stream.rs)
+    let stream = hits.watch.is_none() && hist.as_deref().is_some_and(History::streams);
     let row = hist.map(|hs| {
         let slot = hs.next_slot();
         hs.row_mut(slot)

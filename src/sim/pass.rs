@@ -311,7 +311,8 @@ impl<'a> Pass<'a> {
         if first == 0 {
             update_at::<BALLISTIC>([x, v], a, self.dt, 0);
         }
-        let stream = hist.as_deref().is_some_and(History::streams);
+        // a watched step keeps plain stores (sim/stream.rs)
+        let stream = !WATCHED && hist.as_deref().is_some_and(History::streams);
         let out = update4::Sensed {
             h,
             dv,

@@ -4,11 +4,15 @@
 //! reads it back, so a plain store only adds the read of the line it
 //! writes into; a non-temporal store writes the line without reading it.
 
-/// Delay lines of at least this many bytes are written past the caches:
-/// on this project's VM (32 MiB of third-level cache) a ring of the bench
-/// ran 3-5 % faster with them at a million vehicles (96 MB of delay
-/// lines), as fast at 300,000 (29 MB) and a quarter slower at 100,000
-/// (10 MB), whose lines the caches still hold when they are read.
+/// Delay lines of at least this many bytes are written past the caches,
+/// in steps whose measures are not taken in the update pass: on this
+/// project's VM (32 MiB of third-level cache) the bench ring of a million
+/// vehicles (96 MB of delay lines) ran 2 % faster on one thread and 6 % on
+/// two, 300,000 (29 MB) as fast, and 100,000 (10 MB), whose lines the
+/// caches still hold when they are read, a quarter slower. A watched step
+/// (`extremes::Watch`) keeps plain stores: with these, `cavsim run` of a
+/// million vehicles was 7 % slower, for a reason not found
+/// (docs/architecture.md, "Delay lines past the caches").
 pub(super) const STREAM_FROM: usize = 64 << 20;
 
 /// After a pass that stored past the caches: its stores ordered before

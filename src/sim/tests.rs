@@ -1,6 +1,17 @@
 use super::*;
 use crate::model::{Fvdm, SafeSpeed};
 
+/// The FVDM drivers of Sugiyama's ring (scenarios/sugiyama_ring.toml),
+/// unstable at its density.
+pub(crate) const SUGIYAMA: Fvdm = Fvdm {
+    alpha: 1.5,
+    beta: 0.2,
+    v0: 10.0,
+    m: 0.15,
+    bf: 10.0,
+    bc: 7.0,
+};
+
 pub(crate) fn ring_of(n: usize, length: f64, law: Fvdm, tau: f64, dx: f64) -> Sim {
     let h = length / n as f64;
     let v = law.ov(h);
@@ -167,14 +178,7 @@ fn rules_and_noise_of_some_vehicles_are_those_of_all() {
 /// its lines forced onto that path against the same ring without.
 #[test]
 fn delay_lines_past_the_caches_are_the_plain_ones() {
-    let law = Fvdm {
-        alpha: 1.5,
-        beta: 0.2,
-        v0: 10.0,
-        m: 0.15,
-        bf: 10.0,
-        bc: 7.0,
-    };
+    let law = SUGIYAMA;
     for (n, threads, steps) in [(61, 1, 3000), (20_001, 2, 60)] {
         let length = 230.0 / 22.0 * n as f64;
         let mut plain = ring_of(n, length, law, 0.25, 0.5);

@@ -4,6 +4,7 @@
 
 use super::extremes::Totals;
 use super::metrics::Observer;
+use super::tests::SUGIYAMA;
 use super::{Sim, Topology};
 
 /// Step `make()` twice over: measured by a pass after each step
@@ -51,15 +52,6 @@ fn watched_as_scanned(
     assert_eq!(a.x, b.x);
     oa.extremes().run
 }
-
-const SUGIYAMA: crate::model::Fvdm = crate::model::Fvdm {
-    alpha: 1.5,
-    beta: 0.2,
-    v0: 10.0,
-    m: 0.15,
-    bf: 10.0,
-    bc: 7.0,
-};
 
 /// `n` delayed FVDM drivers at the Sugiyama ring's density, every
 /// fifth one starting at a third of its speed.

@@ -8,8 +8,7 @@
 
 use super::extremes::Totals;
 use super::history::Lines;
-use super::pass::{dispatch, update_at, updates_from, Hits, Pass, Variant};
-use super::road::{check_collision, sense};
+use super::pass::{dispatch, sense_at, update_at, updates_from, Hits, Pass, Variant};
 use super::{update4, Collision, History, UpdateRule};
 
 /// Fewest vehicles a threaded step splits: below, one thread is faster
@@ -212,54 +211,49 @@ impl Road<'_> {
             hits.extend(more);
             return (hits, ta.join(tb).join(seen));
         }
-        let base = chunk.base;
-        let span = base..base + chunk.x.len();
-        let a = &self.a[span.clone()];
-        if base > 0 || self.first == 0 {
+        let a = &self.a[chunk.base..chunk.base + chunk.x.len()];
+        if chunk.base > 0 || self.first == 0 {
             update_at::<BALLISTIC>([&mut *chunk.x, &mut *chunk.v], a, self.dt, 0);
         }
         let mut hits = Vec::new();
-        let out = update4::Sensed {
-            h: chunk.h,
-            dv: chunk.dv,
-            leader_len: &self.leader_len[span],
-            in_collision: chunk.was,
-            collisions: &mut hits,
-            rows: chunk.row,
-            stream: chunk.stream,
-            stopped: chunk.stopped,
-            base,
-            n: self.n,
-            t_new: self.t,
-        };
-        let seen = updates_from::<BALLISTIC, true>([chunk.x, chunk.v], a, self.dt, out);
+        let ([x, v], out) = self.sensed(chunk, &mut hits);
+        let seen = updates_from::<BALLISTIC, true>([x, v], a, self.dt, out);
         (hits, seen)
     }
 
-    /// The headway of the chunk's vehicle `j`, whose leader `j - 1` is
-    /// updated, its collision check (into `hits`), delay entry and
-    /// measures, if watched.
+    /// The chunk's vehicle `j`, whose leader `j - 1` is updated:
+    /// [`sense_at`], its collision into `hits`.
     fn sense_at(self, c: &mut Chunk<'_>, j: usize, hits: &mut Vec<Collision>) -> Totals {
-        let i = c.base + j;
-        let (hj, dvj) = sense(c.x, c.v, j);
-        (c.h[j], c.dv[j]) = (hj, dvj);
-        check_collision(
-            self.leader_len[i],
-            &mut c.was[j],
-            hits,
-            self.n,
-            i,
-            hj,
-            self.t,
-        );
-        if let Some(row) = c.row.as_deref_mut() {
-            row[j] = [hj, c.v[j], dvj];
-        }
+        let ([x, v], mut out) = self.sensed(c.reborrow(), hits);
         let mut seen = Totals::NONE;
-        if let Some(stopped) = c.stopped.as_deref_mut() {
-            seen.add([c.v[j], hj, dvj, self.leader_len[i]], &mut stopped[j]);
-        }
+        sense_at::<true>([x, v], &mut out, j, &mut seen);
         seen
+    }
+
+    /// The chunk's positions and speeds, and where its vehicles' headways,
+    /// collisions (into `hits`), delay entries and measures go.
+    fn sensed<'c>(
+        self,
+        c: Chunk<'c>,
+        hits: &'c mut Vec<Collision>,
+    ) -> ([&'c mut [f64]; 2], update4::Sensed<'c>)
+    where
+        Self: 'c,
+    {
+        let out = update4::Sensed {
+            leader_len: &self.leader_len[c.base..c.base + c.x.len()],
+            h: c.h,
+            dv: c.dv,
+            in_collision: c.was,
+            collisions: hits,
+            rows: c.row,
+            stream: c.stream,
+            stopped: c.stopped,
+            base: c.base,
+            n: self.n,
+            t_new: self.t,
+        };
+        ([c.x, c.v], out)
     }
 }
 

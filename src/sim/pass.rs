@@ -358,43 +358,41 @@ pub(super) fn updates_from<const BALLISTIC: bool, const WATCHED: bool>(
         dt,
     };
     let (from, mut seen) = update4::updates::<BALLISTIC, WATCHED>(u, 1);
-    let update4::Sensed {
-        h,
-        dv,
-        leader_len: ll,
-        in_collision,
-        collisions,
-        mut rows,
-        mut stopped,
-        base,
-        n: road_n,
-        t_new,
-        ..
-    } = out;
     for j in from..n {
         update_at::<BALLISTIC>([x, v], a, dt, j);
-        let (hj, dvj) = road::sense(x, v, j);
-        // read before the collision check's call, which may push
-        let vj = v[j];
-        h[j] = hj;
-        dv[j] = dvj;
-        check_collision(
-            ll[j],
-            &mut in_collision[j],
-            collisions,
-            road_n,
-            base + j,
-            hj,
-            t_new,
-        );
-        if let Some(rows) = rows.as_deref_mut() {
-            rows[j] = [hj, vj, dvj];
-        }
-        if let Some(stopped) = stopped.as_deref_mut().filter(|_| WATCHED) {
-            seen.add([vj, hj, dvj, ll[j]], &mut stopped[j]);
-        }
+        sense_at::<WATCHED>([x, v], &mut out, j, &mut seen);
     }
     seen
+}
+
+/// Vehicle `j` of `out`, its leader `j - 1` updated: its new headway and
+/// speed difference, collision check, delay-line entry and, with `WATCHED`
+/// and `out.stopped`, what it adds to the measures `seen`.
+#[inline(always)]
+pub(super) fn sense_at<const WATCHED: bool>(
+    [x, v]: [&[f64]; 2],
+    out: &mut update4::Sensed<'_>,
+    j: usize,
+    seen: &mut Totals,
+) {
+    let (hj, dvj) = road::sense(x, v, j);
+    (out.h[j], out.dv[j]) = (hj, dvj);
+    let (ll, i) = (out.leader_len[j], out.base + j);
+    check_collision(
+        ll,
+        &mut out.in_collision[j],
+        out.collisions,
+        out.n,
+        i,
+        hj,
+        out.t_new,
+    );
+    if let Some(rows) = out.rows.as_deref_mut() {
+        rows[j] = [hj, v[j], dvj];
+    }
+    if let Some(stopped) = out.stopped.as_deref_mut().filter(|_| WATCHED) {
+        seen.add([v[j], hj, dvj, ll], &mut stopped[j]);
+    }
 }
 
 /// Vehicle `i`'s new position and speed in `[x, v]` from its acceleration

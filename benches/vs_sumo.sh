@@ -3,8 +3,12 @@
 # scenarios/idm_ring.toml (SUMO's IDM, 3,000 steps of 0.1 s) scaled to N
 # vehicles at the same density, run by `cavsim run` (trajectories and plots
 # off, every measure on) and by SUMO on the files `cavsim sumo export`
-# writes (no outputs). Each is pinned to one core, the median of REPEATS
-# runs is printed, and the table goes to OUT (default results/vs_sumo.md).
+# writes (no outputs). Each run is timed from its start to its exit by a
+# timer pinned to the last core, which its child inherits, so no `taskset`
+# or `date` process falls inside the interval; the median of REPEATS runs is
+# printed, and the table goes to OUT (default results/vs_sumo.md). cavsim's
+# summary goes to a folder in memory (/dev/shm) where there is one: SUMO
+# writes no file, and a disk's sync (about 1 ms here) is not the simulator's.
 #   benches/vs_sumo.sh [SIZES] [REPEATS] [OUT]
 # e.g. benches/vs_sumo.sh "22 200 2000 20000" 3
 set -euo pipefail
@@ -22,14 +26,31 @@ export SUMO_HOME=${SUMO_HOME:-$(dirname "$(dirname "$sumo")")}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-# median wall time (s) of running "$@" $repeats times on core 1
+# memory for cavsim's outputs, else the work folder
+runs=$work
+if [ -d /dev/shm ] && [ -w /dev/shm ]; then
+    runs=$(mktemp -d /dev/shm/vs_sumo.XXXXXX)
+    trap 'rm -rf "$work" "$runs"' EXIT
+fi
+
+# median wall time (s) of running "$@" $repeats times, each a whole process
 median() {
-    for _ in $(seq "$repeats"); do
-        t0=$(date +%s.%N)
-        taskset -c 1 "$@" >/dev/null 2>"$work/err" || { cat "$work/err" >&2; exit 1; }
-        t1=$(date +%s.%N)
-        python3 -c "print(f'{$t1 - $t0:.4f}')"
-    done | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'
+    python3 - "$repeats" "$work/err" "$@" <<'EOF'
+import os, subprocess, sys, time
+os.sched_setaffinity(0, {max(os.sched_getaffinity(0))})
+repeats, err, cmd = int(sys.argv[1]), sys.argv[2], sys.argv[3:]
+times = []
+for _ in range(repeats):
+    with open(err, "w") as e:
+        t0 = time.perf_counter()
+        code = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=e).returncode
+        times.append(time.perf_counter() - t0)
+    if code != 0:
+        sys.stderr.write(open(err).read())
+        sys.exit(1)
+times.sort()
+print(f"{times[(repeats - 1) // 2]:.5f}")
+EOF
 }
 
 {
@@ -44,7 +65,7 @@ for n in $sizes; do
     printf 'trajectories = false\nplots = false\n' >>"$sc"
     "$cavsim" sumo export "$sc" --out "$work/sumo_$n" >/dev/null
     cfg=$(ls "$work/sumo_$n"/*.sumocfg)
-    c=$(median "$cavsim" run "$sc" --out "$work/run_$n")
+    c=$(median "$cavsim" run "$sc" --out "$runs/run_$n")
     s=$(median "$sumo" -c "$cfg" --no-warnings true --duration-log.statistics false)
     ratio=$(python3 -c "print(f'{$s / $c:.0f}x')")
     echo "| $n | $c | $s | $ratio |" | tee -a "$work/table"
@@ -52,7 +73,7 @@ done
 {
     echo "Measured by \`benches/vs_sumo.sh \"$sizes\" $repeats\` on $(date -u +%Y-%m-%d), $(nproc) cores,"
     echo "load average $(cut -d' ' -f1-3 /proc/loadavg) before the last run; medians of $repeats whole processes,"
-    echo "each pinned to one core."
+    echo "each pinned to one core by its timer; cavsim's summary written to $([ "$runs" = "$work" ] && echo "the disk" || echo "/dev/shm")."
     echo
     cat "$work/table"
 } >"$out"

@@ -61,6 +61,9 @@ pub fn drive<E>(
     obs.every_step(&sim.state());
     obs.sample(&sim.state());
     each(sim, 0, true)?;
+    // steps to the next sample, counted down: a 64-bit remainder every step
+    // cost a 22-car run with its measures 2-3 %
+    let mut to_sample = every;
     for k in 1..=total {
         // a large road's per-step measures taken in the step's update pass
         match obs.watch(sim.next_t()) {
@@ -73,10 +76,11 @@ pub fn drive<E>(
                 obs.every_step(&sim.state());
             }
         }
-        let state = sim.state();
-        let sampled = k % every == 0;
+        to_sample -= 1;
+        let sampled = to_sample == 0;
         if sampled {
-            obs.sample(&state);
+            to_sample = every;
+            obs.sample(&sim.state());
         }
         each(sim, k, sampled)?;
     }
@@ -88,6 +92,7 @@ pub fn drive<E>(
 pub fn run(sim: &mut Sim, s: &RunSettings, progress: &mut dyn FnMut(f64)) -> (Summary, Trajectory) {
     let total = (s.duration / sim.dt).round() as u64;
     let tick = (total / 100).max(1);
+    let mut to_tick = tick;
     let mut obs = Observer::new(&sim.state(), s.warmup);
     obs.set_threads(sim.threads());
     let mut traj = Trajectory::default();
@@ -99,8 +104,12 @@ pub fn run(sim: &mut Sim, s: &RunSettings, progress: &mut dyn FnMut(f64)) -> (Su
             if sampled && s.record {
                 traj.record(sim);
             }
-            if k > 0 && k % tick == 0 {
-                progress(k as f64 / total as f64);
+            if k > 0 {
+                to_tick -= 1;
+                if to_tick == 0 {
+                    to_tick = tick;
+                    progress(k as f64 / total as f64);
+                }
             }
             Ok(())
         },

@@ -172,10 +172,6 @@ impl Extremes {
         }
     }
 
-    pub(super) fn vehicles(&self) -> usize {
-        self.stopped.len()
-    }
-
     /// Each vehicle's stopped flag of the last state observed.
     #[cfg(test)]
     pub(super) fn stopped(&self) -> &[bool] {

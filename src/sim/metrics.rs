@@ -10,13 +10,6 @@ use serde::Serialize;
 /// wave whose speed is then estimated (m/s).
 pub const JAM_SPEED_STD: f64 = 0.5;
 
-/// Fewest vehicles whose per-step measures the engine takes in its update
-/// pass (`Observer::watch`): past the caches, the measures' own pass reads
-/// 33 bytes a vehicle from memory again (the I-80-sized rings of a sweep
-/// were 6 % slower with the measures in the update pass; 10^6 vehicles
-/// 8 % faster; results/bench.md).
-pub const WATCHED_FROM: usize = 4096;
-
 /// What `summary.json` reports about a run (README, "Outputs").
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Summary {
@@ -157,20 +150,12 @@ impl Observer {
     }
 
     /// Where the engine's step to `t_new` puts the new state's per-vehicle
-    /// measures, if that state is observed and the road has at least
-    /// [`WATCHED_FROM`] vehicles; [`Observer::watched`] then adds the state.
-    /// Equal to [`Observer::every_step`] after the step, with the measures
-    /// taken in the step's update pass instead of a pass of their own
-    /// (`run::drive`).
+    /// measures, if that state is observed; [`Observer::watched`] then adds
+    /// the state. Equal to [`Observer::every_step`] after the step, with the
+    /// measures taken in the step's update pass instead of a pass of their
+    /// own (`run::drive`; docs/architecture.md, "Measures in the update
+    /// pass").
     pub(super) fn watch(&mut self, t_new: f64) -> Option<Watch<'_>> {
-        if self.extremes.vehicles() < WATCHED_FROM {
-            return None;
-        }
-        self.watch_any(t_new)
-    }
-
-    /// [`Observer::watch`] whatever the road's size.
-    pub(super) fn watch_any(&mut self, t_new: f64) -> Option<Watch<'_>> {
         (t_new >= self.warmup - 1e-9).then(|| self.extremes.watch())
     }
 

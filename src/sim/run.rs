@@ -65,7 +65,7 @@ pub fn drive<E>(
     // cost a 22-car run with its measures 2-3 %
     let mut to_sample = every;
     for k in 1..=total {
-        // a large road's per-step measures taken in the step's update pass
+        // the per-step measures taken in the step's update pass
         match obs.watch(sim.next_t()) {
             Some(watch) => {
                 sim.step_watched(watch);

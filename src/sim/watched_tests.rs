@@ -33,7 +33,7 @@ fn watched_as_scanned(
         for k in 0..steps {
             a.step();
             oa.every_step(&a.state());
-            match ob.watch_any(b.next_t()) {
+            match ob.watch(b.next_t()) {
                 Some(w) => {
                     b.step_watched(w);
                     ob.watched(&b.state());

@@ -17,7 +17,7 @@ fn main() {
     }
     // the `cavsim` binary at a fixed address: the loader then applies no
     // relocations to it, 0.15-0.35 ms of every short run (README, "Speed",
-    // start-up), for the main program's address randomisation
+    // "Against SUMO"), for the main program's address randomisation
     if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
         println!("cargo::rustc-link-arg-bins=-no-pie");
     }

@@ -139,7 +139,10 @@ impl Observer {
         self.threads = threads.max(1);
     }
 
-    /// Called after every step: extremes, stops and time to collision.
+    /// A state's extremes, stops and time to collision, in a pass of their
+    /// own: the initial state, and states not stepped under a watch (SUMO's
+    /// records, `sumo::records`; a step given [`Observer::watch`]'s watch
+    /// takes them in its update pass).
     pub fn every_step(&mut self, sim: &State<'_>) {
         if !self.active(sim) {
             return;

@@ -65,16 +65,14 @@ pub fn drive<E>(
     // cost a 22-car run with its measures 2-3 %
     let mut to_sample = every;
     for k in 1..=total {
-        // the per-step measures taken in the step's update pass
+        // the per-step measures taken in the step's update pass; no watch
+        // in the warm-up, which is not observed
         match obs.watch(sim.next_t()) {
             Some(watch) => {
                 sim.step_watched(watch);
                 obs.watched(&sim.state());
             }
-            None => {
-                sim.step();
-                obs.every_step(&sim.state());
-            }
+            None => sim.step(),
         }
         to_sample -= 1;
         let sampled = to_sample == 0;

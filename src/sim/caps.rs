@@ -2,10 +2,10 @@
 //! capped by its rule and bounded, four at a time (model/safety4.rs), after
 //! the law pass (docs/architecture.md, "The cap pass").
 
-use super::bound;
 use super::history::Lines;
 use super::laws::four;
 use super::pass::Pass;
+use super::{bound, bound4, inside4};
 use crate::model::four;
 use crate::model::safety4::{self, Cap4, Rules4};
 use crate::model::SafeSpeed;
@@ -57,15 +57,26 @@ impl Pass<'_> {
     /// leader length and bounds: the same bits as each vehicle's own.
     #[inline(always)]
     fn caps_of_run(&mut self, p: usize, end: usize) {
-        // a copy, so that the stores to `a` leave its constants in registers
+        // copies and slices of their own, so that the stores to `a` leave
+        // the constants and the arrays' addresses in registers and the loop
+        // needs no bounds check
         let rule = self.safety[p];
         let ll = [self.leader_len[p]; 4];
-        let mut i = p;
-        while i < end {
-            let acc = self.cap4(&rule, i, ll);
-            let a = self.bound_group::<true>(i, p, acc);
-            self.a[i..i + 4].copy_from_slice(&a);
-            i += 4;
+        let (lo, hi) = ([self.a_lo[p]; 4], [self.a_hi[p]; 4]);
+        let dt = self.dt;
+        let (h, v, dv) = (&self.h[p..end], &self.v[p..end], &self.dv[p..end]);
+        let groups = self.a[p..end].chunks_exact_mut(4).zip(h.chunks_exact(4));
+        for ((a, h), (v, dv)) in groups.zip(v.chunks_exact(4).zip(dv.chunks_exact(4))) {
+            let x = cap_inputs(a, [h, v, dv], ll);
+            let acc = safety4::cap4(&rule, &x, dt);
+            // `bound`'s first case in every lane, one mask for the four,
+            // which rarely fails (as `Pass::bound_group` for one driver)
+            let acc = if inside4(acc, lo, hi) {
+                acc
+            } else {
+                bound4(acc, lo, hi)
+            };
+            a.copy_from_slice(&acc);
         }
     }
 
@@ -76,19 +87,28 @@ impl Pass<'_> {
         safety4::cap4(rules, &self.cap_inputs(i, ll), self.dt)
     }
 
-    /// The cap's inputs of vehicles `i..i + 4`: their raw laws in `a` and
-    /// the present gaps, speeds and leader speeds, behind leaders of lengths
-    /// `ll`. The rules judge the present `h`, `v` and `dv`, which the laws
-    /// run before any update leave as they are (docs/safety.md, "What the
-    /// rule sees").
+    /// The cap's inputs of vehicles `i..i + 4` behind leaders of lengths
+    /// `ll` ([`cap_inputs`]).
     #[inline(always)]
     fn cap_inputs(&self, i: usize, ll: [f64; 4]) -> Cap4 {
-        let (h, v, dv) = (four(self.h, i), four(self.v, i), four(self.dv, i));
-        Cap4 {
-            a: four(self.a, i),
-            s: std::array::from_fn(|k| h[k] - ll[k]),
-            v,
-            vl: std::array::from_fn(|k| v[k] + dv[k]),
-        }
+        let (h, v, dv) = (&self.h[i..i + 4], &self.v[i..i + 4], &self.dv[i..i + 4]);
+        cap_inputs(&self.a[i..i + 4], [h, v, dv], ll)
+    }
+}
+
+/// The cap's inputs of four vehicles: their raw laws `a` and the present
+/// gaps, speeds and leader speeds from `[h, v, dv]`, behind leaders of
+/// lengths `ll`. The rules judge the present `h`, `v` and `dv`, which the
+/// laws run before any update leave as they are (docs/safety.md, "What the
+/// rule sees").
+#[inline(always)]
+fn cap_inputs(a: &[f64], [h, v, dv]: [&[f64]; 3], ll: [f64; 4]) -> Cap4 {
+    let four = |x: &[f64]| -> [f64; 4] { x.try_into().expect("four") };
+    let (h, v, dv) = (four(h), four(v), four(dv));
+    Cap4 {
+        a: four(a),
+        s: std::array::from_fn(|k| h[k] - ll[k]),
+        v,
+        vl: std::array::from_fn(|k| v[k] + dv[k]),
     }
 }

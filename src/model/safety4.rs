@@ -61,12 +61,36 @@ impl<'a> Rules4<'a> for &'a SafeSpeed {
 /// [`SafeSpeed::cap`] of four vehicles, lane `k` with rule `rules.lane(k)`.
 #[inline(always)]
 pub fn cap4<'a>(rules: impl Rules4<'a>, x: &Cap4, dt: f64) -> [f64; 4] {
+    cap4_unless(rules, x, dt, |allowed| allowed == 0b1111).unwrap_or(x.a)
+}
+
+/// [`cap4`], or `None` where `stands(allowed)` says the four laws stand as
+/// they are, given the lanes whose law the rule allows (bit `k` for lane
+/// `k`): no root is taken then. A caller that also bounds the laws can
+/// thus skip a group the rule allows inside its bounds in one test.
+#[inline(always)]
+pub fn cap4_unless<'a>(
+    rules: impl Rules4<'a>,
+    x: &Cap4,
+    dt: f64,
+    stands: impl FnOnce(u32) -> bool,
+) -> Option<[f64; 4]> {
     if cfg!(lanes4) {
         // SAFETY: `avx` is compiled with the features its instructions need
         // wherever cfg `lanes4` is set
-        return unsafe { avx::cap4(rules, x, dt) };
+        return unsafe { avx::cap4_unless(rules, x, dt, stands) };
     }
-    std::array::from_fn(|k| rules.lane(k).cap(x.a[k], x.s[k], x.v[k], x.vl[k], dt))
+    let allows = |k: usize| {
+        rules
+            .lane(k)
+            .allows(x.v[k] + x.a[k] * dt, x.s[k], x.v[k], x.vl[k])
+    };
+    if stands((0..4).map(|k| u32::from(allows(k)) << k).sum()) {
+        return None;
+    }
+    Some(std::array::from_fn(|k| {
+        rules.lane(k).cap(x.a[k], x.s[k], x.v[k], x.vl[k], dt)
+    }))
 }
 
 /// Without AVX2 and FMA: never called (cfg `lanes4` is not set).
@@ -74,7 +98,12 @@ pub fn cap4<'a>(rules: impl Rules4<'a>, x: &Cap4, dt: f64) -> [f64; 4] {
 mod avx {
     use super::{Cap4, Rules4};
 
-    pub(super) unsafe fn cap4<'a>(_: impl Rules4<'a>, _: &Cap4, _: f64) -> [f64; 4] {
+    pub(super) unsafe fn cap4_unless<'a>(
+        _: impl Rules4<'a>,
+        _: &Cap4,
+        _: f64,
+        _: impl FnOnce(u32) -> bool,
+    ) -> Option<[f64; 4]> {
         unreachable!("the four-lane cap without AVX2")
     }
 }
@@ -133,7 +162,12 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn cap4<'a>(rules: impl Rules4<'a>, x: &Cap4, dt: f64) -> [f64; 4] {
+    pub(super) unsafe fn cap4_unless<'a>(
+        rules: impl Rules4<'a>,
+        x: &Cap4,
+        dt: f64,
+        stands: impl FnOnce(u32) -> bool,
+    ) -> Option<[f64; 4]> {
         let load = |a: &[f64; 4]| _mm256_loadu_pd(a.as_ptr());
         let (a, s, v, vl) = (load(&x.a), load(&x.s), load(&x.v), load(&x.vl));
         let dt = _mm256_set1_pd(dt);
@@ -153,8 +187,8 @@ mod avx {
             r,
         );
         // in uniform flow the rule allows every lane: no root to take
-        if _mm256_movemask_pd(allows) == 0b1111 {
-            return x.a;
+        if stands(_mm256_movemask_pd(allows) as u32) {
+            return None;
         }
         // speed: b (sqrt(k2 k2 + 2 r / b) - k2), 0 where r <= 0
         let root = _mm256_sqrt_pd(_mm256_add_pd(
@@ -175,7 +209,7 @@ mod avx {
         let capped = _mm256_blendv_pd(min, a, allows);
         let mut out = [0.0; 4];
         _mm256_storeu_pd(out.as_mut_ptr(), capped);
-        out
+        Some(out)
     }
 }
 

@@ -41,17 +41,25 @@ pub(crate) fn bound4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> [f64; 4] {
 /// where the lanes' flags packed into a byte took twelve instructions.
 #[inline(always)]
 pub(crate) fn inside4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> bool {
+    inside_lanes4(a, lo, hi) == 0b1111
+}
+
+/// The lanes within their bounds (bit `k` for lane `k`; [`inside4`]).
+#[inline(always)]
+pub(crate) fn inside_lanes4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> u32 {
     if cfg!(lanes4) {
         // SAFETY: as in `bound4`
-        return unsafe { avx::inside4(a, lo, hi) };
+        return unsafe { avx::inside_lanes4(a, lo, hi) };
     }
-    (0..4).all(|k| a[k] >= lo[k] && a[k] <= hi[k])
+    (0..4)
+        .map(|k| u32::from(a[k] >= lo[k] && a[k] <= hi[k]) << k)
+        .sum()
 }
 
 /// Without AVX2: never called (cfg `lanes4` is not set).
 #[cfg(not(lanes4))]
 mod avx {
-    pub(super) unsafe fn inside4(_: [f64; 4], _: [f64; 4], _: [f64; 4]) -> bool {
+    pub(super) unsafe fn inside_lanes4(_: [f64; 4], _: [f64; 4], _: [f64; 4]) -> u32 {
         unreachable!("the four-lane bound without AVX2")
     }
 
@@ -75,9 +83,9 @@ mod avx {
     }
 
     #[inline(always)]
-    pub(super) unsafe fn inside4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> bool {
+    pub(super) unsafe fn inside_lanes4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> u32 {
         let load = |x: &[f64; 4]| _mm256_loadu_pd(x.as_ptr());
-        _mm256_movemask_pd(inside(load(&a), load(&lo), load(&hi))) == 0b1111
+        _mm256_movemask_pd(inside(load(&a), load(&lo), load(&hi))) as u32
     }
 
     #[inline(always)]

@@ -5,7 +5,7 @@
 use super::history::Lines;
 use super::laws::four;
 use super::pass::Pass;
-use super::{bound, bound4, inside4};
+use super::{bound, bound4, inside4, inside_lanes4};
 use crate::model::four;
 use crate::model::safety4::{self, Cap4, Rules4};
 use crate::model::SafeSpeed;
@@ -68,9 +68,14 @@ impl Pass<'_> {
         let groups = self.a[p..end].chunks_exact_mut(4).zip(h.chunks_exact(4));
         for ((a, h), (v, dv)) in groups.zip(v.chunks_exact(4).zip(dv.chunks_exact(4))) {
             let x = cap_inputs(a, [h, v, dv], ll);
-            let acc = safety4::cap4(&rule, &x, dt);
-            // `bound`'s first case in every lane, one mask for the four,
-            // which rarely fails (as `Pass::bound_group` for one driver)
+            // one test for the group the rule allows inside its bounds
+            // (`bound`'s first case), whose laws stand as they are
+            let stands = |allowed| allowed & inside_lanes4(x.a, lo, hi) == 0b1111;
+            let Some(acc) = safety4::cap4_unless(&rule, &x, dt, stands) else {
+                continue;
+            };
+            // as `Pass::bound_group` for one driver: one mask for the four,
+            // which rarely fails
             let acc = if inside4(acc, lo, hi) {
                 acc
             } else {

@@ -36,6 +36,18 @@ pub(crate) fn bound4(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> [f64; 4] {
     std::array::from_fn(|k| bound(a[k], lo[k], hi[k]))
 }
 
+/// [`bound4`] of four lanes that are mostly inside their bounds (one
+/// driver's, whose law rarely leaves them): one mask for the four, and the
+/// selects only when it fails.
+#[inline(always)]
+pub(crate) fn bound4_inside(a: [f64; 4], lo: [f64; 4], hi: [f64; 4]) -> [f64; 4] {
+    if inside4(a, lo, hi) {
+        a
+    } else {
+        bound4(a, lo, hi)
+    }
+}
+
 /// Whether all four lanes are within their bounds, [`bound`]'s first case
 /// (false for a NaN): one mask of the comparisons in vector lanes with AVX2,
 /// where the lanes' flags packed into a byte took twelve instructions.

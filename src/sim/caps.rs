@@ -5,7 +5,7 @@
 use super::history::Lines;
 use super::laws::four;
 use super::pass::Pass;
-use super::{bound, bound4, inside4, inside_lanes4};
+use super::{bound, bound4_inside, inside_lanes4};
 use crate::model::four;
 use crate::model::safety4::{self, Cap4, Rules4};
 use crate::model::SafeSpeed;
@@ -74,14 +74,7 @@ impl Pass<'_> {
             let Some(acc) = safety4::cap4_unless(&rule, &x, dt, stands) else {
                 continue;
             };
-            // as `Pass::bound_group` for one driver: one mask for the four,
-            // which rarely fails
-            let acc = if inside4(acc, lo, hi) {
-                acc
-            } else {
-                bound4(acc, lo, hi)
-            };
-            a.copy_from_slice(&acc);
+            a.copy_from_slice(&bound4_inside(acc, lo, hi));
         }
     }
 

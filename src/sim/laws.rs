@@ -6,7 +6,7 @@
 
 use super::history::{Delay, Lines};
 use super::pass::Pass;
-use super::{bound, bound4, inside4};
+use super::{bound, bound4, bound4_inside};
 use crate::model::four::{self, Laws4};
 use crate::model::fvdm4::{self, Each4, Lanes4, Rows4};
 use crate::model::idm4::{self, Gaps4};
@@ -165,8 +165,8 @@ impl Pass<'_> {
         // drivers of their own (drawn from an inventory), who brake at their
         // bounds in the jam, take `bound4`'s selects, as such a group would
         // mispredict the test
-        if ONE && inside4(acc, lo, hi) {
-            acc
+        if ONE {
+            bound4_inside(acc, lo, hi)
         } else {
             bound4(acc, lo, hi)
         }

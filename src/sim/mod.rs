@@ -34,7 +34,7 @@ mod update4;
 mod vstar;
 
 pub use bounds::bound;
-pub(crate) use bounds::{bound4, inside4, inside_lanes4};
+pub(crate) use bounds::{bound4, bound4_inside, inside_lanes4};
 pub use driver::Noise;
 pub use fleet::Fleet;
 pub use history::{Delay, History};

@@ -107,10 +107,15 @@ fn bound4_is_bound_in_every_lane() {
                 std::array::from_fn(|k| lane(k).2),
             );
             let got = bound4(a, lo, hi);
-            // bound's first case in every lane, as inside4 finds it
-            let first = (0..4).all(|k| a[k] >= lo[k] && a[k] <= hi[k]);
-            assert_eq!(inside4(a, lo, hi), first, "{a:?} in {lo:?}, {hi:?}");
+            // bound's first case in each lane, as inside_lanes4 finds it
+            let lanes: u32 = (0..4)
+                .map(|k| u32::from(a[k] >= lo[k] && a[k] <= hi[k]) << k)
+                .sum();
+            assert_eq!(inside_lanes4(a, lo, hi), lanes, "{a:?} in {lo:?}, {hi:?}");
+            let first = lanes == 0b1111;
             insides += usize::from(first);
+            let one_mask = bound4_inside(a, lo, hi).map(f64::to_bits);
+            assert_eq!(one_mask, got.map(f64::to_bits), "{a:?} in {lo:?}, {hi:?}");
             for (k, g) in got.iter().enumerate() {
                 let (a, lo, hi) = lane(k);
                 assert_eq!(

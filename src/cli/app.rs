@@ -72,6 +72,7 @@ pub fn dispatch(cli: &Cli) -> anyhow::Result<()> {
         // staged inside: `--view` reads the files the run placed
         Cmd::Run(a) => super::run::execute(a),
         Cmd::Check(a) => super::run::check(a),
+        Cmd::Bench(a) if a.cost => super::bench_cost::execute(a),
         Cmd::Bench(a) => super::bench::execute(a),
         Cmd::Stability(a) => staged(|| super::stability::execute(a)),
         Cmd::Design(a) => staged(|| super::design::execute(a)),

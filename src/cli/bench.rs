@@ -7,6 +7,7 @@ use crate::sim::{Kind, Noise, Sim, Topology, UpdateRule, VehicleSpec};
 use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
+#[command(group = clap::ArgGroup::new("extras").args(["safety", "noise"]).multiple(true))]
 pub struct BenchArgs {
     /// Ring sizes to measure.
     #[arg(long, value_delimiter = ',', default_values_t = vec![22usize, 1_000, 100_000])]
@@ -42,6 +43,14 @@ pub struct BenchArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Measure what `--safety` and `--noise` cost: the ring with them
+    /// against the same ring without, in interleaved pairs of repetitions
+    /// (cli/bench_cost.rs).
+    #[arg(long, requires = "extras")]
+    pub cost: bool,
+    /// With `--cost`, the pairs of repetitions per size.
+    #[arg(long, default_value_t = 12, requires = "cost", value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub pairs: u32,
 }
 
 /// The bench ring's law.
@@ -100,17 +109,7 @@ fn rate(
 ) -> (u64, usize, f64, f64) {
     let (steps, reps) = match fixed {
         Some(s) => (s, 1),
-        None => {
-            // calibrate the step count to the time budget
-            let t0 = Instant::now();
-            let mut probe = 0u64;
-            while t0.elapsed().as_secs_f64() < 0.05 {
-                step();
-                probe += 1;
-            }
-            let per_step = t0.elapsed().as_secs_f64() / probe as f64;
-            (((seconds / per_step) as u64).max(10), 5)
-        }
+        None => (steps_for(seconds, &mut step), 5),
     };
     let mut rates: Vec<f64> = (0..reps)
         .map(|_| {
@@ -125,20 +124,27 @@ fn rate(
     (steps, reps, rates[reps / 2], rates[reps - 1])
 }
 
-pub fn measure(args: &BenchArgs, n: usize) -> BenchRow {
-    let (tau, seconds, fixed_steps) = (args.tau, args.seconds, args.steps);
-    let mut sim = bench_ring(n, tau);
+/// The bench ring of `n` on `args.threads` threads, with the safety rule
+/// and noise if `(safety, noise)` say so.
+pub fn configured_ring(args: &BenchArgs, n: usize, (safety, noise): (bool, bool)) -> Sim {
+    let mut sim = bench_ring(n, args.tau);
     sim.set_threads(args.threads);
-    if args.safety {
-        sim.set_safety(vec![SafeSpeed::new(6.0, 6.0, 1.0, tau, sim.dt); n]);
+    if safety {
+        sim.set_safety(vec![SafeSpeed::new(6.0, 6.0, 1.0, args.tau, sim.dt); n]);
     }
-    if args.noise {
+    if noise {
         let noise = Noise {
             sigma: 0.2,
             tau: 2.0,
         };
         sim.set_noise(&vec![noise; n], 1);
     }
+    sim
+}
+
+pub fn measure(args: &BenchArgs, n: usize) -> BenchRow {
+    let (tau, seconds, fixed_steps) = (args.tau, args.seconds, args.steps);
+    let mut sim = configured_ring(args, n, (args.safety, args.noise));
     let (steps, reps, median, best) = rate(n, (fixed_steps, seconds), || sim.step());
     assert!(sim.x.iter().all(|x| x.is_finite()));
     let naive = args.baseline.then(|| {
@@ -163,6 +169,19 @@ pub fn measure(args: &BenchArgs, n: usize) -> BenchRow {
     }
 }
 
+/// How many steps of `step` take about `seconds` (at least 10), from
+/// 0.05 s of them.
+pub fn steps_for(seconds: f64, mut step: impl FnMut()) -> u64 {
+    let t0 = Instant::now();
+    let mut probe = 0u64;
+    while t0.elapsed().as_secs_f64() < 0.05 {
+        step();
+        probe += 1;
+    }
+    let per_step = t0.elapsed().as_secs_f64() / probe as f64;
+    ((seconds / per_step) as u64).max(10)
+}
+
 pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
     let pool = (args.threads > 1).then_some(args.threads);
     let rows: Vec<BenchRow> = super::on_threads(pool, || {
@@ -171,15 +190,16 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&serde_json::json!({
+            serde_json::to_string_pretty(&crate::report::with_provenance(&serde_json::json!({
                 "benchmark": "ring of FVDM humans with reaction delay",
                 "tau": args.tau,
                 "dt": 0.1,
                 "safety": args.safety,
                 "noise": args.noise,
+                "noise_seed": args.noise.then_some(1),
                 "threads": args.threads,
                 "rows": rows,
-            }))?
+            }))?)?
         );
     } else {
         println!(

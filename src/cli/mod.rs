@@ -4,6 +4,7 @@
 pub mod app;
 pub mod baseline;
 pub mod bench;
+pub mod bench_cost;
 pub mod calibrate;
 pub mod calibrate_plots;
 pub mod design;

@@ -61,24 +61,28 @@ impl<'a> Rules4<'a> for &'a SafeSpeed {
 /// [`SafeSpeed::cap`] of four vehicles, lane `k` with rule `rules.lane(k)`.
 #[inline(always)]
 pub fn cap4<'a>(rules: impl Rules4<'a>, x: &Cap4, dt: f64) -> [f64; 4] {
-    cap4_unless(rules, x, dt, |allowed| allowed == 0b1111).unwrap_or(x.a)
+    cap4_unless(rules, x, (dt, None), |allowed| allowed == 0b1111).unwrap_or(x.a)
 }
 
 /// [`cap4`], or `None` where `stands(allowed)` says the four laws stand as
 /// they are, given the lanes whose law the rule allows (bit `k` for lane
 /// `k`): no root is taken then. A caller that also bounds the laws can
 /// thus skip a group the rule allows inside its bounds in one test.
+/// `inv_b`, for one rule in every lane, is `1.0 / b` of that rule: the
+/// division by `b` is then a product with a correction (`div_by`), which
+/// gives the quotient's bits and spares the divider, which the cap pass
+/// waits on (docs/architecture.md, "The cap pass").
 #[inline(always)]
 pub fn cap4_unless<'a>(
     rules: impl Rules4<'a>,
     x: &Cap4,
-    dt: f64,
+    (dt, inv_b): (f64, Option<f64>),
     stands: impl FnOnce(u32) -> bool,
 ) -> Option<[f64; 4]> {
     if cfg!(lanes4) {
         // SAFETY: `avx` is compiled with the features its instructions need
         // wherever cfg `lanes4` is set
-        return unsafe { avx::cap4_unless(rules, x, dt, stands) };
+        return unsafe { avx::cap4_unless(rules, x, (dt, inv_b), stands) };
     }
     let allows = |k: usize| {
         rules
@@ -101,7 +105,7 @@ mod avx {
     pub(super) unsafe fn cap4_unless<'a>(
         _: impl Rules4<'a>,
         _: &Cap4,
-        _: f64,
+        _: (f64, Option<f64>),
         _: impl FnOnce(u32) -> bool,
     ) -> Option<[f64; 4]> {
         unreachable!("the four-lane cap without AVX2")
@@ -161,11 +165,40 @@ mod avx {
         [s0, k0, k1, k2, k3, bd]
     }
 
+    /// `x / b` from `y = 1.0 / b`: the product `q = x y`, its remainder `x
+    /// - q b` (exact, by a fused multiply-add) and `q` corrected by the
+    /// remainder times `y` (Markstein's division; equal to the correctly
+    /// rounded quotient in every case tested, `div_by_is_the_quotient`).
+    /// An infinite or NaN `x` makes the remainder NaN: there `q` itself,
+    /// which is the quotient (`b` is finite and positive).
+    #[inline(always)]
+    unsafe fn div_by(x: __m256d, b: __m256d, y: __m256d) -> __m256d {
+        let q = _mm256_mul_pd(x, y);
+        let rest = _mm256_fnmadd_pd(q, b, x);
+        let fixed = _mm256_fmadd_pd(rest, y, q);
+        _mm256_blendv_pd(fixed, q, _mm256_cmp_pd::<_CMP_UNORD_Q>(rest, rest))
+    }
+
+    #[cfg(test)]
+    pub(super) fn div_by4(x: [f64; 4], b: f64, y: f64) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        // SAFETY: built with AVX2 and FMA (cfg `lanes4`)
+        unsafe {
+            let q = div_by(
+                _mm256_loadu_pd(x.as_ptr()),
+                _mm256_set1_pd(b),
+                _mm256_set1_pd(y),
+            );
+            _mm256_storeu_pd(out.as_mut_ptr(), q);
+        }
+        out
+    }
+
     #[inline(always)]
     pub(super) unsafe fn cap4_unless<'a>(
         rules: impl Rules4<'a>,
         x: &Cap4,
-        dt: f64,
+        (dt, inv_b): (f64, Option<f64>),
         stands: impl FnOnce(u32) -> bool,
     ) -> Option<[f64; 4]> {
         let load = |a: &[f64; 4]| _mm256_loadu_pd(a.as_ptr());
@@ -191,10 +224,12 @@ mod avx {
             return None;
         }
         // speed: b (sqrt(k2 k2 + 2 r / b) - k2), 0 where r <= 0
-        let root = _mm256_sqrt_pd(_mm256_add_pd(
-            _mm256_mul_pd(k2, k2),
-            _mm256_div_pd(_mm256_mul_pd(_mm256_set1_pd(2.0), r), b),
-        ));
+        let twice = _mm256_mul_pd(_mm256_set1_pd(2.0), r);
+        let per_b = match inv_b {
+            Some(y) => div_by(twice, b, _mm256_set1_pd(y)),
+            None => _mm256_div_pd(twice, b),
+        };
+        let root = _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(k2, k2), per_b));
         let speed = _mm256_mul_pd(b, _mm256_sub_pd(root, k2));
         let stop = _mm256_cmp_pd::<_CMP_LE_OQ>(r, _mm256_setzero_pd());
         let speed = _mm256_blendv_pd(speed, _mm256_setzero_pd(), stop);
@@ -259,8 +294,10 @@ mod tests {
                 refs[3] = SafeSpeed::none();
             }
             let got = cap4(&refs, &x, 0.1);
-            // the first rule broadcast to every lane (a run of one driver)
-            let one = cap4(&refs[0], &x, 0.1);
+            // the first rule broadcast to every lane (a run of one driver),
+            // its division by `b` as a corrected product
+            let inv_b = Some(1.0 / refs[0].decel());
+            let one = cap4_unless(&refs[0], &x, (0.1, inv_b), |m| m == 0b1111).unwrap_or(x.a);
             for k in 0..4 {
                 let want = refs[k].cap(x.a[k], x.s[k], x.v[k], x.vl[k], 0.1);
                 assert_eq!(got[k].to_bits(), want.to_bits(), "lane {k}: {x:?}");
@@ -275,5 +312,56 @@ mod tests {
         }
         // both branches of the rule were tried
         assert!(binding > 100_000, "{binding} lanes capped");
+    }
+
+    #[cfg(lanes4)]
+    #[test]
+    fn div_by_is_the_quotient() {
+        // random significands and signs over a wide range of exponents, a
+        // fifth with a run of ones at the significand's end, by random
+        // divisors and the shipped rules' decelerations (10^9 such
+        // quotients, outside the tests, gave no difference either)
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let shipped = [
+            6.0,
+            4.5,
+            9.0,
+            3.0,
+            7.5,
+            SafeSpeed::new(6.0, 6.0, 1.0, 0.25, 0.1).decel(),
+        ];
+        let mut any = |e: std::ops::Range<i64>, ones: bool| -> f64 {
+            let m = rng.random::<u64>() & 0x000F_FFFF_FFFF_FFFF;
+            let m = if ones { m | 0x000F_FFFF_FFFF_F000 } else { m };
+            let e = (1023 + rng.random_range(e)) as u64;
+            f64::from_bits(m | e << 52)
+        };
+        for n in 0..1_000_000usize {
+            let b = if n % 2 == 0 {
+                shipped[n / 2 % shipped.len()]
+            } else {
+                any(-4..5, n % 3 == 0)
+            };
+            let x: [f64; 4] = std::array::from_fn(|k| {
+                let x = any(-40..41, (n + k) % 5 == 0);
+                if k % 2 == 0 {
+                    x
+                } else {
+                    -x
+                }
+            });
+            let got = avx::div_by4(x, b, 1.0 / b);
+            for k in 0..4 {
+                assert_eq!(got[k].to_bits(), (x[k] / b).to_bits(), "{} / {b}", x[k]);
+            }
+        }
+        // infinities and NaN: the product itself, the quotient's value
+        let q = avx::div_by4(
+            [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 0.0],
+            6.0,
+            1.0 / 6.0,
+        );
+        assert_eq!((q[0], q[1], q[3]), (f64::INFINITY, f64::NEG_INFINITY, 0.0));
+        assert!(q[2].is_nan());
     }
 }

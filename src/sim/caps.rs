@@ -63,7 +63,8 @@ impl Pass<'_> {
         let rule = self.safety[p];
         let ll = [self.leader_len[p]; 4];
         let (lo, hi) = ([self.a_lo[p]; 4], [self.a_hi[p]; 4]);
-        let dt = self.dt;
+        // the cap's division by `b` as a corrected product (model/safety4.rs)
+        let step = (self.dt, Some(1.0 / rule.decel()));
         let (h, v, dv) = (&self.h[p..end], &self.v[p..end], &self.dv[p..end]);
         let groups = self.a[p..end].chunks_exact_mut(4).zip(h.chunks_exact(4));
         for ((a, h), (v, dv)) in groups.zip(v.chunks_exact(4).zip(dv.chunks_exact(4))) {
@@ -71,7 +72,7 @@ impl Pass<'_> {
             // one test for the group the rule allows inside its bounds
             // (`bound`'s first case), whose laws stand as they are
             let stands = |allowed| allowed & inside_lanes4(x.a, lo, hi) == 0b1111;
-            let Some(acc) = safety4::cap4_unless(&rule, &x, dt, stands) else {
+            let Some(acc) = safety4::cap4_unless(&rule, &x, step, stands) else {
                 continue;
             };
             a.copy_from_slice(&bound4_inside(acc, lo, hi));

@@ -314,14 +314,13 @@ mod tests {
         assert!(binding > 100_000, "{binding} lanes capped");
     }
 
+    /// `groups` groups of four random quotients by `avx::div_by` against
+    /// the division: random significands and signs over a wide range of
+    /// exponents, a fifth with a run of ones at the significand's end, by
+    /// random divisors and the shipped rules' decelerations.
     #[cfg(lanes4)]
-    #[test]
-    fn div_by_is_the_quotient() {
-        // random significands and signs over a wide range of exponents, a
-        // fifth with a run of ones at the significand's end, by random
-        // divisors and the shipped rules' decelerations (10^9 such
-        // quotients, outside the tests, gave no difference either)
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    fn quotients_match(groups: usize, seed: u64) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let shipped = [
             6.0,
             4.5,
@@ -336,7 +335,7 @@ mod tests {
             let e = (1023 + rng.random_range(e)) as u64;
             f64::from_bits(m | e << 52)
         };
-        for n in 0..1_000_000usize {
+        for n in 0..groups {
             let b = if n % 2 == 0 {
                 shipped[n / 2 % shipped.len()]
             } else {
@@ -355,6 +354,21 @@ mod tests {
                 assert_eq!(got[k].to_bits(), (x[k] / b).to_bits(), "{} / {b}", x[k]);
             }
         }
+    }
+
+    /// 10^9 quotients: `cargo test --release --lib -- --ignored quotients`
+    /// (about 15 s).
+    #[cfg(lanes4)]
+    #[test]
+    #[ignore]
+    fn a_billion_quotients_match() {
+        quotients_match(250_000_000, 12);
+    }
+
+    #[cfg(lanes4)]
+    #[test]
+    fn div_by_is_the_quotient() {
+        quotients_match(1_000_000, 11);
         // infinities and NaN: the product itself, the quotient's value
         let q = avx::div_by4(
             [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 0.0],

@@ -182,25 +182,35 @@ pub fn steps_for(seconds: f64, mut step: impl FnMut()) -> u64 {
     ((seconds / per_step) as u64).max(10)
 }
 
+/// The JSON document of a bench: what was measured (`benchmark`), the
+/// ring's settings from `args`, `rows` and the provenance.
+pub fn print_json(
+    args: &BenchArgs,
+    benchmark: &str,
+    rows: &impl serde::Serialize,
+) -> anyhow::Result<()> {
+    let json = serde_json::json!({
+        "benchmark": benchmark,
+        "tau": args.tau,
+        "dt": 0.1,
+        "safety": args.safety,
+        "noise": args.noise,
+        "noise_seed": args.noise.then_some(1),
+        "threads": args.threads,
+        "rows": rows,
+    });
+    let json = crate::report::with_provenance(&json)?;
+    println!("{}", serde_json::to_string_pretty(&json)?);
+    Ok(())
+}
+
 pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
     let pool = (args.threads > 1).then_some(args.threads);
     let rows: Vec<BenchRow> = super::on_threads(pool, || {
         args.sizes.iter().map(|&n| measure(args, n)).collect()
     })?;
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&crate::report::with_provenance(&serde_json::json!({
-                "benchmark": "ring of FVDM humans with reaction delay",
-                "tau": args.tau,
-                "dt": 0.1,
-                "safety": args.safety,
-                "noise": args.noise,
-                "noise_seed": args.noise.then_some(1),
-                "threads": args.threads,
-                "rows": rows,
-            }))?)?
-        );
+        print_json(args, "ring of FVDM humans with reaction delay", &rows)?;
     } else {
         println!(
             "ring of FVDM humans, tau = {} s, dt = 0.1 s, safety rule {}, noise {}, {}",

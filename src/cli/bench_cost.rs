@@ -5,7 +5,7 @@
 //! is the median of the pairs' ratios, with the distribution-free interval
 //! of a median (README, "Speed").
 
-use super::bench::{configured_ring, steps_for, BenchArgs};
+use super::bench::{configured_ring, print_json, steps_for, BenchArgs};
 use crate::sim::Sim;
 use statrs::distribution::{Binomial, DiscreteCDF};
 use std::time::Instant;
@@ -127,19 +127,8 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
     })?;
     let on = |b: bool| if b { "on" } else { "off" };
     if args.json {
-        let json = serde_json::json!({
-            "benchmark": "ring of FVDM humans with reaction delay: the cost of the safety rule and noise",
-            "tau": args.tau,
-            "dt": 0.1,
-            "safety": args.safety,
-            "noise": args.noise,
-            "noise_seed": args.noise.then_some(1),
-            "threads": args.threads,
-            "rows": rows,
-        });
-        let json = crate::report::with_provenance(&json)?;
-        println!("{}", serde_json::to_string_pretty(&json)?);
-        return Ok(());
+        let what = "ring of FVDM humans with reaction delay: the cost of the safety rule and noise";
+        return print_json(args, what, &rows);
     }
     println!(
         "ring of FVDM humans, tau = {} s, dt = 0.1 s: safety rule {}, noise {}, against neither; \

@@ -55,4 +55,6 @@ fn the_cost_of_nothing_is_refused() {
     assert!(err.contains("--safety") && err.contains("--noise"), "{err}");
     let o = cavsim(&["bench", "--pairs", "3", "--safety"]);
     assert_eq!(o.status.code(), Some(2), "--pairs without --cost");
+    let o = cavsim(&["bench", "--cost", "--safety", "--baseline"]);
+    assert_eq!(o.status.code(), Some(2), "--cost with --baseline");
 }

@@ -46,7 +46,7 @@ pub struct BenchArgs {
     /// Measure what `--safety` and `--noise` cost: the ring with them
     /// against the same ring without, in interleaved pairs of repetitions
     /// (cli/bench_cost.rs).
-    #[arg(long, requires = "extras")]
+    #[arg(long, requires = "extras", conflicts_with = "baseline")]
     pub cost: bool,
     /// With `--cost`, the pairs of repetitions per size.
     #[arg(long, default_value_t = 12, requires = "cost", value_parser = clap::value_parser!(u32).range(1..=1000))]

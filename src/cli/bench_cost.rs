@@ -49,14 +49,9 @@ pub fn median_interval(sorted: &[f64], level: f64) -> (f64, f64, f64) {
     (sorted[k - 1], sorted[n - k], coverage)
 }
 
-/// The median of `sorted`.
-fn median(sorted: &[f64]) -> f64 {
-    let n = sorted.len();
-    if n % 2 == 1 {
-        sorted[n / 2]
-    } else {
-        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
-    }
+/// The median of `xs`.
+fn median(xs: &[f64]) -> f64 {
+    crate::calibrate::quantile(xs, 0.5)
 }
 
 /// Vehicle-steps per second of `steps` steps of `sim`.
